@@ -1,0 +1,36 @@
+# Occupancy VAE (seed 000, Sec. III-B) at a size that learns on a 2-core CPU in a few minutes.
+# The seed's own sizes are in recipes/paper/vae_occupancy.yaml (for a GPU).
+description: occupancy VAE on the built-in grasp dataset, CPU size
+seed: 0
+data:
+  name: grasps
+  n_shapes: 2000
+  val_fraction: 0.1
+  heldout_family: composite
+  n_heldout: 100
+  grid_resolution: 32
+  batch_size: 32
+task:
+  name: vae
+  vae:
+    name: occupancy
+    latent_dim: 32
+    hidden: 128
+    layers: 4
+    encoding: {name: sinusoidal, n_freqs: 6}
+  lr: 1.0e-3
+  kl_weight: 1.0e-3
+  kl_ramp_steps: 1000
+  # 512 points encoded and a different 512 decoded each step: cheaper than all 1024 and it
+  # learns on a CPU budget (DESIGN.md, "Measured on this machine").
+  encode_points: 512
+  decode_points: 512
+  cross_view: true
+  iou_shapes: 64
+trainer:
+  max_steps: 2400
+  accelerator: auto
+  devices: 1
+  check_val_every_n_epoch: 8
+  log_every_n_steps: 20
+logger: wandb

@@ -1,0 +1,54 @@
+"""Shared fixtures: every test gets its own ZOO_HOME; prepared datasets are shared per session."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+# Overrides that make any recipe on the built-in grasp data run in seconds.
+TINY_DATA = [
+    "data.n_shapes=8",
+    "data.n_heldout=2",
+    "data.grid_resolution=8",
+    "data.n_surface_samples=64",
+    "data.grasps_per_shape=2",
+    "data.batch_size=4",
+]
+TINY_TRAIN = [
+    "trainer.max_steps=3",
+    "trainer.check_val_every_n_epoch=1",
+    "trainer.enable_progress_bar=false",
+    "trainer.enable_model_summary=false",
+    "trainer.accelerator=cpu",
+    "logger=none",
+]
+TINY = TINY_DATA + TINY_TRAIN
+
+# The installed console script of the interpreter running the tests (a venv need not be active).
+ZOO = str(Path(sys.executable).with_name("zoo"))
+
+
+@pytest.fixture(scope="session")
+def shared_cache(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("zoo-cache")
+
+
+@pytest.fixture(autouse=True)
+def zoo_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shared_cache: Path) -> Path:
+    home = tmp_path / "zoo-home"
+    monkeypatch.setenv("ZOO_HOME", str(home))
+    monkeypatch.setenv("ZOO_CACHE", str(shared_cache))
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    monkeypatch.chdir(REPO)
+    return home
+
+
+def zoo_env(home: Path) -> dict[str, str]:
+    """The environment for a `zoo` subprocess that uses this test's ZOO_HOME."""
+    return {**os.environ, "ZOO_HOME": str(home)}

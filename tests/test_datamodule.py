@@ -1,0 +1,138 @@
+"""The built-in grasp dataset: splits, batches, caches and the user's own meshes."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+from conftest import TINY_DATA, ZOO, zoo_env
+
+from zoo.datamodules import GraspDataModule
+from zoo.geometry.hand import HandModel
+from zoo.recipe import load_recipe
+from zoo.registry import DATAMODULES
+
+
+def tiny_datamodule(*overrides: str) -> GraspDataModule:
+    recipe = load_recipe("recipes/vae_occupancy.yaml", [*TINY_DATA, *overrides])
+    return DATAMODULES.build(recipe.cfg["data"], "data")
+
+
+def test_splits_are_by_shape_and_the_heldout_family_is_never_trained_on():
+    dm = tiny_datamodule("data.n_shapes=12", "data.n_heldout=3")
+    dm.setup()
+    train, val, heldout = dm.splits["train"], dm.splits["val"], dm.splits["heldout"]
+    assert (len(train), len(val), len(heldout)) == (11, 1, 3)
+    names = train.families
+    assert {names[f] for f in heldout.arrays["family"]} == {"composite"}
+    assert "composite" not in {names[f] for f in train.arrays["family"]}
+    assert "composite" not in {names[f] for f in val.arrays["family"]}
+    # no shape appears in two splits: compare the query points
+    assert not any(np.allclose(v, t) for v in val.arrays["points"] for t in train.arrays["points"])
+
+
+def test_batches_have_the_documented_keys_shapes_and_frames():
+    dm = tiny_datamodule()
+    batch = next(iter(dm.val_dataloader()))
+    B, R = 1, 8
+    assert batch["points"].shape == (B, 1024, 3) and batch["occ"].dtype == torch.bool
+    assert batch["contacts"].shape == (B, 16, 3) and batch["contact_mask"].shape == (B, 16)
+    assert batch["fingertips"].shape == (B, 4, 3) and batch["hand_config"].shape == (B, 18)
+    assert batch["grid"].shape == (B, R, R, R)
+    assert batch["points"].abs().max() <= 0.5
+    # the 18 numbers reproduce the fingertips through the hand's forward kinematics
+    pose = HandModel().forward_kinematics(batch["hand_config"][0].numpy().astype(np.float64))
+    assert np.allclose(pose.fingertip_pos, batch["fingertips"][0].numpy(), atol=1e-4)
+    # occupancy of the query points agrees with the grid at the voxel containing them
+    split = dm.splits["val"]
+    grid = split.grid(0)
+    idx = np.clip(((split.arrays["points"][0] + 0.5) * R).astype(int), 0, R - 1)
+    agree = grid[idx[:, 0], idx[:, 1], idx[:, 2]] == split.arrays["occ"][0]
+    assert agree.mean() > 0.8
+
+
+def test_prepared_cache_is_reused_and_leaves_no_temporary_folder(shared_cache):
+    dm = tiny_datamodule("data.seed=3")
+    folder = dm.prepare_data(progress=False)
+    assert (folder / "meta.json").is_file()
+    assert not list(folder.parent.glob(f"{folder.name}.tmp-*"))
+    mtime = (folder / "train.npz").stat().st_mtime
+    assert tiny_datamodule("data.seed=3", "data.batch_size=2").prepare_data() == folder
+    assert (folder / "train.npz").stat().st_mtime == mtime
+    assert tiny_datamodule("data.seed=4").cache_dir != folder
+
+
+@pytest.mark.slow
+def test_preparation_does_not_depend_on_the_number_of_processes():
+    one = tiny_datamodule("data.seed=9", "data.prepare_workers=1", "data.n_shapes=20")
+    two = tiny_datamodule("data.seed=9", "data.prepare_workers=2", "data.n_shapes=20")
+    assert one.cache_dir == two.cache_dir
+    from zoo.datamodules.grasp_data import load_prepared
+
+    a_dir = one.prepare_data(progress=False)
+    a, _ = load_prepared(a_dir)
+    import shutil
+
+    shutil.rmtree(a_dir)
+    b, _ = load_prepared(two.prepare_data(progress=False))
+    for split in a:
+        for key, value in a[split].arrays.items():
+            assert np.array_equal(value, b[split].arrays[key]), (split, key)
+
+
+def write_meshes(root: Path) -> None:
+    for i in range(3):
+        box = trimesh.creation.box(extents=[2 + i, 3, 4])
+        box.apply_translation([10, -5, 3])  # any scale or offset: normalised into the cube
+        (root / "boxes").mkdir(parents=True, exist_ok=True)
+        box.export(root / "boxes" / f"box{i}.obj")
+    for i in range(2):
+        (root / "balls").mkdir(parents=True, exist_ok=True)
+        trimesh.creation.icosphere(subdivisions=2, radius=3 + i).export(
+            root / "balls" / f"ball{i}.ply"
+        )
+
+
+def test_users_meshes_become_the_dataset_with_folder_families(tmp_path):
+    write_meshes(tmp_path / "meshes")
+    dm = tiny_datamodule(f"data.meshes={tmp_path}/meshes/**/*.*", "data.heldout_family=balls")
+    dm.setup()
+    assert len(dm.splits["train"]) + len(dm.splits["val"]) == 3 and len(dm.splits["heldout"]) == 2
+    names = dm.splits["heldout"].families
+    assert {names[f] for f in dm.splits["heldout"].arrays["family"]} == {"balls"}
+    mesh = dm.splits["train"].mesh(0)
+    assert mesh.is_watertight
+    assert np.isclose(mesh.extents.max(), 0.9, atol=1e-3) and np.allclose(
+        mesh.bounds.mean(0), 0, atol=1e-3
+    )
+
+
+def test_a_mesh_that_is_not_watertight_is_named_in_one_line(tmp_path, zoo_home):
+    write_meshes(tmp_path / "meshes")
+    open_box = trimesh.creation.box()
+    open_box.update_faces(np.arange(len(open_box.faces)) > 1)
+    open_box.export(tmp_path / "meshes" / "boxes" / "open.obj")
+    out = subprocess.run(
+        [
+            ZOO,
+            "prepare",
+            "recipes/vae_occupancy.yaml",
+            *TINY_DATA,
+            f"data.meshes={tmp_path}/meshes/**/*.obj",
+        ],
+        capture_output=True,
+        text=True,
+        env=zoo_env(zoo_home),
+    )
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert (
+        "open.obj" in lines[-1]
+        and "not watertight" in lines[-1]
+        and lines[-1].startswith("zoo: error:")
+    )
+    assert "Traceback" not in out.stderr

@@ -1,0 +1,105 @@
+"""Plugins: a package with an entry point registers a component that a recipe then uses."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import TINY, ZOO, zoo_env
+
+from zoo.errors import RegistryError
+from zoo.recipe import load_recipe
+from zoo.registry import ENCODINGS, list_entries, reset_discovery
+from zoo.runs import fit
+
+PLUGIN_CODE = '''
+import torch
+from zoo.models.encodings import PositionalEncoding
+
+
+class PlugFourier(PositionalEncoding):
+    """Random Fourier features, as a third party would write them."""
+
+    def __init__(self, n_features: int = 8, scale: float = 2.0, in_features: int = 3) -> None:
+        super().__init__(in_features)
+        self.register_buffer("B", torch.randn(in_features, n_features) * scale)
+        self.out_features = 2 * n_features
+
+    def forward(self, x):
+        proj = 2 * torch.pi * x @ self.B
+        return torch.cat([proj.sin(), proj.cos()], dim=-1)
+'''
+
+
+def make_distribution(site: Path, name: str, entry_points: str, code: str) -> None:
+    (site / name).mkdir(parents=True)
+    (site / name / "__init__.py").write_text(code)
+    info = site / f"{name}-0.1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
+    (info / "entry_points.txt").write_text(f"[zoo.plugins]\n{entry_points}\n")
+
+
+@pytest.fixture
+def site(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    site = tmp_path / "site"
+    make_distribution(
+        site, "plugfourier", "encoding/plug_fourier = plugfourier:PlugFourier", PLUGIN_CODE
+    )
+    make_distribution(
+        site,
+        "brokenplug",
+        "encoding/broken = brokenplug:Nothing",
+        "raise ImportError('needs libfoo')\n",
+    )
+    monkeypatch.syspath_prepend(str(site))
+    reset_discovery()
+    yield site
+    sys.modules.pop("plugfourier", None)
+    monkeypatch.undo()
+    reset_discovery()
+
+
+def test_plugin_is_listed_with_its_source_before_import(site):
+    entry = next(e for e in list_entries("encoding/*") if e.name == "plug_fourier")
+    assert entry.source == "plugin plugfourier 0.1.0"
+    assert entry.target == "plugfourier:PlugFourier"
+    assert "plugfourier" not in sys.modules
+
+
+def test_recipe_uses_plugin_component_and_checkpoint_reloads(site):
+    import zoo
+
+    recipe = load_recipe(
+        "recipes/vae_occupancy.yaml",
+        [*TINY, "task.vae.encoding={name: plug_fourier, n_features: 4}"],
+    )
+    result = fit(recipe)
+    assert "plugfourier" in sys.modules
+    task = zoo.load(result.run.best_checkpoint)
+    assert type(task.vae.encoding).__name__ == "PlugFourier" and task.vae.encoding.out_features == 8
+
+
+def test_plugin_that_fails_to_import_is_named(site):
+    with pytest.raises(
+        RegistryError,
+        match=r"plugin encoding/broken \(plugin brokenplug 0.1.0, entry point brokenplug:Nothing\) failed to import: ImportError: needs libfoo",
+    ):
+        ENCODINGS.get("broken")
+
+
+def test_zoo_list_cli_shows_plugins_and_zoo_plugins_0_hides_them(site, zoo_home):
+    env = {**zoo_env(zoo_home), "PYTHONPATH": str(site)}
+    out = subprocess.run([ZOO, "list", "encoding/*"], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert "encoding/plug_fourier" in out.stdout and "plugin plugfourier 0.1.0" in out.stdout
+    assert (
+        "encoding/sinusoidal" in out.stdout
+        and "zoo.models.encodings:SinusoidalEncoding" in out.stdout
+    )
+    out = subprocess.run(
+        [ZOO, "list", "encoding/*"], capture_output=True, text=True, env={**env, "ZOO_PLUGINS": "0"}
+    )
+    assert "plug_fourier" not in out.stdout and "encoding/sinusoidal" in out.stdout

@@ -1,0 +1,118 @@
+"""Recipes: inheritance, overrides, required stages, links, hashes and their errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from zoo.errors import RecipeError
+from zoo.recipe import artifact_hash, load_recipe
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture
+def recipes(tmp_path: Path) -> Path:
+    write(
+        tmp_path / "base.yaml",
+        "name: base\nseed: 1\ndata: {name: grasps, n_shapes: 10}\ntask: {name: vae, lr: 0.1}\nlogger: csv\n",
+    )
+    write(tmp_path / "child.yaml", "base: [base.yaml]\ntask: {lr: 0.2}\ntrainer: {max_steps: 5}\n")
+    write(
+        tmp_path / "sub" / "flow.yaml",
+        "requires: {vae: child.yaml}\ndata: ${requires.vae.data}\n"
+        "task: {name: vae, vae: {name: occupancy, latent_dim: '${requires.vae.task.lr}'}}\n",
+    )
+    return tmp_path
+
+
+def test_base_merges_and_child_wins(recipes):
+    r = load_recipe(recipes / "child.yaml")
+    assert r.name == "child"  # the base's name does not name the child
+    assert r.cfg["seed"] == 1 and r.cfg["task"] == {"name": "vae", "lr": 0.2}
+    assert r.cfg["trainer"] == {"max_steps": 5}
+
+
+def test_dotted_overrides_parse_values(recipes):
+    r = load_recipe(
+        recipes / "child.yaml", ["task.lr=1e-4", "task.flag=true", "data.families=[box]"]
+    )
+    assert r.cfg["task"]["lr"] == 1e-4 and r.cfg["task"]["flag"] is True
+    assert r.cfg["data"]["families"] == ["box"]
+
+
+def test_requires_expands_resolves_links_and_takes_overrides(recipes, monkeypatch):
+    monkeypatch.chdir(recipes)  # sub/flow.yaml finds child.yaml one folder up
+    r = load_recipe(Path("sub/flow.yaml"), ["requires.vae.task.lr=0.5"])
+    assert r.requires["vae"].name == "child"
+    assert r.requires["vae"].cfg["task"]["lr"] == 0.5
+    assert r.cfg["task"]["vae"]["latent_dim"] == 0.5  # linked once, follows the override
+    assert r.cfg["data"] == r.requires["vae"].cfg["data"]
+
+
+def test_hash_ignores_how_a_run_is_carried_out_but_not_what_it_produces(recipes):
+    r = load_recipe(recipes / "child.yaml")
+    same = load_recipe(
+        recipes / "child.yaml",
+        ["logger=none", "trainer.devices=2", "trainer.accelerator=gpu", "name=other"],
+    )
+    assert same.hash == r.hash
+    assert load_recipe(recipes / "child.yaml", ["task.lr=0.3"]).hash != r.hash
+    assert load_recipe(recipes / "child.yaml", ["trainer.max_steps=6"]).hash != r.hash
+
+
+def test_required_stage_enters_the_hash_through_its_own_hash(recipes, monkeypatch):
+    monkeypatch.chdir(recipes)
+    a = load_recipe(Path("sub/flow.yaml"))
+    b = load_recipe(Path("sub/flow.yaml"), ["requires.vae.logger=none"])
+    c = load_recipe(Path("sub/flow.yaml"), ["requires.vae.seed=2"])
+    assert a.hash == b.hash != c.hash
+    assert artifact_hash(a.requires["vae"].cfg) == a.requires["vae"].hash
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("task: {name: vae\n", r"malformed YAML at line \d+"),
+        ("- a\n- b\n", "must be a YAML mapping"),
+        (
+            "data: {name: grasps}\ntask: {name: vae}\ntrainr: {}\n",
+            "unknown section 'trainr'; did you mean 'trainer'",
+        ),
+        ("data: {name: grasps}\n", "needs a `task:` node"),
+        (
+            "data: {name: grasps}\ntask: {name: vae}\nlogger: tensorboard\n",
+            "logger must be one of wandb, csv, none",
+        ),
+        ("data: {name: grasps}\ntask: {name: vae, lr: '${task.missing}'}\n", "missing"),
+        ("base: [nowhere.yaml]\n", "recipe file not found: nowhere.yaml"),
+    ],
+)
+def test_bad_recipes_say_what_to_change(tmp_path, text, message):
+    path = write(tmp_path / "bad.yaml", text)
+    with pytest.raises(RecipeError, match=message):
+        load_recipe(path)
+
+
+def test_bad_overrides(recipes):
+    with pytest.raises(RecipeError, match="must look like section.key=value"):
+        load_recipe(recipes / "child.yaml", ["task.lr"])
+    with pytest.raises(RecipeError, match="unknown section 'tsk'; did you mean 'task'"):
+        load_recipe(recipes / "child.yaml", ["tsk.lr=1"])
+
+
+def test_inheritance_loop_is_reported(tmp_path):
+    write(tmp_path / "a.yaml", "base: [b.yaml]\n")
+    write(tmp_path / "b.yaml", "base: [a.yaml]\n")
+    with pytest.raises(RecipeError, match="inheritance loops"):
+        load_recipe(tmp_path / "a.yaml")
+
+
+def test_missing_recipe_file():
+    with pytest.raises(RecipeError, match="recipe file not found: no/such.yaml"):
+        load_recipe("no/such.yaml")

@@ -1,0 +1,35 @@
+"""Every recipe in recipes/ composes and runs at a tiny size."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import REPO, TINY
+
+from zoo.recipe import load_recipe
+from zoo.runs import fit
+
+RECIPES = sorted(
+    p.relative_to(REPO) for p in (REPO / "recipes").rglob("*.yaml") if "sweeps" not in p.parts
+)
+
+
+def test_there_are_recipes():
+    assert Path("recipes/vae_occupancy.yaml") in RECIPES
+
+
+@pytest.mark.parametrize("path", RECIPES, ids=str)
+def test_recipe_runs_at_tiny_size(path):
+    recipe = load_recipe(path, TINY)
+    result = fit(recipe)
+    assert result.run.finished
+    assert result.metrics["metrics"], "the run reported no metrics"
+
+
+def test_wandb_logger_writes_an_offline_run_named_from_the_hash(zoo_home):
+    recipe = load_recipe("recipes/vae_occupancy.yaml", [*TINY, "logger=wandb"])
+    result = fit(recipe)
+    runs = list((result.run.path / "wandb").glob(f"offline-run-*-{recipe.hash}"))
+    assert len(runs) == 1, list((result.run.path / "wandb").iterdir())
+    assert list(runs[0].glob("*.wandb")), "the offline run holds no data"

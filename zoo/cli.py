@@ -1,0 +1,226 @@
+"""The ``zoo`` command line.
+
+Exit status: 0 on success, 2 for usage errors (bad recipe, unknown name, missing file), 1 for
+failures while running. Errors are one line; ``zoo --debug ...`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from zoo.errors import UsageError, ZooError
+
+log = logging.getLogger("zoo")
+
+
+def _recipe_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("recipe", help="recipe YAML file")
+    p.add_argument("overrides", nargs="*", help="dotted overrides, e.g. task.vae.hidden=64")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="zoo", description="Generative models for robot perception, composed by YAML recipes."
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("fit", help="fit a recipe (and the stages it requires)")
+    _recipe_args(p)
+    p.add_argument("--fresh", action="store_true", help="train again even if a finished run exists")
+
+    p = sub.add_parser("show", help="print the resolved recipe and its hashes")
+    _recipe_args(p)
+
+    p = sub.add_parser("prepare", help="prepare a recipe's dataset and picture a few shapes")
+    _recipe_args(p)
+    p.add_argument(
+        "--picture", type=Path, help="PNG to write (default: in the dataset's cache folder)"
+    )
+
+    p = sub.add_parser("show-data", help="picture shapes of a recipe's dataset with their grasps")
+    _recipe_args(p)
+    p.add_argument("--split", default="train", help="train, val or heldout")
+    p.add_argument("--count", type=int, default=4, help="number of shapes")
+    p.add_argument("--out", type=Path, default=Path("shapes.png"), help="PNG to write")
+
+    p = sub.add_parser("eval", help="evaluate a checkpoint on the val and held-out splits")
+    p.add_argument("checkpoint", type=Path, help="a zoo checkpoint (.ckpt)")
+
+    p = sub.add_parser("list", help="list registered components and plugins")
+    p.add_argument("pattern", nargs="?", default="*", help='fnmatch pattern, e.g. "denoiser/*"')
+
+    sub.add_parser("runs", help="list runs under $ZOO_HOME")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if not log.handlers:
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
+    try:
+        return COMMANDS[args.command](args) or 0
+    except ZooError as exc:
+        if args.debug:
+            raise
+        print(f"zoo: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("zoo: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 -- one line unless --debug
+        if args.debug:
+            raise
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(
+            f"zoo: error: {type(exc).__name__}: {message} (zoo --debug shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def _load(args: argparse.Namespace):
+    from zoo.recipe import load_recipe
+
+    return load_recipe(args.recipe, args.overrides)
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    from zoo.runs import fit
+
+    result = fit(_load(args), fresh=args.fresh)
+    print(format_metrics(result.metrics))
+    return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from zoo.runs import evaluate_checkpoint
+
+    print(format_metrics(evaluate_checkpoint(args.checkpoint)))
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from zoo.runs import RunFolder, compose
+
+    recipe = _load(args)
+    comp = compose(recipe)
+    print(recipe.to_yaml(), end="")
+    print(f"# run:  {RunFolder.of(recipe).path}")
+    print(f"# hash: {recipe.hash}")
+    cache = getattr(comp.datamodule, "cache_dir", None)
+    if cache is not None:
+        print(f"# data: {cache}")
+    for stage, sub in recipe.requires.items():
+        print(f"# requires.{stage}: {sub.name} {sub.hash}")
+    return 0
+
+
+def _datamodule(args: argparse.Namespace):
+    from zoo.runs import compose
+
+    datamodule = compose(_load(args)).datamodule
+    if not hasattr(datamodule, "splits"):
+        raise UsageError(f"{args.recipe}: its datamodule has no shapes to picture")
+    return datamodule
+
+
+def _picture(datamodule, split: str, count: int, out: Path) -> Path:
+    from zoo.viz.grasp_figure import plot_shapes_with_grasps
+
+    datamodule.setup()
+    if split not in datamodule.splits:
+        raise UsageError(
+            f"split {split!r} is empty or unknown; splits: {', '.join(datamodule.splits)}"
+        )
+    data = datamodule.splits[split]
+    picks = range(min(count, len(data)))
+    titles = [f"{split} {i}: {data.families[data.arrays['family'][i]]}" for i in picks]
+    return plot_shapes_with_grasps(
+        [data.mesh(i) for i in picks], [data.grasp(i, 0) for i in picks], out, titles=titles
+    )
+
+
+def cmd_prepare(args: argparse.Namespace) -> int:
+    datamodule = _datamodule(args)
+    folder = datamodule.prepare_data()
+    datamodule.setup()
+    counts = ", ".join(f"{k} {len(v)}" for k, v in datamodule.splits.items())
+    print(f"prepared {folder} ({counts} shapes)")
+    picture = _picture(datamodule, "train", 4, args.picture or folder / "preview.png")
+    print(f"picture: {picture}")
+    return 0
+
+
+def cmd_show_data(args: argparse.Namespace) -> int:
+    if args.count < 1:
+        raise UsageError("--count must be at least 1")
+    picture = _picture(_datamodule(args), args.split, args.count, args.out)
+    print(f"picture: {picture}")
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from zoo.registry import list_entries
+
+    entries = list_entries(args.pattern)
+    if not entries:
+        print(f"no component matches {args.pattern!r}")
+        return 0
+    width = max(len(e.full_name) for e in entries)
+    source_width = max(len(e.source) for e in entries)
+    for e in entries:
+        print(f"{e.full_name:<{width}}  {e.source:<{source_width}}  {e.target}")
+    return 0
+
+
+def cmd_runs(args: argparse.Namespace) -> int:
+    from zoo.paths import runs_root
+    from zoo.runs import list_runs
+
+    runs = list_runs()
+    if not runs:
+        print(f"no runs under {runs_root()}")
+        return 0
+    for run in runs:
+        status = "finished" if run.finished else "unfinished"
+        summary = ""
+        if run.finished:
+            m = run.metrics()
+            summary = "  ".join(f"{k} {v:.4f}" for k, v in list(m["metrics"].items())[:4])
+        print(f"{run.path.parent.name:<24} {run.path.name}  {status:<10}  {summary}")
+    return 0
+
+
+def format_metrics(result: dict) -> str:
+    """A run's metrics as an aligned two-column table."""
+    metrics = result.get("metrics", {})
+    width = max((len(k) for k in metrics), default=10)
+    lines = [f"{result.get('recipe')} ({result.get('stage')}, {result.get('hash')})"]
+    lines += [f"  {k:<{width}}  {v:.4f}" for k, v in sorted(metrics.items())]
+    times = result.get("wall_time_s", {})
+    if times:
+        lines.append("  wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in times.items()))
+    return "\n".join(lines)
+
+
+COMMANDS = {
+    "fit": cmd_fit,
+    "show": cmd_show,
+    "eval": cmd_eval,
+    "prepare": cmd_prepare,
+    "show-data": cmd_show_data,
+    "list": cmd_list,
+    "runs": cmd_runs,
+}
+
+if __name__ == "__main__":
+    sys.exit(main())

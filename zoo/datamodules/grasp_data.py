@@ -1,0 +1,366 @@
+"""Preparing the grasp dataset: shapes, labelled query points, grids, surface samples, grasps.
+
+The prepared dataset stands in for the seed's ShapeNet + DLR-Hand-II simulation (Sec. III-A).
+It is written once per data section, content-addressed under
+``$ZOO_HOME/cache/data/<data-hash>/``: one ``<split>.npz`` per split (plain arrays, no pickles)
+and ``meta.json``. Files are written to a temporary folder that is renamed when complete, so a
+killed preparation never leaves a cache that looks whole.
+
+Arrays of a split with ``S`` shapes, ``P`` query points, ``R`` grid resolution, ``G`` grasps per
+shape and at most ``K`` contacts per grasp:
+
+==================  =======================  ===============================================
+key                 shape, dtype             meaning
+==================  =======================  ===============================================
+points              (S, P, 3) float32        query points: uniform in the cube, then near
+                                             the surface
+occ                 (S, P) bool              occupancy of each query point
+grid                (S, ceil(R^3/8)) uint8   packed occupancy grid, ``[x, y, z]`` C order
+surface             (S, N, 3) float32        surface samples, for evaluation
+surface_normals     (S, N, 3) float32        their outward normals
+family              (S,) int16               index into ``meta.json``'s ``families``
+contacts            (S, G, K, 3) float32     contact points, zero-padded
+normals             (S, G, K, 3) float32     outward surface normals at the contacts
+contact_mask        (S, G, K) bool           which contact slots are real
+contact_finger      (S, G, K) int8           finger of each contact (-1 for padding)
+fingertips          (S, G, 4, 3) float32     fingertip positions
+fingertip_rot       (S, G, 4, 3, 3) float32  fingertip orientations (columns: axes)
+base_pose           (S, G, 4, 4) float32     hand base transform, world <- hand
+hand_config         (S, G, 18) float32       base position, rotation vector, 12 joints
+quality             (S, G) float32           grasp quality score
+grasp_mask          (S, G) bool              which grasp slots are real
+mesh_vertices       (V, 3) float32           all meshes' vertices, concatenated
+mesh_faces          (F, 3) int32             all meshes' faces, indices local to each mesh
+vertex_offsets      (S + 1,) int64           shape i's vertices are
+                                             ``mesh_vertices[vertex_offsets[i]:...[i+1]]``
+face_offsets        (S + 1,) int64           likewise for faces
+==================  =======================  ===============================================
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import multiprocessing
+import os
+import shutil
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+from tqdm.auto import tqdm
+
+from zoo.errors import UsageError, ZooError
+from zoo.geometry.grasps import Grasp, simulate_grasps
+from zoo.geometry.mesh_io import MeshError, load_mesh
+from zoo.geometry.occupancy import (
+    OccupancyOracle,
+    occupancy_grid,
+    sample_query_points,
+    sample_surface,
+)
+from zoo.geometry.shapes import make_shape
+
+SPLITS = ("train", "val", "heldout")
+FINGERS = 4
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class PrepareSettings:
+    """What determines the arrays of one shape (the data node, less the split sizes)."""
+
+    n_uniform: int
+    n_surface: int
+    surface_std: float
+    grid_resolution: int
+    n_surface_samples: int
+    grasps_per_shape: int
+    max_contacts: int
+    min_quality: float | None
+    margin: float
+
+
+@dataclass(frozen=True)
+class ShapeSpec:
+    """One shape to prepare: a procedural family and seed, or a mesh file."""
+
+    family: str
+    seed: tuple[int, ...]
+    path: str | None = None
+
+    def mesh(self, margin: float, repair: bool) -> trimesh.Trimesh:
+        if self.path is not None:
+            return load_mesh(self.path, repair=repair, margin=margin)
+        return make_shape(self.family, np.random.default_rng(self.seed), margin=margin)
+
+
+def procedural_specs(
+    n_shapes: int,
+    families: Sequence[str],
+    heldout_family: str | None,
+    n_heldout: int,
+    val_fraction: float,
+    seed: int,
+) -> dict[str, list[ShapeSpec]]:
+    """Shapes of each split: the training families alternate over ``n_shapes`` shapes, of which
+    a ``val_fraction`` (chosen by a seeded permutation) are val; the held-out family only
+    appears in ``heldout``."""
+    train_families = [f for f in families if f != heldout_family]
+    specs = [
+        ShapeSpec(train_families[i % len(train_families)], (seed, 0, i)) for i in range(n_shapes)
+    ]
+    order = np.random.default_rng((seed, 1)).permutation(n_shapes)
+    n_val = max(1, round(val_fraction * n_shapes))
+    val = sorted(order[:n_val].tolist())
+    train = sorted(order[n_val:].tolist())
+    heldout = (
+        [ShapeSpec(heldout_family, (seed, 2, i)) for i in range(n_heldout)]
+        if heldout_family
+        else []
+    )
+    return {"train": [specs[i] for i in train], "val": [specs[i] for i in val], "heldout": heldout}
+
+
+def mesh_file_specs(
+    pattern: str, heldout_family: str | None, val_fraction: float, seed: int
+) -> dict[str, list[ShapeSpec]]:
+    """Shapes from the user's mesh files; a file's family is the name of its folder, so a
+    ShapeNet-like tree ``meshes/<category>/<id>.obj`` keeps its categories."""
+    paths = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
+    if not paths:
+        raise UsageError(
+            f"data.meshes={pattern!r} matches no file; give a glob such as 'meshes/**/*.obj'"
+        )
+    specs = [
+        ShapeSpec(Path(p).parent.name or "meshes", (seed, 3, i), p) for i, p in enumerate(paths)
+    ]
+    heldout = [s for s in specs if s.family == heldout_family]
+    rest = [s for s in specs if s.family != heldout_family]
+    if len(rest) < 2:
+        raise UsageError(
+            f"data.meshes={pattern!r}: need at least 2 meshes outside the held-out family"
+        )
+    order = np.random.default_rng((seed, 1)).permutation(len(rest))
+    n_val = max(1, round(val_fraction * len(rest)))
+    return {
+        "train": [rest[i] for i in sorted(order[n_val:])],
+        "val": [rest[i] for i in sorted(order[:n_val])],
+        "heldout": heldout,
+    }
+
+
+def prepare_shape(
+    mesh: trimesh.Trimesh, rng: np.random.Generator, s: PrepareSettings
+) -> dict[str, Any]:
+    """All arrays of one shape (see the module docstring), grasps padded to ``G`` and ``K``."""
+    oracle = OccupancyOracle(mesh)
+    points, occ = sample_query_points(oracle, mesh, rng, s.n_uniform, s.n_surface, s.surface_std)
+    grid = occupancy_grid(oracle, s.grid_resolution)
+    surface, surface_normals = sample_surface(mesh, rng, s.n_surface_samples)
+    kwargs = {} if s.min_quality is None else {"min_quality": s.min_quality}
+    grasps = simulate_grasps(
+        mesh, oracle, rng, s.grasps_per_shape, max_contacts=s.max_contacts, **kwargs
+    )
+    record = {
+        "points": points.astype(np.float32),
+        "occ": occ.astype(bool),
+        "grid": np.packbits(grid.reshape(-1)),
+        "surface": surface.astype(np.float32),
+        "surface_normals": surface_normals.astype(np.float32),
+        "mesh_vertices": np.asarray(mesh.vertices, dtype=np.float32),
+        "mesh_faces": np.asarray(mesh.faces, dtype=np.int32),
+    }
+    record.update(pad_grasps(grasps, s.grasps_per_shape, s.max_contacts))
+    return record
+
+
+def pad_grasps(grasps: Sequence[Grasp], n_grasps: int, max_contacts: int) -> dict[str, np.ndarray]:
+    """Grasps as fixed-size arrays ``(G, ...)`` with masks for missing grasps and contacts."""
+    G, K = n_grasps, max_contacts
+    out = {
+        "contacts": np.zeros((G, K, 3), np.float32),
+        "normals": np.zeros((G, K, 3), np.float32),
+        "contact_mask": np.zeros((G, K), bool),
+        "contact_finger": np.full((G, K), -1, np.int8),
+        "fingertips": np.zeros((G, FINGERS, 3), np.float32),
+        "fingertip_rot": np.tile(np.eye(3, dtype=np.float32), (G, FINGERS, 1, 1)),
+        "base_pose": np.tile(np.eye(4, dtype=np.float32), (G, 1, 1)),
+        "hand_config": np.zeros((G, 18), np.float32),
+        "quality": np.zeros(G, np.float32),
+        "grasp_mask": np.zeros(G, bool),
+    }
+    for g, grasp in enumerate(grasps[:G]):
+        k = min(len(grasp.contacts), K)
+        out["contacts"][g, :k] = grasp.contacts[:k]
+        out["normals"][g, :k] = grasp.normals[:k]
+        out["contact_mask"][g, :k] = True
+        out["contact_finger"][g, :k] = grasp.contact_finger[:k]
+        out["fingertips"][g] = grasp.fingertip_pos
+        out["fingertip_rot"][g] = grasp.fingertip_rot
+        out["base_pose"][g] = grasp.base_pose
+        out["hand_config"][g] = grasp.hand_config
+        out["quality"][g] = grasp.quality
+        out["grasp_mask"][g] = True
+    return out
+
+
+def stack_records(
+    records: Sequence[dict[str, Any]], family_ids: Sequence[int]
+) -> dict[str, np.ndarray]:
+    """Stack per-shape records into a split's arrays, concatenating the meshes."""
+    mesh_keys = ("mesh_vertices", "mesh_faces")
+    out = {k: np.stack([r[k] for r in records]) for k in records[0] if k not in mesh_keys}
+    for key, offsets in (("mesh_vertices", "vertex_offsets"), ("mesh_faces", "face_offsets")):
+        out[key] = np.concatenate([r[key] for r in records])
+        out[offsets] = np.concatenate([[0], np.cumsum([len(r[key]) for r in records])]).astype(
+            np.int64
+        )
+    out["family"] = np.asarray(family_ids, dtype=np.int16)
+    return out
+
+
+def prepare_dataset(
+    target: Path,
+    specs: dict[str, list[ShapeSpec]],
+    settings: PrepareSettings,
+    repair: bool,
+    meta: dict[str, Any],
+    progress: bool = True,
+    workers: int = 1,
+) -> Path:
+    """Prepare every split into ``target`` (a folder), atomically; returns ``target``.
+
+    ``workers`` processes share the shapes; each shape's random numbers derive from its own
+    seed, so the arrays are the same for any number of workers.
+
+    Raises:
+        UsageError: a user's mesh cannot be used (the message names the file).
+    """
+    families = sorted({s.family for split in specs.values() for s in split})
+    tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    counts: dict[str, int] = {}
+    try:
+        jobs = [(spec, settings, repair) for split in specs.values() for spec in split]
+        bar = tqdm(
+            _map(_prepare_job, jobs, workers),
+            total=len(jobs),
+            desc="preparing shapes",
+            unit="shape",
+            disable=not progress,
+        )
+        with bar:
+            records = iter(bar)
+            for split, split_specs in specs.items():
+                if not split_specs:
+                    continue
+                split_records = [next(records) for _ in split_specs]
+                arrays = stack_records(
+                    split_records, [families.index(s.family) for s in split_specs]
+                )
+                np.savez(tmp / f"{split}.npz", **arrays)
+                counts[split] = len(split_records)
+        meta = {**meta, "families": families, "counts": counts, "format": FORMAT_VERSION}
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
+        try:
+            tmp.rename(target)
+        except OSError:  # another process finished the same dataset first
+            if not (target / "meta.json").exists():
+                raise
+            shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return target
+
+
+def _prepare_job(job: tuple[ShapeSpec, PrepareSettings, bool]) -> dict[str, Any]:
+    spec, settings, repair = job
+    try:
+        mesh = spec.mesh(settings.margin, repair)
+    except MeshError as exc:
+        raise UsageError(str(exc)) from exc
+    return prepare_shape(mesh, np.random.default_rng((*spec.seed, 7)), settings)
+
+
+def _map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int) -> Iterator[Any]:
+    """``map(fn, jobs)`` in order, in ``workers`` spawned processes when worth it."""
+    if workers <= 1 or len(jobs) < 4 * workers:
+        yield from map(fn, jobs)
+        return
+    context = multiprocessing.get_context("spawn")  # open3d and torch threads do not survive fork
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        yield from pool.map(fn, jobs, chunksize=max(1, min(16, len(jobs) // (8 * workers))))
+
+
+class PreparedSplit:
+    """One split of a prepared dataset, held in memory.
+
+    Attributes:
+        arrays: the split's arrays (see the module docstring).
+        families: family names; ``arrays["family"]`` indexes them.
+        grid_resolution: ``R`` of the packed grids.
+    """
+
+    def __init__(
+        self, arrays: dict[str, np.ndarray], families: list[str], grid_resolution: int
+    ) -> None:
+        self.arrays = arrays
+        self.families = families
+        self.grid_resolution = grid_resolution
+
+    def __len__(self) -> int:
+        return len(self.arrays["points"])
+
+    def grid(self, i: int) -> np.ndarray:
+        """Occupancy grid of shape ``i``, ``(R, R, R)`` bool indexed ``[x, y, z]``."""
+        r = self.grid_resolution
+        return np.unpackbits(self.arrays["grid"][i], count=r**3).reshape(r, r, r).astype(bool)
+
+    def mesh(self, i: int) -> trimesh.Trimesh:
+        """The watertight mesh of shape ``i`` (normalised into the cube)."""
+        a = self.arrays
+        v = a["mesh_vertices"][a["vertex_offsets"][i] : a["vertex_offsets"][i + 1]]
+        f = a["mesh_faces"][a["face_offsets"][i] : a["face_offsets"][i + 1]]
+        return trimesh.Trimesh(v, f, process=False)
+
+    def grasp(self, i: int, g: int) -> Grasp | None:
+        """Grasp ``g`` of shape ``i``, or ``None`` for a missing grasp slot."""
+        a = self.arrays
+        if not a["grasp_mask"][i, g]:
+            return None
+        m = a["contact_mask"][i, g]
+        return Grasp(
+            contacts=a["contacts"][i, g][m],
+            normals=a["normals"][i, g][m],
+            contact_finger=a["contact_finger"][i, g][m],
+            fingertip_pos=a["fingertips"][i, g],
+            fingertip_rot=a["fingertip_rot"][i, g],
+            base_pose=a["base_pose"][i, g],
+            hand_config=a["hand_config"][i, g],
+            quality=float(a["quality"][i, g]),
+        )
+
+
+def load_prepared(folder: Path) -> tuple[dict[str, PreparedSplit], dict[str, Any]]:
+    """Read a prepared dataset folder: splits by name (empty splits left out) and its meta."""
+    try:
+        meta = json.loads((folder / "meta.json").read_text())
+        splits = {}
+        for split in meta["counts"]:
+            with np.load(folder / f"{split}.npz", allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+            splits[split] = PreparedSplit(
+                arrays, meta["families"], meta["settings"]["grid_resolution"]
+            )
+    except (OSError, ValueError, KeyError) as exc:
+        raise ZooError(
+            f"prepared dataset {folder} is unreadable ({exc}); delete it to rebuild"
+        ) from exc
+    return splits, meta

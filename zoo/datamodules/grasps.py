@@ -1,0 +1,251 @@
+"""The built-in grasp dataset as a LightningDataModule (``datamodule/grasps``)."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from zoo.datamodules.grasp_data import (
+    PreparedSplit,
+    PrepareSettings,
+    load_prepared,
+    mesh_file_specs,
+    prepare_dataset,
+    procedural_specs,
+)
+from zoo.geometry.shapes import FAMILIES
+from zoo.paths import cache_root
+from zoo.recipe import data_hash
+from zoo.registry import DATAMODULES
+
+log = logging.getLogger("zoo")
+
+_PER_GRASP = (
+    "contacts",
+    "normals",
+    "contact_mask",
+    "fingertips",
+    "fingertip_rot",
+    "base_pose",
+    "hand_config",
+)
+
+
+class ShapeGraspDataset(Dataset):
+    """Items of one split, one per shape, each with one of its grasps.
+
+    A training item takes a random valid grasp of its shape (so each epoch sees every grasp in
+    turn, on average); an evaluation item always takes the shape's first valid grasp.
+
+    Item keys and shapes (``P`` query points, ``K`` contact slots, ``R`` grid resolution):
+    ``points (P, 3)``, ``occ (P,)`` bool, ``contacts (K, 3)``, ``normals (K, 3)``,
+    ``contact_mask (K,)`` bool, ``fingertips (4, 3)``, ``fingertip_rot (4, 3, 3)``,
+    ``base_pose (4, 4)``, ``hand_config (18,)``, ``index ()``, ``family ()``, and with
+    ``with_grid`` also ``grid (R, R, R)`` bool.
+    """
+
+    def __init__(self, split: PreparedSplit, random_grasp: bool, with_grid: bool) -> None:
+        self.split = split
+        self.random_grasp = random_grasp
+        self.with_grid = with_grid
+        a = split.arrays
+        self._valid = [np.flatnonzero(m) for m in a["grasp_mask"]]
+
+    def __len__(self) -> int:
+        return len(self.split)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        a = self.split.arrays
+        valid = self._valid[i]
+        if len(valid) == 0:
+            g = 0  # no grasp found for this shape: padded, all-masked grasp slot
+        elif self.random_grasp:
+            g = int(valid[torch.randint(len(valid), ()).item()])
+        else:
+            g = int(valid[0])
+        item = {
+            "points": torch.from_numpy(a["points"][i]),
+            "occ": torch.from_numpy(a["occ"][i]),
+            "index": torch.tensor(i),
+            "family": torch.tensor(int(a["family"][i])),
+            **{k: torch.from_numpy(np.ascontiguousarray(a[k][i, g])) for k in _PER_GRASP},
+        }
+        if self.with_grid:
+            item["grid"] = torch.from_numpy(self.split.grid(i))
+        return item
+
+
+@DATAMODULES.register("grasps")
+class GraspDataModule(L.LightningDataModule):
+    """Procedural shapes with simulated grasps, standing in for the seed's ShapeNet grasps.
+
+    Shapes alternate over ``families`` (less ``heldout_family``) and are split by shape into
+    train and val; ``heldout_family`` shapes form the ``heldout`` split, never seen in training
+    (the seed's out-of-distribution question, Fig. 7). With ``meshes`` (a glob), the user's mesh
+    files replace the procedural shapes; a file's family is its folder's name.
+
+    Args:
+        n_shapes: procedural shapes of the training families (train + val).
+        val_fraction: share of them in the val split.
+        families: procedural families to draw from (see ``zoo.geometry.FAMILIES``).
+        heldout_family: family kept out of train and val (``null``: none).
+        n_heldout: shapes in the held-out split.
+        meshes: glob of mesh files to use instead of procedural shapes.
+        repair: try to repair mesh files that are not watertight instead of refusing them.
+        n_uniform: query points per shape drawn uniformly in the cube.
+        n_surface: query points per shape drawn near the surface.
+        surface_std: standard deviation of the near-surface offsets (cube side 1).
+        grid_resolution: voxels per side of the ground-truth occupancy grid.
+        n_surface_samples: surface points per shape for evaluation.
+        grasps_per_shape: grasps simulated per shape.
+        max_contacts: contact slots per grasp (padded, with a mask).
+        min_quality: grasp quality threshold (``null``: the simulator's default).
+        margin: free border between a shape's bounding box and the cube.
+        seed: seed of shape generation, splits and grasps.
+        batch_size: shapes per batch.
+        num_workers: DataLoader worker processes.
+        prepare_workers: processes that prepare the dataset (``null``: one per core); the
+            result does not depend on it.
+    """
+
+    zoo_kind = "datamodule"
+
+    def __init__(
+        self,
+        n_shapes: int = 2000,
+        val_fraction: float = 0.1,
+        families: tuple[str, ...] = FAMILIES,
+        heldout_family: str | None = "composite",
+        n_heldout: int = 100,
+        meshes: str | None = None,
+        repair: bool = False,
+        n_uniform: int = 512,
+        n_surface: int = 512,
+        surface_std: float = 0.02,
+        grid_resolution: int = 32,
+        n_surface_samples: int = 2048,
+        grasps_per_shape: int = 4,
+        max_contacts: int = 16,
+        min_quality: float | None = None,
+        margin: float = 0.05,
+        seed: int = 0,
+        batch_size: int = 32,
+        num_workers: int = 0,
+        prepare_workers: int | None = None,
+    ) -> None:
+        super().__init__()
+        unknown = [f for f in families if f not in FAMILIES]
+        if unknown:
+            raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
+        if meshes is None and heldout_family is not None and heldout_family not in families:
+            raise ValueError(
+                f"heldout_family {heldout_family!r} is not one of families {list(families)}"
+            )
+        if meshes is None and len([f for f in families if f != heldout_family]) == 0:
+            raise ValueError("no family is left for training once heldout_family is removed")
+        if not 0 < val_fraction < 1:
+            raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
+        if n_shapes < 2:
+            raise ValueError(f"n_shapes must be at least 2 (train and val), got {n_shapes}")
+        self.config = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        self.config["families"] = list(families)
+        self.settings = PrepareSettings(
+            n_uniform,
+            n_surface,
+            surface_std,
+            grid_resolution,
+            n_surface_samples,
+            grasps_per_shape,
+            max_contacts,
+            min_quality,
+            margin,
+        )
+        self.batch_size = batch_size
+        self.num_workers = num_workers
+        self.splits: dict[str, PreparedSplit] = {}
+        self.meta: dict[str, Any] = {}
+
+    # -- preparation ------------------------------------------------------------------------------
+
+    @property
+    def cache_dir(self) -> Path:
+        """``$ZOO_HOME/cache/data/<hash of this data node>``."""
+        return cache_root("data") / data_hash({"name": "grasps", **self.config})
+
+    @property
+    def points_per_shape(self) -> int:
+        return self.settings.n_uniform + self.settings.n_surface
+
+    def prepare_data(self, progress: bool = True) -> Path:
+        """Prepare the dataset unless its cache exists; returns the cache folder."""
+        target = self.cache_dir
+        if (target / "meta.json").exists():
+            log.info("data: using prepared dataset %s", target)
+            return target
+        c = self.config
+        if c["meshes"] is not None:
+            specs = mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
+        else:
+            specs = procedural_specs(
+                c["n_shapes"],
+                c["families"],
+                c["heldout_family"],
+                c["n_heldout"],
+                c["val_fraction"],
+                c["seed"],
+            )
+        log.info("data: preparing %s", target)
+        meta = {"config": c, "settings": vars(self.settings)}
+        workers = c["prepare_workers"] or os.cpu_count() or 1
+        return prepare_dataset(target, specs, self.settings, c["repair"], meta, progress, workers)
+
+    def setup(self, stage: str | None = None) -> None:
+        if not self.splits:
+            self.prepare_data()
+            self.splits, self.meta = load_prepared(self.cache_dir)
+
+    # -- loaders ----------------------------------------------------------------------------------
+
+    def dataset(self, split: str, random_grasp: bool | None = None) -> ShapeGraspDataset:
+        """The items of ``split`` (``train``, ``val`` or ``heldout``)."""
+        self.setup()
+        if split not in self.splits:
+            raise KeyError(f"split {split!r} is empty or unknown; splits: {', '.join(self.splits)}")
+        train = split == "train"
+        return ShapeGraspDataset(
+            self.splits[split],
+            random_grasp=train if random_grasp is None else random_grasp,
+            with_grid=not train,
+        )
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        return DataLoader(
+            self.dataset(split),
+            batch_size=self.batch_size,
+            shuffle=shuffle,
+            drop_last=shuffle and len(self.splits[split]) > self.batch_size,
+            num_workers=self.num_workers,
+            persistent_workers=self.num_workers > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)
+
+    def test_dataloader(self) -> list[DataLoader]:
+        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1)."""
+        return [self._loader(s, shuffle=False) for s in self.eval_splits]
+
+    @property
+    def eval_splits(self) -> list[str]:
+        self.setup()
+        return [s for s in ("val", "heldout") if s in self.splits]

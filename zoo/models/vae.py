@@ -1,0 +1,130 @@
+"""Occupancy VAE of the seed's Sec. III-B: a PointNet-style encoder of labelled points to a
+Gaussian latent, and an MLP decoder of occupancy at query points given the latent."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+from torch import nn
+
+from zoo.models.encodings import IdentityEncoding, PositionalEncoding
+from zoo.registry import VAES
+
+
+def mlp(in_features: int, hidden: int, layers: int) -> nn.Sequential:
+    """``layers`` hidden layers of width ``hidden`` with ReLU: ``(..., in) -> (..., hidden)``."""
+    modules: list[nn.Module] = []
+    width = in_features
+    for _ in range(layers):
+        modules += [nn.Linear(width, hidden), nn.ReLU()]
+        width = hidden
+    return nn.Sequential(*modules)
+
+
+@VAES.register("occupancy")
+class OccupancyVAE(nn.Module):
+    """Occupancy VAE: labelled points -> ``q(z | points)`` and ``(query points, z) -> logits``.
+
+    The encoder applies a per-point MLP to ``[encoding(p), 2 * occ - 1]``, pools over the points
+    (max, as PointNet) and maps the pooled feature to the mean and log-variance of ``z``. The
+    decoder applies an MLP to ``[encoding(p), z]``; its first layer computes the latent's part
+    once per shape, which is the same function at a fraction of the cost for dense grids.
+
+    Args:
+        latent_dim: size of ``z`` (the seed's bottleneck is 32).
+        hidden: width of every hidden layer, in encoder and decoder.
+        layers: hidden layers in encoder and decoder (the seed's best model has 4 of 256).
+        encoding: positional encoding of the coordinates (``None``: raw coordinates).
+        pool: ``max`` (the seed's choice) or ``mean`` over the points.
+
+    Shapes:
+        ``encode(points (B, N, 3), occ (B, N)) -> (mu (B, D), logvar (B, D))``;
+        ``decode(points (B, M, 3), z (B, D)) -> logits (B, M)``.
+
+    Example:
+        >>> vae = OccupancyVAE(latent_dim=8, hidden=32, layers=2)
+        >>> mu, logvar = vae.encode(torch.rand(2, 100, 3) - 0.5, torch.rand(2, 100) > 0.5)
+        >>> vae.decode(torch.rand(2, 50, 3) - 0.5, mu).shape
+        torch.Size([2, 50])
+    """
+
+    zoo_kind = "vae"
+
+    def __init__(
+        self,
+        latent_dim: int = 32,
+        hidden: int = 256,
+        layers: int = 4,
+        encoding: PositionalEncoding | None = None,
+        pool: Literal["max", "mean"] = "max",
+    ) -> None:
+        super().__init__()
+        if pool not in ("max", "mean"):
+            raise ValueError(f"pool must be 'max' or 'mean', got {pool!r}")
+        if layers < 1:
+            raise ValueError(f"layers must be >= 1, got {layers}")
+        self.latent_dim = latent_dim
+        self.pool = pool
+        self.encoding = encoding if encoding is not None else IdentityEncoding()
+        enc_dim = self.encoding.out_features
+        self.encoder = mlp(enc_dim + 1, hidden, layers)
+        self.to_posterior = nn.Linear(hidden, 2 * latent_dim)
+        self.decoder_points = nn.Linear(enc_dim, hidden)
+        self.decoder_latent = nn.Linear(latent_dim, hidden, bias=False)
+        self.decoder = nn.Sequential(
+            nn.ReLU(), mlp(hidden, hidden, layers - 1), nn.Linear(hidden, 1)
+        )
+
+    def encode(self, points: torch.Tensor, occ: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Posterior mean and log-variance ``(B, D)`` from points ``(B, N, 3)`` and occupancy
+        ``(B, N)`` (bool or 0/1)."""
+        sign = occ.to(points.dtype)[..., None] * 2 - 1
+        features = self.encoder(torch.cat([self.encoding(points), sign], dim=-1))
+        pooled = features.amax(dim=1) if self.pool == "max" else features.mean(dim=1)
+        mu, logvar = self.to_posterior(pooled).chunk(2, dim=-1)
+        return mu, logvar
+
+    def decode(self, points: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Occupancy logits ``(B, M)`` at query points ``(B, M, 3)`` (or ``(M, 3)``, shared by
+        every shape) for latents ``(B, D)``."""
+        h = self.decoder_points(self.encoding(points))
+        h = h + self.decoder_latent(z)[:, None, :]
+        return self.decoder(h).squeeze(-1)
+
+    @staticmethod
+    def sample_posterior(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+        """Reparameterised sample ``mu + sigma * eps``, ``(B, D)``."""
+        return mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+
+    @staticmethod
+    def kl(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+        """KL(q(z | x) || N(0, I)) per shape, summed over latent dimensions: ``(B,)``."""
+        return 0.5 * (mu.square() + logvar.exp() - 1 - logvar).sum(dim=-1)
+
+
+@torch.no_grad()
+def decode_grid(
+    vae: OccupancyVAE, z: torch.Tensor, resolution: int, chunk: int = 65536
+) -> torch.Tensor:
+    """Occupancy probabilities on the ``resolution^3`` voxel centres of the cube [-0.5, 0.5]^3.
+
+    Args:
+        vae: the decoder to query.
+        z: latents ``(B, D)``.
+        resolution: voxels per side ``R``.
+        chunk: query points per decoder call and shape, to bound memory.
+
+    Returns:
+        ``(B, R, R, R)`` probabilities indexed ``[b, x, y, z]``.
+    """
+    axis = (torch.arange(resolution, device=z.device, dtype=z.dtype) + 0.5) / resolution - 0.5
+    grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), dim=-1).reshape(-1, 3)
+    out = torch.cat(
+        [
+            torch.sigmoid(vae.decode(grid[i : i + chunk][None], z))
+            for i in range(0, len(grid), chunk)
+        ],
+        dim=1,
+    )
+    return out.reshape(len(z), resolution, resolution, resolution)

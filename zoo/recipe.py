@@ -1,0 +1,296 @@
+"""Recipes: YAML files that compose registered components into an experiment.
+
+A recipe is read by OmegaConf. Its top-level sections are::
+
+    name: vae_occupancy          # the run folder's name (default: the file's stem)
+    base: [recipes/other.yaml]   # recipes this one extends, merged in order, this file last
+    requires: {vae: recipes/vae_occupancy.yaml}   # stages fitted (or reused) before this one
+    seed: 0
+    data: {name: grasps, ...}    # a datamodule node
+    task: {name: vae, ...}       # a task node (a LightningModule) with its model nodes inside
+    trainer: {max_steps: ...}    # arguments of lightning.Trainer
+    logger: wandb                # wandb | csv | none
+
+Dotted overrides from the command line (``task.vae.hidden=64``, ``requires.vae.seed=1``) are
+applied after ``base`` and ``requires`` are expanded, so they reach required stages too. Values
+that must agree are linked by interpolation (``latent_dim: ${requires.vae.task.vae.latent_dim}``)
+and resolved before anything is built. Nothing in a recipe runs code: components are registered
+names, and only OmegaConf's own resolvers exist.
+
+Each artifact is keyed by the hash of the part of the recipe that determines it
+(:func:`artifact_hash`): settings that do not change results (logger, devices, progress bars)
+are left out.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from zoo.errors import RecipeError
+
+SECTIONS = (
+    "name",
+    "description",
+    "base",
+    "requires",
+    "seed",
+    "data",
+    "task",
+    "trainer",
+    "logger",
+    "eval",
+)
+LOGGERS = ("wandb", "csv", "none")
+
+# Settings that change how a run is carried out, not what it produces: left out of every hash.
+NON_DETERMINING = {
+    "name": None,
+    "description": None,
+    "logger": None,
+    "data": ("num_workers", "prepare_workers"),
+    "trainer": (
+        "accelerator",
+        "devices",
+        "strategy",
+        "num_nodes",
+        "enable_progress_bar",
+        "enable_model_summary",
+        "log_every_n_steps",
+    ),
+}
+
+
+@dataclass
+class Recipe:
+    """A composed, fully resolved recipe.
+
+    Attributes:
+        cfg: the resolved recipe as plain dicts and lists; ``requires`` holds the required
+            stages' recipes in full.
+        path: the file it was read from (``None`` when rebuilt from a checkpoint).
+        requires: the required stages as :class:`Recipe` objects, by stage name.
+    """
+
+    cfg: dict[str, Any]
+    path: Path | None = None
+    requires: dict[str, Recipe] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return str(self.cfg["name"])
+
+    @property
+    def task_name(self) -> str:
+        return str(self.cfg["task"]["name"])
+
+    @property
+    def hash(self) -> str:
+        """The run's id: the hash of everything that determines this stage's results."""
+        return artifact_hash(self.cfg)
+
+    @property
+    def logger(self) -> str:
+        return str(self.cfg.get("logger", "csv"))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.cfg, sort_keys=False)
+
+    @classmethod
+    def from_yaml(cls, text: str) -> Recipe:
+        """Rebuild a resolved recipe (as saved in a run folder or a checkpoint)."""
+        cfg = yaml.safe_load(text)
+        if not isinstance(cfg, dict):
+            raise RecipeError("saved recipe is not a mapping")
+        return cls(cfg, None, {k: cls(v) for k, v in (cfg.get("requires") or {}).items()})
+
+
+def load_recipe(path: str | Path, overrides: Sequence[str] = ()) -> Recipe:
+    """Read, compose and resolve the recipe at ``path`` with dotted ``overrides``.
+
+    Raises:
+        RecipeError: a missing file, malformed YAML, an unknown section, a bad override or an
+            interpolation that does not resolve; the message says what to change.
+    """
+    node = _compose(Path(path), base_dir=Path.cwd(), chain=())
+    node = _apply_overrides(node, overrides)
+    try:
+        cfg = OmegaConf.to_container(node, resolve=True)
+    except OmegaConfBaseException as exc:
+        raise RecipeError(f"{path}: {_omegaconf_message(exc)}") from exc
+    assert isinstance(cfg, dict)
+    return _finish(cfg, Path(path))
+
+
+def _finish(cfg: dict[str, Any], path: Path | None) -> Recipe:
+    requires = {}
+    for stage, sub in (cfg.get("requires") or {}).items():
+        requires[stage] = _finish(sub, None)
+    _check_sections(cfg, path)
+    return Recipe(cfg, path, requires)
+
+
+def _check_sections(cfg: Mapping[str, Any], path: Path | None) -> None:
+    where = str(path) if path else f"recipe {cfg.get('name', '?')}"
+    for key in cfg:
+        if key not in SECTIONS:
+            close = difflib.get_close_matches(str(key), SECTIONS, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise RecipeError(
+                f"{where}: unknown section {key!r}; {hint}sections: {', '.join(SECTIONS)}"
+            )
+    for section in ("data", "task"):
+        if not isinstance(cfg.get(section), Mapping):
+            raise RecipeError(f"{where}: needs a `{section}:` node with a `name:`")
+    logger = cfg.get("logger", "csv")
+    if logger not in LOGGERS:
+        raise RecipeError(f"{where}: logger must be one of {', '.join(LOGGERS)}, got {logger!r}")
+    if not isinstance(cfg.get("trainer", {}), Mapping):
+        raise RecipeError(f"{where}: `trainer:` must be a mapping of lightning.Trainer arguments")
+
+
+def find_recipe_file(ref: str | Path, base_dir: Path) -> Path:
+    """Resolve a recipe reference: relative to ``base_dir`` (the including file's folder, or the
+    working directory for the recipe named on the command line), then to the working
+    directory, then to each folder above ``base_dir`` (so ``recipes/x.yaml`` works from inside
+    ``recipes/paper/``)."""
+    ref = Path(ref)
+    if ref.is_absolute():
+        candidates = [ref]
+    else:
+        candidates = [
+            base_dir / ref,
+            Path.cwd() / ref,
+            *(parent / ref for parent in base_dir.parents),
+        ]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise RecipeError(
+        f"recipe file not found: {ref} (looked in {base_dir}, the working directory and above)"
+    )
+
+
+def _read_yaml(path: Path) -> DictConfig:
+    try:
+        node = OmegaConf.load(path)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise RecipeError(f"{path}: malformed YAML{where}: {problem}") from exc
+    except OmegaConfBaseException as exc:
+        raise RecipeError(f"{path}: {_omegaconf_message(exc)}") from exc
+    except OSError as exc:
+        raise RecipeError(f"cannot read recipe {path}: {exc.strerror}") from exc
+    if not isinstance(node, DictConfig):
+        raise RecipeError(f"{path}: a recipe must be a YAML mapping, got a list")
+    return node
+
+
+def _compose(ref: Path, base_dir: Path, chain: tuple[Path, ...]) -> DictConfig:
+    path = find_recipe_file(ref, base_dir).resolve()
+    if path in chain:
+        cycle = " -> ".join(str(p) for p in (*chain, path))
+        raise RecipeError(f"recipe inheritance loops: {cycle}")
+    node = _read_yaml(path)
+    own_name = node.get("name")
+    bases = node.pop("base", None) or []
+    if isinstance(bases, str):
+        bases = [bases]
+    if not isinstance(bases, (list, ListConfig)):
+        raise RecipeError(f"{path}: `base:` must be a recipe path or a list of them")
+    merged = [_compose(Path(str(b)), path.parent, (*chain, path)) for b in bases]
+    node = OmegaConf.merge(*merged, node) if merged else node
+    node.name = own_name or path.stem  # a base's name never names the recipe built on it
+    requires = node.get("requires")
+    if requires is not None:
+        if not isinstance(requires, DictConfig):
+            raise RecipeError(f"{path}: `requires:` maps stage names to recipe paths")
+        for stage in list(requires.keys()):
+            value = requires[stage]
+            if isinstance(value, str):
+                requires[stage] = _compose(Path(value), path.parent, (*chain, path))
+    return node
+
+
+def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise RecipeError(f"override {item!r} must look like section.key=value")
+        if key.split(".")[0] not in SECTIONS:
+            close = difflib.get_close_matches(key.split(".")[0], SECTIONS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise RecipeError(f"override {item!r}: unknown section {key.split('.')[0]!r}{hint}")
+        parsed = _parse_value(value)
+        try:
+            OmegaConf.update(node, key, parsed, merge=False, force_add=True)
+        except OmegaConfBaseException as exc:
+            raise RecipeError(f"override {item!r}: {_omegaconf_message(exc)}") from exc
+    return node
+
+
+def _parse_value(text: str) -> Any:
+    """A command-line value read as YAML by OmegaConf (so ``1e-4`` is a float), else the text."""
+    if text == "":
+        return ""
+    try:
+        return OmegaConf.create(f"v: {text}")["v"]
+    except (yaml.YAMLError, OmegaConfBaseException):
+        return text
+
+
+def _omegaconf_message(exc: OmegaConfBaseException) -> str:
+    msg = str(exc).splitlines()[0]
+    key = getattr(exc, "full_key", None)
+    return f"{key}: {msg}" if key else msg
+
+
+# -- hashes ---------------------------------------------------------------------------------------
+
+
+def _strip(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(dict(cfg))
+    for section, keys in NON_DETERMINING.items():
+        if keys is None:
+            out.pop(section, None)
+        elif isinstance(out.get(section), dict):
+            for key in keys:
+                out[section].pop(key, None)
+    if isinstance(out.get("requires"), dict):
+        out["requires"] = {k: artifact_hash(v) for k, v in out["requires"].items()}
+    return out
+
+
+def _digest(obj: Any) -> str:
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def artifact_hash(cfg: Mapping[str, Any]) -> str:
+    """Hash of a stage's resolved recipe without the settings that do not change its results.
+
+    A required stage enters through its own hash, so two recipes that require the same VAE
+    share it.
+    """
+    return _digest(_strip(cfg))
+
+
+_LOADER_KEYS = ("batch_size", "num_workers", "prepare_workers")
+
+
+def data_hash(data_cfg: Mapping[str, Any]) -> str:
+    """Hash of a data node without the settings that do not change the data (batch size,
+    workers)."""
+    return _digest({k: v for k, v in data_cfg.items() if k not in _LOADER_KEYS})

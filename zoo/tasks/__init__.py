@@ -1,0 +1,9 @@
+"""LightningModules that wire models, objectives and metrics into a trainable stage.
+
+Importing this package registers zoo's own tasks.
+"""
+
+from zoo.tasks.base import Task
+from zoo.tasks.vae import VAETask
+
+__all__ = ["Task", "VAETask"]

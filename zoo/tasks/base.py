@@ -1,0 +1,54 @@
+"""The base class of zoo's tasks: a LightningModule that knows its recipe and its stage."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+
+
+class Task(L.LightningModule):
+    """A trainable stage of a recipe (``task/<name>``).
+
+    A task is an ordinary LightningModule; zoo adds three things:
+
+    - ``stage`` names the stage (wandb's ``job_type``, the key in another recipe's
+      ``requires``); ``monitor`` is the logged value that selects the best checkpoint (lower is
+      better).
+    - The resolved recipe and its hash are saved inside every checkpoint
+      (``on_save_checkpoint``), so that :func:`zoo.load` rebuilds the task from the file alone.
+    - :meth:`use_requirements` receives the checkpoints of required stages before training and
+      :meth:`check_compatible` checks linked values against the datamodule when the recipe is
+      composed, before anything is written.
+
+    Several optimizers (a GAN) or several networks (a cascade) need nothing from zoo: use
+    Lightning's manual optimization or several submodules, as in any LightningModule.
+    """
+
+    zoo_kind = "task"
+    stage = "task"
+    monitor = "val/loss"
+    #: logged values printed in the one-line summary after each validation
+    summary_keys: tuple[str, ...] = ("train/loss", "val/loss")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.recipe_yaml: str | None = None
+        self.run_hash: str | None = None
+
+    def check_compatible(self, datamodule: L.LightningDataModule) -> None:
+        """Raise :class:`~zoo.errors.RecipeError` if the datamodule cannot feed this task."""
+
+    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        """Take what the required stages produced (their best checkpoints, by stage name)."""
+        self.required_checkpoints = dict(checkpoints)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["zoo"] = {
+            "recipe": self.recipe_yaml,
+            "hash": self.run_hash,
+            "task": type(self).__name__,
+            "stage": self.stage,
+        }
