@@ -29,6 +29,27 @@ TINY_TRAIN = [
 ]
 TINY = TINY_DATA + TINY_TRAIN
 
+
+def tiny(recipe_path: str | Path) -> list[str]:
+    """TINY for a recipe and every stage it requires: trainer settings belong to each stage,
+    the data overrides follow the recipe's links to the stage that owns the data."""
+    from zoo.recipe import load_recipe
+
+    overrides = list(TINY)
+    seen: set[str] = set()
+
+    def walk(recipe, prefix: str) -> None:
+        for stage, sub in recipe.requires.items():
+            if stage in seen:
+                continue  # stages are shared by name
+            seen.add(stage)
+            overrides.extend(f"{prefix}requires.{stage}.{o}" for o in TINY_TRAIN)
+            walk(sub, f"{prefix}requires.{stage}.")
+
+    walk(load_recipe(recipe_path), "")
+    return overrides
+
+
 # The installed console script of the interpreter running the tests (a venv need not be active).
 ZOO = str(Path(sys.executable).with_name("zoo"))
 

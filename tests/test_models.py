@@ -50,6 +50,10 @@ def test_encoder_is_invariant_to_point_order():
 def test_decode_grid_is_indexed_x_y_z_at_voxel_centres():
     vae = OccupancyVAE(latent_dim=2, hidden=8, layers=1)
     z = torch.randn(1, 2)
-    grid = decode_grid(vae, z, resolution=4, chunk=7)
+    grid = decode_grid(vae, z, resolution=4, points_per_call=7)
     centre = torch.tensor([[[-0.375 + 0.25 * 3, -0.375 + 0.25 * 1, -0.375 + 0.25 * 2]]])
     assert torch.allclose(grid[0, 3, 1, 2], torch.sigmoid(vae.decode(centre, z))[0, 0])
+    many = torch.randn(5, 2)
+    assert torch.allclose(
+        decode_grid(vae, many, 4, points_per_call=40)[3], decode_grid(vae, many[3:4], 4)[0]
+    )

@@ -116,3 +116,28 @@ def test_inheritance_loop_is_reported(tmp_path):
 def test_missing_recipe_file():
     with pytest.raises(RecipeError, match="recipe file not found: no/such.yaml"):
         load_recipe("no/such.yaml")
+
+
+def test_override_through_a_link_changes_the_linked_value_in_its_own_stage(recipes, monkeypatch):
+    monkeypatch.chdir(recipes)
+    r = load_recipe(Path("sub/flow.yaml"), ["data.n_shapes=99", "task.vae.latent_dim=0.25"])
+    assert r.requires["vae"].cfg["data"]["n_shapes"] == 99 == r.cfg["data"]["n_shapes"]
+    assert r.requires["vae"].cfg["task"]["lr"] == 0.25 == r.cfg["task"]["vae"]["latent_dim"]
+
+
+def test_stages_are_shared_by_name_and_resolve_in_their_own_scope(recipes):
+    write(
+        recipes / "uses_base.yaml",
+        "requires: {vae: base.yaml}\ndata: ${requires.vae.data}\ntask: {name: vae, lr: '${requires.vae.task.lr}'}\n",
+    )
+    write(
+        recipes / "top.yaml",
+        "requires: {vae: child.yaml, other: uses_base.yaml}\ndata: {name: grasps}\ntask: {name: vae, lr: 9}\n",
+    )
+    r = load_recipe(recipes / "top.yaml", ["requires.vae.task.lr=0.7"])
+    other = r.requires["other"]
+    assert other.requires["vae"].cfg == r.requires["vae"].cfg  # one VAE in the pipeline
+    assert other.cfg["task"]["lr"] == 0.7  # its link resolved in its own scope, to the shared VAE
+    assert r.cfg["task"]["lr"] == 9
+    with pytest.raises(RecipeError, match="requires no stage 'vea'"):
+        load_recipe(recipes / "top.yaml", ["requires.vea.task.lr=1"])

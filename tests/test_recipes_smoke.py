@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import REPO, TINY
+from conftest import REPO, TINY, tiny
 
 from zoo.recipe import load_recipe
 from zoo.runs import fit
@@ -21,7 +21,7 @@ def test_there_are_recipes():
 
 @pytest.mark.parametrize("path", RECIPES, ids=str)
 def test_recipe_runs_at_tiny_size(path):
-    recipe = load_recipe(path, TINY)
+    recipe = load_recipe(path, tiny(path))
     result = fit(recipe)
     assert result.run.finished
     assert result.metrics["metrics"], "the run reported no metrics"

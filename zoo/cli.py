@@ -51,6 +51,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("eval", help="evaluate a checkpoint on the val and held-out splits")
     p.add_argument("checkpoint", type=Path, help="a zoo checkpoint (.ckpt)")
 
+    p = sub.add_parser("sample", help="estimate a shape from one grasp with a flow checkpoint")
+    p.add_argument("checkpoint", type=Path, help="a flow-stage checkpoint (.ckpt)")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--grasp", type=Path, help="grasp file (.json or .npz, docs/DATA.md)")
+    source.add_argument("--val-index", type=int, help="use grasp 0 of this val shape")
+    p.add_argument("--samples", type=int, default=8, help="latents sampled and averaged")
+    p.add_argument("--resolution", type=int, default=64, help="voxels per side of the grid")
+    p.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
+    p.add_argument("--format", default="ply", choices=["ply", "obj"], help="mesh file format")
+    p.add_argument("--out", type=Path, default=Path("samples"), help="folder for the files")
+
     p = sub.add_parser("list", help="list registered components and plugins")
     p.add_argument("pattern", nargs="?", default="*", help='fnmatch pattern, e.g. "denoiser/*"')
 
@@ -108,6 +119,24 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sample(args: argparse.Namespace) -> int:
+    from zoo.sampling import sample_to_files
+
+    paths = sample_to_files(
+        args.checkpoint,
+        args.grasp,
+        args.val_index,
+        args.out,
+        args.samples,
+        args.resolution,
+        args.steps,
+        args.format,
+    )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
 def cmd_show(args: argparse.Namespace) -> int:
     from zoo.runs import RunFolder, compose
 
@@ -157,7 +186,21 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     print(f"prepared {folder} ({counts} shapes)")
     picture = _picture(datamodule, "train", 4, args.picture or folder / "preview.png")
     print(f"picture: {picture}")
+    grasps = write_val_grasps(datamodule, folder / "grasps")
+    print(f"val grasps for `zoo sample --grasp`: {grasps}/val_0000.json ...")
     return 0
+
+
+def write_val_grasps(datamodule, folder: Path, count: int = 8) -> Path:
+    """Grasp 0 of the first ``count`` val shapes as grasp files (docs/DATA.md)."""
+    from zoo.geometry.grasp_file import write_grasp_file
+
+    val = datamodule.splits["val"]
+    for i in range(min(count, len(val))):
+        grasp = val.grasp(i, 0)
+        if grasp is not None:
+            write_grasp_file(folder / f"val_{i:04d}.json", grasp)
+    return folder
 
 
 def cmd_show_data(args: argparse.Namespace) -> int:
@@ -201,21 +244,49 @@ def cmd_runs(args: argparse.Namespace) -> int:
 
 
 def format_metrics(result: dict) -> str:
-    """A run's metrics as an aligned two-column table."""
+    """A run's metrics: a table per split for ``split/row/metric`` keys (the seed's Table III),
+    else aligned ``key value`` lines."""
+    from zoo.tasks.shape_metrics import HIGHER_IS_BETTER
+
     metrics = result.get("metrics", {})
-    width = max((len(k) for k in metrics), default=10)
     lines = [f"{result.get('recipe')} ({result.get('stage')}, {result.get('hash')})"]
-    lines += [f"  {k:<{width}}  {v:.4f}" for k, v in sorted(metrics.items())]
+    tables: dict[str, dict[str, dict[str, float | None]]] = {}
+    flat = {}
+    for key, value in metrics.items():
+        parts = key.split("/")
+        if len(parts) == 3:
+            tables.setdefault(parts[0], {}).setdefault(parts[1], {})[parts[2]] = value
+        else:
+            flat[key] = value
+    width = max((len(k) for k in flat), default=10)
+    lines += [f"  {k:<{width}}  {_number(v)}" for k, v in sorted(flat.items())]
+    for split, rows in tables.items():
+        columns = list(dict.fromkeys(m for row in rows.values() for m in row))
+        head = [f"{c} {'↑' if HIGHER_IS_BETTER.get(c, True) else '↓'}" for c in columns]
+        name_width = max(len(r) for r in rows)
+        lines.append(f"\n{split}:")
+        lines.append("  " + " " * name_width + "".join(f"{h:>12}" for h in head))
+        for row, values in rows.items():
+            lines.append(
+                f"  {row:<{name_width}}" + "".join(f"{_number(values.get(c)):>12}" for c in columns)
+            )
     times = result.get("wall_time_s", {})
     if times:
         lines.append("  wall time: " + ", ".join(f"{k} {v:.0f} s" for k, v in times.items()))
     return "\n".join(lines)
 
 
+def _number(value: float | None) -> str:
+    if value is None or value != value:
+        return "n/a"
+    return f"{value:.4f}" if abs(value) >= 1e-3 or value == 0 else f"{value:.2e}"
+
+
 COMMANDS = {
     "fit": cmd_fit,
     "show": cmd_show,
     "eval": cmd_eval,
+    "sample": cmd_sample,
     "prepare": cmd_prepare,
     "show-data": cmd_show_data,
     "list": cmd_list,

@@ -28,6 +28,7 @@ import copy
 import difflib
 import hashlib
 import json
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,29 +116,127 @@ class Recipe:
         return cls(cfg, None, {k: cls(v) for k, v in (cfg.get("requires") or {}).items()})
 
 
-def load_recipe(path: str | Path, overrides: Sequence[str] = ()) -> Recipe:
+def load_recipe(
+    path: str | Path,
+    overrides: Sequence[str] = (),
+    shared: Mapping[str, Recipe] | None = None,
+    _chain: tuple[Path, ...] = (),
+) -> Recipe:
     """Read, compose and resolve the recipe at ``path`` with dotted ``overrides``.
+
+    Each required stage is loaded as a recipe of its own (its interpolations resolve in its own
+    file's scope) with the overrides under ``requires.<stage>.``. Stages are shared by name: a
+    required recipe's own ``requires.vae`` is replaced by this recipe's ``vae`` when both name
+    one, so a pipeline has one VAE (``shared`` carries them down).
 
     Raises:
         RecipeError: a missing file, malformed YAML, an unknown section, a bad override or an
             interpolation that does not resolve; the message says what to change.
     """
-    node = _compose(Path(path), base_dir=Path.cwd(), chain=())
-    node = _apply_overrides(node, overrides)
+    file = find_recipe_file(Path(path), _chain[-1].parent if _chain else Path.cwd()).resolve()
+    if file in _chain:
+        raise RecipeError("required stages loop: " + " -> ".join(str(p) for p in (*_chain, file)))
+    node = _compose(file, file.parent, chain=())
+    own, per_stage = _split_overrides([_follow_links(node, item) for item in overrides])
+    requires: dict[str, Recipe] = {}
+    refs = node.pop("requires", None) or {}
+    if not isinstance(refs, (DictConfig, dict)):
+        raise RecipeError(f"{file}: `requires:` maps stage names to recipe paths")
+    for stage, ref in refs.items():
+        if shared and stage in shared:
+            if stage in per_stage:
+                raise RecipeError(
+                    f"{file}: its stage {stage!r} is shared with the recipe that requires it; "
+                    f"override that one's requires.{stage}.<key> instead"
+                )
+            requires[stage] = shared[stage]
+            continue
+        if not isinstance(ref, str):
+            raise RecipeError(f"{file}: requires.{stage} must be the path of a recipe file")
+        sub_shared = {**(shared or {}), **requires}
+        requires[stage] = load_recipe(
+            find_recipe_file(Path(ref), file.parent),
+            per_stage.get(stage, []),
+            sub_shared,
+            (*_chain, file),
+        )
+    unknown = sorted(set(per_stage) - set(requires))
+    if unknown:
+        raise RecipeError(
+            f"override of requires.{unknown[0]}: {file} requires no stage {unknown[0]!r}"
+        )
+    if requires:
+        node.requires = {stage: sub.cfg for stage, sub in requires.items()}
+    node = _apply_overrides(node, own)
     try:
         cfg = OmegaConf.to_container(node, resolve=True)
     except OmegaConfBaseException as exc:
-        raise RecipeError(f"{path}: {_omegaconf_message(exc)}") from exc
+        raise RecipeError(f"{file}: {_omegaconf_message(exc)}") from exc
     assert isinstance(cfg, dict)
-    return _finish(cfg, Path(path))
+    _check_sections(cfg, file)
+    return Recipe(cfg, Path(path), requires)
 
 
-def _finish(cfg: dict[str, Any], path: Path | None) -> Recipe:
-    requires = {}
-    for stage, sub in (cfg.get("requires") or {}).items():
-        requires[stage] = _finish(sub, None)
-    _check_sections(cfg, path)
-    return Recipe(cfg, path, requires)
+_LINK = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")
+
+
+def _follow_links(node: DictConfig, item: str) -> str:
+    """Rewrite an override whose key passes through a link to the link's target.
+
+    ``data.n_shapes=8`` where ``data: ${requires.vae.data}`` becomes
+    ``requires.vae.data.n_shapes=8``: a link says two values are one, so an override changes
+    both, in the stage that owns the value.
+    """
+    key, sep, value = item.partition("=")
+    parts = key.split(".")
+    for _ in range(16):  # links of links, but never a loop
+        if parts[0] == "requires":
+            break  # required stages are loaded on their own, with their overrides
+        for depth in range(1, len(parts) + 1):
+            target = _link_target(node, parts[:depth])
+            if target is not None:
+                parts = target.split(".") + parts[depth:]
+                break
+        else:
+            break
+    else:
+        raise RecipeError(f"override {item!r}: its key runs through a loop of links")
+    return ".".join(parts) + sep + value
+
+
+def _link_target(node: DictConfig, parts: list[str]) -> str | None:
+    """The absolute path that the node at ``parts`` links to, if it is a plain ``${path}``."""
+    parent: Any = node
+    for part in parts[:-1]:
+        if not isinstance(parent, DictConfig) or part not in parent:
+            return None
+        child = parent._get_node(part)
+        if child is None or child._is_interpolation():
+            return None
+        parent = parent[part]
+    if not isinstance(parent, DictConfig) or parts[-1] not in parent:
+        return None
+    leaf = parent._get_node(parts[-1])
+    if leaf is None or not leaf._is_interpolation():
+        return None
+    match = _LINK.fullmatch(str(leaf._value()))
+    return match.group(1) if match else None
+
+
+def _split_overrides(overrides: Sequence[str]) -> tuple[list[str], dict[str, list[str]]]:
+    """This recipe's overrides, and those under ``requires.<stage>.`` by stage (prefix removed)."""
+    own: list[str] = []
+    per_stage: dict[str, list[str]] = {}
+    for item in overrides:
+        key = item.partition("=")[0]
+        parts = key.split(".")
+        if parts[0] == "requires":
+            if len(parts) < 3:
+                raise RecipeError(f"override {item!r}: use requires.<stage>.<key>=value")
+            per_stage.setdefault(parts[1], []).append(item[len(f"requires.{parts[1]}.") :])
+        else:
+            own.append(item)
+    return own, per_stage
 
 
 def _check_sections(cfg: Mapping[str, Any], path: Path | None) -> None:
@@ -213,18 +312,11 @@ def _compose(ref: Path, base_dir: Path, chain: tuple[Path, ...]) -> DictConfig:
     merged = [_compose(Path(str(b)), path.parent, (*chain, path)) for b in bases]
     node = OmegaConf.merge(*merged, node) if merged else node
     node.name = own_name or path.stem  # a base's name never names the recipe built on it
-    requires = node.get("requires")
-    if requires is not None:
-        if not isinstance(requires, DictConfig):
-            raise RecipeError(f"{path}: `requires:` maps stage names to recipe paths")
-        for stage in list(requires.keys()):
-            value = requires[stage]
-            if isinstance(value, str):
-                requires[stage] = _compose(Path(value), path.parent, (*chain, path))
     return node
 
 
 def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
+    """Apply this recipe's dotted overrides (those of required stages went to their loads)."""
     for item in overrides:
         key, sep, value = item.partition("=")
         if not sep or not key:
@@ -233,9 +325,8 @@ def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
             close = difflib.get_close_matches(key.split(".")[0], SECTIONS, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise RecipeError(f"override {item!r}: unknown section {key.split('.')[0]!r}{hint}")
-        parsed = _parse_value(value)
         try:
-            OmegaConf.update(node, key, parsed, merge=False, force_add=True)
+            OmegaConf.update(node, key, _parse_value(value), merge=False, force_add=True)
         except OmegaConfBaseException as exc:
             raise RecipeError(f"override {item!r}: {_omegaconf_message(exc)}") from exc
     return node

@@ -58,11 +58,12 @@ def compose(recipe: Recipe) -> Composition:
     """
     requires = {stage: compose(sub) for stage, sub in recipe.requires.items()}
     L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
-    datamodule = DATAMODULES.build(recipe.cfg["data"], "data")
     task = TASKS.build(recipe.cfg["task"], "task")
     if not isinstance(task, Task):
         raise RecipeError(f"task/{recipe.task_name} is not a zoo.tasks.Task")
+    datamodule = stage_datamodule(recipe, task)
     task.check_compatible(datamodule)
+    task.check_requirements(set(recipe.requires))
     trainer_cfg = dict(recipe.cfg.get("trainer") or {})
     for key in _ZOO_TRAINER_ARGS:
         if key in trainer_cfg:
@@ -73,6 +74,15 @@ def compose(recipe: Recipe) -> Composition:
     task.recipe_yaml = recipe.to_yaml()
     task.run_hash = recipe.hash
     return Composition(recipe, task, datamodule, trainer_kwargs, requires)
+
+
+def stage_datamodule(recipe: Recipe, task: Task) -> L.LightningDataModule:
+    """The recipe's datamodule, with the task's own batch size when it has one (a stage may
+    share its data node with another stage through a link and still batch differently)."""
+    datamodule = DATAMODULES.build(recipe.cfg["data"], "data")
+    if getattr(task, "batch_size", None):
+        datamodule.batch_size = task.batch_size
+    return datamodule
 
 
 # -- run folders ----------------------------------------------------------------------------------
@@ -123,9 +133,18 @@ def list_runs() -> list[RunFolder]:
 
 
 def write_json_atomic(path: Path, obj: Any) -> None:
+    """Write JSON to a temporary name, then rename; NaN (an undefined metric) becomes null."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=2, default=float))
+    tmp.write_text(json.dumps(_nan_to_none(obj), indent=2, default=float, allow_nan=False))
     tmp.replace(path)
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, float) and obj != obj:
+        return None
+    return obj
 
 
 # -- fitting --------------------------------------------------------------------------------------
@@ -226,6 +245,8 @@ def _train(
     datamodule.prepare_data()
     prepared = time.perf_counter()
     task.use_requirements(checkpoints)
+    # training draws its own random numbers from the recipe's seed, whatever ran before it
+    L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
     saver = ModelCheckpoint(
         dirpath=run.checkpoint_dir,
         filename="best",
@@ -294,15 +315,20 @@ def evaluate_checkpoint(path: Path) -> dict[str, Any]:
     info = read_checkpoint(path)["zoo"]
     task = load(path)
     recipe = Recipe.from_yaml(info["recipe"])
-    datamodule = DATAMODULES.build(recipe.cfg["data"], "data")
+    datamodule = stage_datamodule(recipe, task)
     trainer_kwargs = {
         k: v
         for k, v in (recipe.cfg.get("trainer") or {}).items()
         if k in ("accelerator", "devices", "precision")
     }
     trainer = L.Trainer(
-        logger=False, enable_checkpointing=False, enable_model_summary=False, **trainer_kwargs
+        logger=False,
+        enable_checkpointing=False,
+        enable_model_summary=False,
+        default_root_dir=Path(path).resolve().parent.parent,  # the run folder: pictures go there
+        **trainer_kwargs,
     )
+    L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
     started = time.perf_counter()
     results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {

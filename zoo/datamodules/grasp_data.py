@@ -291,7 +291,7 @@ def _prepare_job(job: tuple[ShapeSpec, PrepareSettings, bool]) -> dict[str, Any]
 
 def _map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int) -> Iterator[Any]:
     """``map(fn, jobs)`` in order, in ``workers`` spawned processes when worth it."""
-    if workers <= 1 or len(jobs) < 4 * workers:
+    if workers <= 1 or len(jobs) < 64:  # a spawned pool costs seconds to start
         yield from map(fn, jobs)
         return
     context = multiprocessing.get_context("spawn")  # open3d and torch threads do not survive fork

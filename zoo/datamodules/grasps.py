@@ -47,8 +47,10 @@ class ShapeGraspDataset(Dataset):
     Item keys and shapes (``P`` query points, ``K`` contact slots, ``R`` grid resolution):
     ``points (P, 3)``, ``occ (P,)`` bool, ``contacts (K, 3)``, ``normals (K, 3)``,
     ``contact_mask (K,)`` bool, ``fingertips (4, 3)``, ``fingertip_rot (4, 3, 3)``,
-    ``base_pose (4, 4)``, ``hand_config (18,)``, ``index ()``, ``family ()``, and with
-    ``with_grid`` also ``grid (R, R, R)`` bool.
+    ``base_pose (4, 4)``, ``hand_config (18,)``, ``index ()`` (the shape), ``grasp ()`` (which
+    of its grasps), ``family ()``, and with
+    ``with_grid`` (evaluation splits) also ``grid (R, R, R)`` bool and ``surface (N, 3)``
+    surface samples.
     """
 
     def __init__(self, split: PreparedSplit, random_grasp: bool, with_grid: bool) -> None:
@@ -74,11 +76,13 @@ class ShapeGraspDataset(Dataset):
             "points": torch.from_numpy(a["points"][i]),
             "occ": torch.from_numpy(a["occ"][i]),
             "index": torch.tensor(i),
+            "grasp": torch.tensor(g),
             "family": torch.tensor(int(a["family"][i])),
             **{k: torch.from_numpy(np.ascontiguousarray(a[k][i, g])) for k in _PER_GRASP},
         }
         if self.with_grid:
             item["grid"] = torch.from_numpy(self.split.grid(i))
+            item["surface"] = torch.from_numpy(a["surface"][i])
         return item
 
 

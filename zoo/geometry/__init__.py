@@ -8,6 +8,7 @@ The procedural stand-in for the seed's "ShapeNet meshes + DLR-Hand-II grasp simu
 from zoo.geometry.grasps import DEFAULT_MIN_QUALITY, Grasp, grasp_quality, simulate_grasps
 from zoo.geometry.hand import HAND_CONFIG_DIM, HandModel, HandPose, config_from_pose
 from zoo.geometry.mesh_io import MeshError, load_mesh
+from zoo.geometry.meshing import grid_to_mesh, sample_mesh_surface
 from zoo.geometry.occupancy import (
     OccupancyOracle,
     grid_points,
@@ -29,10 +30,12 @@ __all__ = [
     "config_from_pose",
     "grasp_quality",
     "grid_points",
+    "grid_to_mesh",
     "load_mesh",
     "make_shape",
     "normalize_mesh",
     "occupancy_grid",
+    "sample_mesh_surface",
     "sample_query_points",
     "sample_surface",
     "simulate_grasps",

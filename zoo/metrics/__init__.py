@@ -1,9 +1,22 @@
 """Shape and generative metrics as ``torchmetrics.Metric`` subclasses.
 
 Importable without the rest of zoo: ``from zoo.metrics import OccupancyIoU`` needs only torch,
-torchmetrics and this package. Each metric is also registered as ``metric/<name>``.
+torchmetrics, scipy and this package. Each metric is also registered as ``metric/<name>``.
 """
 
+from zoo.metrics.chamfer import ChamferDistance
+from zoo.metrics.exterior_distance import ExteriorDistanceFieldError
+from zoo.metrics.mmd import MMD2
 from zoo.metrics.occupancy_iou import OccupancyIoU
+from zoo.metrics.prdc import Coverage, Density
+from zoo.metrics.ray_visibility import RayVisibilityError
 
-__all__ = ["OccupancyIoU"]
+__all__ = [
+    "MMD2",
+    "ChamferDistance",
+    "Coverage",
+    "Density",
+    "ExteriorDistanceFieldError",
+    "OccupancyIoU",
+    "RayVisibilityError",
+]

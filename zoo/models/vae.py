@@ -17,7 +17,7 @@ def mlp(in_features: int, hidden: int, layers: int) -> nn.Sequential:
     modules: list[nn.Module] = []
     width = in_features
     for _ in range(layers):
-        modules += [nn.Linear(width, hidden), nn.ReLU()]
+        modules += [nn.Linear(width, hidden), nn.ReLU(inplace=True)]
         width = hidden
     return nn.Sequential(*modules)
 
@@ -88,9 +88,16 @@ class OccupancyVAE(nn.Module):
     def decode(self, points: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """Occupancy logits ``(B, M)`` at query points ``(B, M, 3)`` (or ``(M, 3)``, shared by
         every shape) for latents ``(B, D)``."""
-        h = self.decoder_points(self.encoding(points))
-        h = h + self.decoder_latent(z)[:, None, :]
-        return self.decoder(h).squeeze(-1)
+        return self.decode_features(self.point_features(points), z)
+
+    def point_features(self, points: torch.Tensor) -> torch.Tensor:
+        """The decoder's first layer on the points alone, ``(..., M, hidden)``: shared by every
+        latent, so a grid computes it once for all shapes."""
+        return self.decoder_points(self.encoding(points))
+
+    def decode_features(self, features: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Logits ``(B, M)`` from :meth:`point_features` ``(B or 1, M, hidden)`` and ``z (B, D)``."""
+        return self.decoder(features + self.decoder_latent(z)[:, None, :]).squeeze(-1)
 
     @staticmethod
     def sample_posterior(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
@@ -105,7 +112,7 @@ class OccupancyVAE(nn.Module):
 
 @torch.no_grad()
 def decode_grid(
-    vae: OccupancyVAE, z: torch.Tensor, resolution: int, chunk: int = 65536
+    vae: OccupancyVAE, z: torch.Tensor, resolution: int, points_per_call: int = 262144
 ) -> torch.Tensor:
     """Occupancy probabilities on the ``resolution^3`` voxel centres of the cube [-0.5, 0.5]^3.
 
@@ -113,18 +120,20 @@ def decode_grid(
         vae: the decoder to query.
         z: latents ``(B, D)``.
         resolution: voxels per side ``R``.
-        chunk: query points per decoder call and shape, to bound memory.
+        points_per_call: query points per decoder call, all shapes of the call together; bounds
+            the activations' memory (``points_per_call * hidden`` floats a layer).
 
     Returns:
         ``(B, R, R, R)`` probabilities indexed ``[b, x, y, z]``.
     """
     axis = (torch.arange(resolution, device=z.device, dtype=z.dtype) + 0.5) / resolution - 0.5
     grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), dim=-1).reshape(-1, 3)
-    out = torch.cat(
-        [
-            torch.sigmoid(vae.decode(grid[i : i + chunk][None], z))
-            for i in range(0, len(grid), chunk)
-        ],
-        dim=1,
-    )
+    chunk = min(len(grid), points_per_call)
+    shapes = max(1, points_per_call // chunk)
+    out = torch.empty(len(z), len(grid), device=z.device, dtype=z.dtype)
+    for i in range(0, len(grid), chunk):
+        features = vae.point_features(grid[i : i + chunk][None])
+        for b in range(0, len(z), shapes):
+            logits = vae.decode_features(features, z[b : b + shapes])
+            out[b : b + shapes, i : i + chunk] = torch.sigmoid(logits)
     return out.reshape(len(z), resolution, resolution, resolution)

@@ -4,6 +4,7 @@ Importing this package registers zoo's own tasks.
 """
 
 from zoo.tasks.base import Task
+from zoo.tasks.latent_flow import LatentFlowTask
 from zoo.tasks.vae import VAETask
 
-__all__ = ["Task", "VAETask"]
+__all__ = ["LatentFlowTask", "Task", "VAETask"]

@@ -20,8 +20,8 @@ class Task(L.LightningModule):
     - The resolved recipe and its hash are saved inside every checkpoint
       (``on_save_checkpoint``), so that :func:`zoo.load` rebuilds the task from the file alone.
     - :meth:`use_requirements` receives the checkpoints of required stages before training and
-      :meth:`check_compatible` checks linked values against the datamodule when the recipe is
-      composed, before anything is written.
+      :meth:`check_compatible` and :meth:`check_requirements` check linked values and required
+      stages when the recipe is composed, before anything is written.
 
     Several optimizers (a GAN) or several networks (a cascade) need nothing from zoo: use
     Lightning's manual optimization or several submodules, as in any LightningModule.
@@ -40,6 +40,9 @@ class Task(L.LightningModule):
 
     def check_compatible(self, datamodule: L.LightningDataModule) -> None:
         """Raise :class:`~zoo.errors.RecipeError` if the datamodule cannot feed this task."""
+
+    def check_requirements(self, stages: set[str]) -> None:
+        """Raise :class:`~zoo.errors.RecipeError` if ``requires:`` lacks a stage this task needs."""
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
         """Take what the required stages produced (their best checkpoints, by stage name)."""

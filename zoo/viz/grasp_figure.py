@@ -20,7 +20,7 @@ _MAX_FACES = 2000
 _ARROW = 0.06
 
 
-def _decimate(mesh: trimesh.Trimesh, max_faces: int = _MAX_FACES) -> trimesh.Trimesh:
+def decimate(mesh: trimesh.Trimesh, max_faces: int = _MAX_FACES) -> trimesh.Trimesh:
     """At most ``max_faces`` faces, by open3d's quadric decimation (drawing only)."""
     if len(mesh.faces) <= max_faces:
         return mesh
@@ -97,7 +97,7 @@ def plot_shapes_with_grasps(
     FigureCanvasAgg(fig)
     for i, (mesh, grasp) in enumerate(zip(meshes, grasps, strict=True)):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        small = _decimate(mesh)
+        small = decimate(mesh)
         v = np.asarray(small.vertices)
         ax.plot_trisurf(
             v[:, 0],

@@ -1,0 +1,136 @@
+"""zoo's training-step throughput against a plain PyTorch loop on the same model and batches.
+
+Both loops run the main job's flow stage (``task/latent_flow`` from
+``recipes/cond_fm_contacts.yaml``: ResMLP 512 x 4, flow matching, contacts through the VAE
+encoder) on the same pre-built batches, one after the other in this process, alternating
+rounds so that neither gets a warmer machine:
+
+- plain: ``loss = task._loss(batch); loss.backward(); opt.step()`` in a Python loop (the
+  grasps' VAE encodings precomputed, as the task does when it trains);
+- zoo: ``lightning.Trainer.fit`` of the same task with zoo's callbacks (best checkpoint,
+  epoch summary), as ``zoo fit`` builds it, without a logger or a progress bar.
+
+Usage: ``python benchmarks/train_overhead.py [--steps 300] [--batch 256] [--rounds 3]``.
+Prints steps/s of each and their ratio (zoo / plain; 1.0 means no overhead).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
+
+from zoo.recipe import load_recipe
+from zoo.registry import TASKS
+from zoo.runs import EpochSummary
+
+
+def build_task():
+    recipe = load_recipe("recipes/cond_fm_contacts.yaml")
+    torch.manual_seed(0)
+    return TASKS.build(recipe.cfg["task"], "task")
+
+
+def make_batches(
+    task, steps: int, batch: int, n_shapes: int = 2000, contacts: int = 16
+) -> list[dict]:
+    g = torch.Generator().manual_seed(0)
+    task._latents["train"] = torch.randn(n_shapes, task.vae.latent_dim, generator=g)
+    task._latents["val"] = task._latents["train"]
+    task._cond_latents["train"] = torch.randn(n_shapes, 4, task.vae.latent_dim, generator=g)
+    out = []
+    for _ in range(steps):
+        n = torch.randn(batch, contacts, 3, generator=g)
+        out.append(
+            {
+                "index": torch.randint(n_shapes, (batch,), generator=g),
+                "grasp": torch.randint(4, (batch,), generator=g),
+                "contacts": torch.rand(batch, contacts, 3, generator=g) - 0.5,
+                "normals": n / n.norm(dim=-1, keepdim=True),
+                "contact_mask": torch.rand(batch, contacts, generator=g) > 0.3,
+            }
+        )
+    return out
+
+
+def plain(task, batches) -> float:
+    opt = task.configure_optimizers()
+    task.train()
+    start = time.perf_counter()
+    for batch in batches:
+        loss = task._loss(batch, "train")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return len(batches) / (time.perf_counter() - start)
+
+
+class Timer(L.Callback):
+    def on_train_batch_start(self, trainer, *args) -> None:
+        if trainer.global_step == 1:  # skip the first step: Lightning's set-up is not a step cost
+            self.start = time.perf_counter()
+
+    def on_train_end(self, trainer, *args) -> None:
+        self.rate = (trainer.global_step - 1) / (time.perf_counter() - self.start)
+
+
+def zoo_fit(task, batches, folder: Path) -> float:
+    timer = Timer()
+    trainer = L.Trainer(
+        max_steps=len(batches),
+        accelerator="cpu",
+        devices=1,
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        limit_val_batches=0,
+        default_root_dir=folder,
+        callbacks=[
+            ModelCheckpoint(dirpath=folder, save_last=True),
+            EpochSummary(task.summary_keys, lambda s: None),
+            timer,
+        ],
+    )
+    task.on_fit_start = lambda: None  # latents are given: skip encoding a dataset
+    loader = torch.utils.data.DataLoader(batches, batch_size=None, shuffle=False)
+    trainer.fit(task, train_dataloaders=loader)
+    return timer.rate
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, batch {args.batch}, {args.steps} steps a round"
+    )
+    rates = {"plain": [], "zoo": []}
+    for r in range(args.rounds):
+        for name in ("plain", "zoo") if r % 2 == 0 else ("zoo", "plain"):
+            task = build_task()
+            batches = make_batches(task, args.steps, args.batch)
+            with tempfile.TemporaryDirectory() as folder:
+                rate = (
+                    plain(task, batches)
+                    if name == "plain"
+                    else zoo_fit(task, batches, Path(folder))
+                )
+            rates[name].append(rate)
+            print(f"round {r}: {name:5s} {rate:7.2f} steps/s")
+    best = {k: max(v) for k, v in rates.items()}
+    print(f"plain loop: {best['plain']:.2f} steps/s  ({1000 / best['plain']:.1f} ms/step)")
+    print(f"zoo fit   : {best['zoo']:.2f} steps/s  ({1000 / best['zoo']:.1f} ms/step)")
+    print(
+        f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {args.rounds} rounds each)"
+    )
+
+
+if __name__ == "__main__":
+    main()

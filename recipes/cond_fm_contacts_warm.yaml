@@ -1,0 +1,42 @@
+# Conditional latent flow matching on contacts + normals through the frozen VAE encoder, with
+# the seed's warm init: the source distribution's mean is the VAE encoding of the contacts
+# (seed 000, Sec. III-D, last row of Table III). CPU size; evaluated beside the Gaussian-source
+# model by recipes/cond_fm_contacts.yaml.
+description: latent FM from contacts + normals (VAE encoder), warm-init source, CPU size
+requires: {vae: vae_occupancy.yaml}
+seed: 0
+data: ${requires.vae.data}
+task:
+  name: latent_flow
+  vae: ${requires.vae.task.vae}
+  denoiser:
+    name: resmlp
+    dim: ${requires.vae.task.vae.latent_dim}
+    cond_dim: ${task.conditioner.cond_dim}
+    hidden: 512
+    blocks: 4
+    time_dim: 32
+    time_mode: film
+  objective: {name: flow_matching, sampler: euler}
+  conditioner:
+    name: vae_contacts
+    latent_dim: ${requires.vae.task.vae.latent_dim}
+    cond_dim: 128
+    normals: true
+    normal_offset: 0.05
+    n_points: 512
+  source: warm
+  warm_sigma: 1.0
+  lr: 1.0e-3
+  sample_steps: 10
+  iou_shapes: 32
+  pictures: 4
+  eval_shapes: 100           # per split: val and the held-out family
+  batch_size: 256            # this stage's own; the data node is the VAE's
+trainer:
+  max_steps: 2000
+  accelerator: auto
+  devices: 1
+  check_val_every_n_epoch: 50
+  log_every_n_steps: 50
+logger: wandb

@@ -1,0 +1,119 @@
+"""Denoisers of latent vectors, registered as ``denoiser/<name>``.
+
+Every denoiser has the signature ``forward(x (B, D), t (B,), cond (B, C) | None) -> (B, D)``
+with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any objective.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+from torch import nn
+
+from zoo.models.time_embedding import SinusoidalTimeEmbedding
+from zoo.registry import DENOISERS
+
+
+class Denoiser(nn.Module):
+    """Base class: ``dim`` is the size of ``x``, ``cond_dim`` that of the condition (0: none).
+
+    A parameter annotated with this class takes a ``denoiser`` node in a recipe; the task
+    supplies ``dim`` and ``cond_dim`` from the linked VAE and conditioner when the recipe does
+    not.
+    """
+
+    zoo_kind = "denoiser"
+
+    def __init__(self, dim: int, cond_dim: int = 0) -> None:
+        super().__init__()
+        self.dim = dim
+        self.cond_dim = cond_dim
+
+
+class FiLMResBlock(nn.Module):
+    """Pre-norm residual MLP block modulated by FiLM: ``h + MLP(norm(h) * (1 + s) + b)``."""
+
+    def __init__(self, hidden: int, film_dim: int, dropout: float = 0.0) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(hidden, elementwise_affine=False)
+        self.film = nn.Linear(film_dim, 2 * hidden)
+        self.mlp = nn.Sequential(
+            nn.Linear(hidden, hidden), nn.SiLU(), nn.Dropout(dropout), nn.Linear(hidden, hidden)
+        )
+        nn.init.zeros_(self.film.weight)
+        nn.init.zeros_(self.film.bias)
+
+    def forward(self, h: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
+        scale, shift = self.film(film).chunk(2, dim=-1)
+        return h + self.mlp(self.norm(h) * (1 + scale) + shift)
+
+
+@DENOISERS.register("resmlp")
+class ResMLP(Denoiser):
+    """Residual MLP denoiser (the seed's best: hidden 512, FiLM on a 32-d time embedding).
+
+    The time embedding goes through a small MLP; the condition's linear projection is added to
+    it, and the sum modulates every block by FiLM (``time_mode: film``). With
+    ``time_mode: concat`` the embedding (and condition projection) is concatenated to the input
+    instead and the blocks are unmodulated.
+
+    Args:
+        dim: size of the latent ``x``.
+        cond_dim: size of the condition (0: unconditional).
+        hidden: width of the residual stream.
+        blocks: residual blocks.
+        time_dim: size of the sinusoidal time embedding.
+        time_mode: ``film`` or ``concat``.
+        dropout: dropout inside the blocks.
+
+    Shapes: ``x (B, dim)``, ``t (B,)``, ``cond (B, cond_dim)`` -> ``(B, dim)``.
+
+    Example:
+        >>> net = ResMLP(dim=8, cond_dim=4, hidden=32, blocks=2)
+        >>> net(torch.randn(3, 8), torch.rand(3), torch.randn(3, 4)).shape
+        torch.Size([3, 8])
+    """
+
+    def __init__(
+        self,
+        dim: int,
+        cond_dim: int = 0,
+        hidden: int = 512,
+        blocks: int = 4,
+        time_dim: int = 32,
+        time_mode: Literal["film", "concat"] = "film",
+        dropout: float = 0.0,
+    ) -> None:
+        super().__init__(dim, cond_dim)
+        self.time_mode = time_mode
+        self.time = SinusoidalTimeEmbedding(time_dim)
+        self.time_mlp = nn.Sequential(
+            nn.Linear(time_dim, hidden), nn.SiLU(), nn.Linear(hidden, hidden)
+        )
+        self.cond_proj = nn.Linear(cond_dim, hidden) if cond_dim > 0 else None
+        in_dim = dim + (hidden if time_mode == "concat" else 0)
+        self.inp = nn.Linear(in_dim, hidden)
+        film_dim = hidden if time_mode == "film" else 1
+        self.blocks = nn.ModuleList(FiLMResBlock(hidden, film_dim, dropout) for _ in range(blocks))
+        self.out = nn.Sequential(nn.LayerNorm(hidden), nn.SiLU(), nn.Linear(hidden, dim))
+        nn.init.zeros_(self.out[-1].weight)
+        nn.init.zeros_(self.out[-1].bias)
+
+    def forward(
+        self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        emb = self.time_mlp(self.time(t))
+        if self.cond_proj is not None:
+            if cond is None:
+                raise ValueError(
+                    f"this denoiser is conditional (cond_dim={self.cond_dim}): pass cond"
+                )
+            emb = emb + self.cond_proj(cond)
+        if self.time_mode == "film":
+            h, film = self.inp(x), nn.functional.silu(emb)
+        else:
+            h, film = self.inp(torch.cat([x, emb], dim=-1)), x.new_zeros(len(x), 1)
+        for block in self.blocks:
+            h = block(h, film)
+        return self.out(h)

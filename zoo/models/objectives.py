@@ -1,0 +1,117 @@
+"""Training objectives and samplers, registered as ``objective/<name>``.
+
+An objective is a small, framework-free object: it draws a training pair and target, computes
+the loss from a denoiser's output, and samples with a chosen number of steps from a chosen
+source: Gaussian noise, or a warm start ``x0 = mu_c + sigma * eps`` passed by the caller.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from zoo.registry import OBJECTIVES
+
+
+class Objective(nn.Module):
+    """Base class of objectives.
+
+    ``loss(denoiser, x1, cond, x0=None) -> ()`` and
+    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1`` is data, ``x0``
+    the source sample (``None``: standard Gaussian noise). The denoiser sees ``t`` in [0, 1].
+    """
+
+    zoo_kind = "objective"
+
+    def loss(
+        self,
+        denoiser: nn.Module,
+        x1: torch.Tensor,
+        cond: torch.Tensor | None,
+        x0: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        raise NotImplementedError
+
+    def sample(
+        self,
+        denoiser: nn.Module,
+        cond: torch.Tensor | None,
+        steps: int,
+        x0: torch.Tensor | None = None,
+        shape: tuple[int, ...] | None = None,
+    ) -> torch.Tensor:
+        raise NotImplementedError
+
+
+@OBJECTIVES.register("flow_matching")
+class FlowMatching(Objective):
+    """Conditional flow matching with the optimal-transport path (Lipman et al. 2023).
+
+    ``x_t = (1 - (1 - sigma_min) t) x0 + t x1`` and the network regresses the velocity
+    ``u = x1 - (1 - sigma_min) x0`` (mean squared error), ``t ~ U(0, 1)``. Sampling integrates
+    ``dx/dt = v(x, t, cond)`` from ``t = 0`` (the source) to ``t = 1`` with Euler or Heun steps.
+
+    Args:
+        sigma_min: width of the path at ``t = 1`` (0: straight lines between the pair).
+        sampler: ``euler`` (one network call a step) or ``heun`` (two).
+
+    Example:
+        >>> fm = FlowMatching()
+        >>> x0, x1 = torch.zeros(2, 3), torch.ones(2, 3)
+        >>> t, xt, u = fm.pair(x0, x1, torch.tensor([0.25, 0.5]))
+        >>> xt[:, 0], u[0]
+        (tensor([0.2500, 0.5000]), tensor([1., 1., 1.]))
+    """
+
+    def __init__(self, sigma_min: float = 0.0, sampler: Literal["euler", "heun"] = "euler") -> None:
+        super().__init__()
+        self.sigma_min = sigma_min
+        self.sampler = sampler
+
+    def pair(
+        self, x0: torch.Tensor, x1: torch.Tensor, t: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(t, x_t, target velocity)`` for sources ``x0``, data ``x1`` and times ``t (B,)``."""
+        tb = t.view(-1, *([1] * (x1.dim() - 1)))
+        xt = (1 - (1 - self.sigma_min) * tb) * x0 + tb * x1
+        return t, xt, x1 - (1 - self.sigma_min) * x0
+
+    def loss(
+        self,
+        denoiser: nn.Module,
+        x1: torch.Tensor,
+        cond: torch.Tensor | None,
+        x0: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        x0 = torch.randn_like(x1) if x0 is None else x0
+        t = torch.rand(len(x1), device=x1.device, dtype=x1.dtype)
+        t, xt, target = self.pair(x0, x1, t)
+        return F.mse_loss(denoiser(xt, t, cond), target)
+
+    @torch.no_grad()
+    def sample(
+        self,
+        denoiser: nn.Module,
+        cond: torch.Tensor | None,
+        steps: int,
+        x0: torch.Tensor | None = None,
+        shape: tuple[int, ...] | None = None,
+    ) -> torch.Tensor:
+        if x0 is None:
+            if shape is None:
+                raise ValueError("give x0 or the shape of the samples")
+            x0 = torch.randn(shape, device=next(denoiser.parameters()).device)
+        if steps < 1:
+            raise ValueError(f"steps must be >= 1, got {steps}")
+        x, dt = x0, 1.0 / steps
+        for i in range(steps):
+            t = torch.full((len(x),), i * dt, device=x.device, dtype=x.dtype)
+            v = denoiser(x, t, cond)
+            if self.sampler == "heun" and i < steps - 1:
+                x_euler = x + dt * v
+                v = 0.5 * (v + denoiser(x_euler, t + dt, cond))
+            x = x + dt * v
+        return x
