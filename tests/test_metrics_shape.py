@@ -253,7 +253,7 @@ def test_ray_v_merges_across_processes_like_one_instance():
     rank0.update(preds[:1], target[:1])
     rank1.update(preds[1:], target[1:])
     # Sum the states as dist_reduce_fx="sum" does after a gather.
-    rank0.error_sum = rank0.error_sum + rank1.error_sum
+    rank0.total = rank0.total + rank1.total
     rank0.count = rank0.count + rank1.count
     assert rank0.compute().item() == pytest.approx(whole.compute().item(), rel=1e-6)
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import torch
 from scipy import ndimage
-from torchmetrics import Metric
 
+from zoo.metrics.grid_metric import PerShapeGridMetric
 from zoo.registry import METRICS
 
 EMPTY_DISTANCE = math.sqrt(3.0)
@@ -28,7 +28,7 @@ def exterior_distance_field(occupied: np.ndarray) -> np.ndarray:
 
 
 @METRICS.register("exterior_distance_field_error")
-class ExteriorDistanceFieldError(Metric):
+class ExteriorDistanceFieldError(PerShapeGridMetric):
     """Mean absolute difference of the exterior distance fields of two grids, averaged over shapes.
 
     The seed's extDF (Sec. III-E): it compares the free space around two shapes and ignores how
@@ -65,29 +65,10 @@ class ExteriorDistanceFieldError(Metric):
     """
 
     higher_is_better = False
-    is_differentiable = False
-    full_state_update = False
 
-    def __init__(self, threshold: float = 0.5, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.threshold = threshold
-        self.add_state("error_sum", torch.tensor(0.0, dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("count", torch.tensor(0, dtype=torch.long), dist_reduce_fx="sum")
-
-    def _binary(self, grid: torch.Tensor) -> np.ndarray:
-        occupied = grid if grid.dtype == torch.bool else grid >= self.threshold
-        return occupied.detach().cpu().numpy()
-
-    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        if preds.shape != target.shape or preds.ndim != 4 or len(set(preds.shape[1:])) != 1:
-            raise ValueError(
-                f"ExteriorDistanceFieldError: preds {tuple(preds.shape)} and target "
-                f"{tuple(target.shape)} must be cubic grids of the same shape (B, R, R, R)"
-            )
-        for p, t in zip(self._binary(preds), self._binary(target), strict=True):
-            diff = np.abs(exterior_distance_field(p) - exterior_distance_field(t))
-            self.error_sum += float(diff.mean())
-        self.count += preds.shape[0]
-
-    def compute(self) -> torch.Tensor:
-        return (self.error_sum / self.count.clamp(min=1)).float()
+    def per_shape(self, preds: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        errors = [
+            np.abs(exterior_distance_field(p) - exterior_distance_field(t)).mean()
+            for p, t in zip(preds.cpu().numpy(), target.cpu().numpy(), strict=True)
+        ]
+        return torch.tensor(errors, dtype=torch.float64)

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import torch
-from torchmetrics import Metric
 
+from zoo.metrics.grid_metric import PerShapeGridMetric
 from zoo.registry import METRICS
 
 
@@ -28,7 +28,7 @@ def ray_lengths(occupied: torch.Tensor) -> torch.Tensor:
 
 
 @METRICS.register("ray_visibility_error")
-class RayVisibilityError(Metric):
+class RayVisibilityError(PerShapeGridMetric):
     """Mean absolute difference of axis-aligned ray lengths into two grids, averaged over shapes.
 
     The seed's RayV (Sec. III-E): it mimics collision anticipation by casting rays from the box
@@ -55,28 +55,6 @@ class RayVisibilityError(Metric):
     """
 
     higher_is_better = False
-    is_differentiable = False
-    full_state_update = False
 
-    def __init__(self, threshold: float = 0.5, **kwargs) -> None:
-        super().__init__(**kwargs)
-        self.threshold = threshold
-        self.add_state("error_sum", torch.tensor(0.0, dtype=torch.float64), dist_reduce_fx="sum")
-        self.add_state("count", torch.tensor(0, dtype=torch.long), dist_reduce_fx="sum")
-
-    def _binary(self, grid: torch.Tensor) -> torch.Tensor:
-        return grid if grid.dtype == torch.bool else grid >= self.threshold
-
-    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        if preds.shape != target.shape or preds.ndim != 4 or len(set(preds.shape[1:])) != 1:
-            raise ValueError(
-                f"RayVisibilityError: preds {tuple(preds.shape)} and target "
-                f"{tuple(target.shape)} must be cubic grids of the same shape (B, R, R, R)"
-            )
-        lp = ray_lengths(self._binary(preds))
-        lt = ray_lengths(self._binary(target))
-        self.error_sum += (lp - lt).abs().mean(dim=1).sum()
-        self.count += preds.shape[0]
-
-    def compute(self) -> torch.Tensor:
-        return (self.error_sum / self.count.clamp(min=1)).float()
+    def per_shape(self, preds: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        return (ray_lengths(preds) - ray_lengths(target)).abs().mean(dim=1)
