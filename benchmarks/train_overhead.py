@@ -11,12 +11,15 @@ rounds so that neither gets a warmer machine:
   epoch summary), as ``zoo fit`` builds it, without a logger or a progress bar.
 
 Usage: ``python benchmarks/train_overhead.py [--steps 300] [--batch 256] [--rounds 3]``.
-Prints steps/s of each and their ratio (zoo / plain; 1.0 means no overhead).
+Prints steps/s of each and their ratio (zoo / plain; 1.0 means no overhead), best-of and
+median over the rounds. Steps are timed from the second to the last: Lightning's set-up and the
+checkpoint that ``zoo fit`` writes when training ends are not per-step costs.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -61,22 +64,29 @@ def make_batches(
 def plain(task, batches) -> float:
     opt = task.configure_optimizers()
     task.train()
-    start = time.perf_counter()
-    for batch in batches:
+    for i, batch in enumerate(batches):
+        if i == 1:  # as for zoo: timed from the second step
+            start = time.perf_counter()
         loss = task._loss(batch, "train")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-    return len(batches) / (time.perf_counter() - start)
+    return (len(batches) - 1) / (time.perf_counter() - start)
 
 
 class Timer(L.Callback):
+    """Steps per second from the second step's start to the last step's end: Lightning's set-up
+    and the checkpoint written when training ends are not per-step costs."""
+
     def on_train_batch_start(self, trainer, *args) -> None:
-        if trainer.global_step == 1:  # skip the first step: Lightning's set-up is not a step cost
+        if trainer.global_step == 1:
             self.start = time.perf_counter()
 
-    def on_train_end(self, trainer, *args) -> None:
-        self.rate = (trainer.global_step - 1) / (time.perf_counter() - self.start)
+    def on_train_batch_end(self, trainer, *args) -> None:
+        self.end = time.perf_counter()
+        self.rate = (
+            (trainer.global_step - 1) / (self.end - self.start) if trainer.global_step > 1 else 0.0
+        )
 
 
 def zoo_fit(task, batches, folder: Path) -> float:
@@ -127,8 +137,11 @@ def main() -> None:
     best = {k: max(v) for k, v in rates.items()}
     print(f"plain loop: {best['plain']:.2f} steps/s  ({1000 / best['plain']:.1f} ms/step)")
     print(f"zoo fit   : {best['zoo']:.2f} steps/s  ({1000 / best['zoo']:.1f} ms/step)")
+    median = {k: statistics.median(v) for k, v in rates.items()}
     print(
-        f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {args.rounds} rounds each)"
+        f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {args.rounds} rounds "
+        f"each), {median['zoo'] / median['plain']:.3f} (medians {median['zoo']:.2f} / "
+        f"{median['plain']:.2f} steps/s)"
     )
 
 
