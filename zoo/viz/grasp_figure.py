@@ -9,32 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from zoo.geometry.grasps import Grasp
 from zoo.geometry.hand import HandModel
-
-_MAX_FACES = 2000
-_ARROW = 0.06
-
-
-def decimate(mesh: trimesh.Trimesh, max_faces: int = _MAX_FACES) -> trimesh.Trimesh:
-    """At most ``max_faces`` faces, by open3d's quadric decimation (drawing only)."""
-    if len(mesh.faces) <= max_faces:
-        return mesh
-    import open3d as o3d
-
-    legacy = o3d.geometry.TriangleMesh(
-        o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),
-        o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)),
-    )
-    small = legacy.simplify_quadric_decimation(target_number_of_triangles=max_faces)
-    faces = np.asarray(small.triangles)
-    if len(faces) == 0:  # decimation can give up on odd meshes: thin out faces instead
-        return trimesh.Trimesh(mesh.vertices, mesh.faces[:: len(mesh.faces) // max_faces + 1])
-    return trimesh.Trimesh(np.asarray(small.vertices), faces, process=False)
+from zoo.viz.figures import ARROW, cube_axes, draw_contacts, draw_mesh, new_figure, save_figure
 
 
 def _draw_hand(ax, grasp: Grasp, hand: HandModel) -> None:
@@ -48,10 +26,8 @@ def _draw_hand(ax, grasp: Grasp, hand: HandModel) -> None:
     tips = grasp.fingertip_pos
     axes = grasp.fingertip_rot[:, :, 2]
     ax.scatter(*tips.T, color="gold", s=18, depthshade=False, edgecolors="k", linewidths=0.3)
-    ax.quiver(*tips.T, *axes.T, length=_ARROW, color="red", linewidth=1.0)
-    if len(grasp.contacts):
-        ax.scatter(*grasp.contacts.T, color="hotpink", s=10, depthshade=False)
-        ax.quiver(*grasp.contacts.T, *grasp.normals.T, length=_ARROW, color="blue", linewidth=0.8)
+    ax.quiver(*tips.T, *axes.T, length=ARROW, color="red", linewidth=1.0)
+    draw_contacts(ax, grasp.contacts, grasp.normals)
 
 
 def plot_shapes_with_grasps(
@@ -92,34 +68,13 @@ def plot_shapes_with_grasps(
     hand = hand or HandModel()
     cols = min(len(meshes), 4)
     rows = math.ceil(len(meshes) / cols)
-    # a bare Agg figure: no pyplot state, no display, the global backend left alone
-    fig = Figure(figsize=(3.2 * cols, 3.2 * rows))
-    FigureCanvasAgg(fig)
+    fig = new_figure(3.2 * cols, 3.2 * rows)
     for i, (mesh, grasp) in enumerate(zip(meshes, grasps, strict=True)):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        small = decimate(mesh)
-        v = np.asarray(small.vertices)
-        ax.plot_trisurf(
-            v[:, 0],
-            v[:, 1],
-            v[:, 2],
-            triangles=small.faces,
-            color="lightsteelblue",
-            alpha=0.25,
-            linewidth=0.0,
-            shade=True,
-        )
+        draw_mesh(ax, mesh, alpha=0.25)
         if grasp is not None:
             _draw_hand(ax, grasp, hand)
-        ax.set(xlim=(-0.5, 0.5), ylim=(-0.5, 0.5), zlim=(-0.5, 0.5))
-        ax.set_box_aspect((1, 1, 1))
-        ax.set_xticks([])
-        ax.set_yticks([])
-        ax.set_zticks([])
+        cube_axes(ax)
         if titles is not None:
             ax.set_title(titles[i], fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    return out
+    return save_figure(fig, path, dpi=110)

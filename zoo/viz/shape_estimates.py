@@ -7,12 +7,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 
 from zoo.geometry.meshing import grid_to_mesh
-from zoo.viz.grasp_figure import decimate
+from zoo.viz.figures import cube_axes, draw_contacts, draw_mesh, new_figure, save_figure
 
 
 def plot_shape_estimates(
@@ -40,8 +37,7 @@ def plot_shape_estimates(
     grids = {} if truth is None else {"ground truth": np.asarray(truth, dtype=np.float32)}
     grids.update({k: np.asarray(v, dtype=np.float32) for k, v in estimates.items()})
     cols = len(grids)
-    fig = Figure(figsize=(2.6 * cols, 5.4))
-    FigureCanvasAgg(fig)
+    fig = new_figure(2.6 * cols, 5.4)
     for c, (name, grid) in enumerate(grids.items()):
         R = grid.shape[0]
         ax = fig.add_subplot(2, cols, c + 1)
@@ -61,30 +57,9 @@ def plot_shape_estimates(
         ax3 = fig.add_subplot(2, cols, cols + c + 1, projection="3d")
         mesh = grid_to_mesh(grid)
         if mesh is not None:
-            small = decimate(mesh)
-            v = np.asarray(small.vertices)
-            ax3.plot_trisurf(
-                v[:, 0],
-                v[:, 1],
-                v[:, 2],
-                triangles=small.faces,
-                color="lightsteelblue",
-                alpha=0.5,
-                linewidth=0.0,
-                shade=True,
-            )
-        if len(contacts):
-            ax3.scatter(*contacts.T, color="hotpink", s=8, depthshade=False)
-            ax3.quiver(*contacts.T, *normals.T, length=0.06, color="blue", linewidth=0.6)
-        ax3.set(xlim=(-0.5, 0.5), ylim=(-0.5, 0.5), zlim=(-0.5, 0.5))
-        ax3.set_box_aspect((1, 1, 1))
-        ax3.set_xticks([])
-        ax3.set_yticks([])
-        ax3.set_zticks([])
+            draw_mesh(ax3, mesh, alpha=0.5)
+        draw_contacts(ax3, contacts, normals, size=8)
+        cube_axes(ax3)
     if title:
         fig.suptitle(title + "  (top: XZ slice at y = 0; bottom: mesh with contacts)", fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    return out
+    return save_figure(fig, path, dpi=100)
