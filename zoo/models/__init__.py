@@ -8,7 +8,7 @@ from zoo.models.denoisers import Denoiser, ResMLP
 from zoo.models.encodings import IdentityEncoding, PositionalEncoding, SinusoidalEncoding
 from zoo.models.objectives import FlowMatching, Objective
 from zoo.models.time_embedding import SinusoidalTimeEmbedding
-from zoo.models.vae import OccupancyVAE, decode_grid
+from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 
 __all__ = [
     "Conditioner",
@@ -23,4 +23,5 @@ __all__ = [
     "SinusoidalTimeEmbedding",
     "VAEContactEncoder",
     "decode_grid",
+    "encode_shapes",
 ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -137,3 +138,17 @@ def decode_grid(
             logits = vae.decode_features(features, z[b : b + shapes])
             out[b : b + shapes, i : i + chunk] = torch.sigmoid(logits)
     return out.reshape(len(z), resolution, resolution, resolution)
+
+
+@torch.no_grad()
+def encode_shapes(
+    vae: OccupancyVAE, points: np.ndarray, occ: np.ndarray, device: torch.device, chunk: int = 256
+) -> torch.Tensor:
+    """Posterior means ``(S, D)`` of shapes from their query points ``(S, P, 3)`` and occupancy
+    ``(S, P)`` (numpy arrays, as a prepared split holds them), ``chunk`` shapes at a time."""
+    out = []
+    for i in range(0, len(points), chunk):
+        p = torch.from_numpy(points[i : i + chunk]).to(device)
+        o = torch.from_numpy(occ[i : i + chunk]).to(device)
+        out.append(vae.encode(p, o)[0])
+    return torch.cat(out)

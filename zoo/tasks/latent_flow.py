@@ -22,25 +22,12 @@ from zoo.errors import RecipeError
 from zoo.models.conditioners import Conditioner
 from zoo.models.denoisers import Denoiser
 from zoo.models.objectives import Objective
-from zoo.models.vae import OccupancyVAE, decode_grid
+from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
 from zoo.tasks.shape_metrics import ShapeRowMetrics
 
 log = logging.getLogger("zoo")
-
-
-@torch.no_grad()
-def encode_split(
-    vae: OccupancyVAE, points: np.ndarray, occ: np.ndarray, device: torch.device, chunk: int = 256
-) -> torch.Tensor:
-    """Posterior means ``(S, D)`` of a split's shapes from all their query points ``(S, P, 3)``."""
-    out = []
-    for i in range(0, len(points), chunk):
-        p = torch.from_numpy(points[i : i + chunk]).to(device)
-        o = torch.from_numpy(occ[i : i + chunk]).to(device)
-        out.append(vae.encode(p, o)[0])
-    return torch.cat(out)
 
 
 class ContactRetrieval:
@@ -194,7 +181,7 @@ class LatentFlowTask(Task):
     def _split_latents(self, split: str) -> torch.Tensor:
         if split not in self._latents:
             arrays = self.trainer.datamodule.splits[split].arrays
-            self._latents[split] = encode_split(
+            self._latents[split] = encode_shapes(
                 self.vae, arrays["points"], arrays["occ"], self.device
             )
         return self._latents[split]

@@ -8,7 +8,7 @@ from torch import nn
 
 from zoo.errors import RecipeError
 from zoo.metrics import OccupancyIoU
-from zoo.models.vae import OccupancyVAE, decode_grid
+from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
 
@@ -184,12 +184,10 @@ class VAETask(Task):
     @torch.no_grad()
     def _encode_random_training_shapes(self, n: int) -> torch.Tensor:
         """Posterior means ``(n, D)`` of ``n`` training shapes chosen with a fixed seed."""
-        data = self.trainer.datamodule.dataset("train", random_grasp=False)
-        pick = torch.randperm(len(data), generator=torch.Generator().manual_seed(0))[:n]
-        items = [data[int(i)] for i in pick]
-        points = torch.stack([it["points"] for it in items]).to(self.device)
-        occ = torch.stack([it["occ"] for it in items]).to(self.device)
-        return self.vae.encode(points, occ)[0]
+        arrays = self.trainer.datamodule.splits["train"].arrays
+        pick = torch.randperm(len(arrays["points"]), generator=torch.Generator().manual_seed(0))[:n]
+        pick = pick.numpy()
+        return encode_shapes(self.vae, arrays["points"][pick], arrays["occ"][pick], self.device)
 
     def _start_evaluation(self) -> None:
         self._random_latents = self._encode_random_training_shapes(max(self.iou_shapes, 64))
