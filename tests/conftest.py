@@ -30,23 +30,34 @@ TINY_TRAIN = [
 TINY = TINY_DATA + TINY_TRAIN
 
 
-def tiny(recipe_path: str | Path) -> list[str]:
+# Task settings that switch a stage's pictures off, by task name.
+NO_PICTURES = {"vae": "task.pictures=false", "latent_flow": "task.pictures=0"}
+
+
+def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
     """TINY for a recipe and every stage it requires: trainer settings belong to each stage,
-    the data overrides follow the recipe's links to the stage that owns the data."""
+    the data overrides follow the recipe's links to the stage that owns the data. Without
+    ``pictures``, no stage draws any (they take seconds, and tests of their own)."""
     from zoo.recipe import load_recipe
 
     overrides = list(TINY)
     seen: set[str] = set()
+
+    def stage_overrides(recipe) -> list[str]:
+        extra = [] if pictures else [NO_PICTURES.get(recipe.task_name, "")]
+        return [*TINY_TRAIN, *(e for e in extra if e)]
 
     def walk(recipe, prefix: str) -> None:
         for stage, sub in recipe.requires.items():
             if stage in seen:
                 continue  # stages are shared by name
             seen.add(stage)
-            overrides.extend(f"{prefix}requires.{stage}.{o}" for o in TINY_TRAIN)
+            overrides.extend(f"{prefix}requires.{stage}.{o}" for o in stage_overrides(sub))
             walk(sub, f"{prefix}requires.{stage}.")
 
-    walk(load_recipe(recipe_path), "")
+    top = load_recipe(recipe_path)
+    overrides += stage_overrides(top)[len(TINY_TRAIN) :]
+    walk(top, "")
     return overrides
 
 

@@ -141,3 +141,20 @@ def test_stages_are_shared_by_name_and_resolve_in_their_own_scope(recipes):
     assert r.cfg["task"]["lr"] == 9
     with pytest.raises(RecipeError, match="requires no stage 'vea'"):
         load_recipe(recipes / "top.yaml", ["requires.vea.task.lr=1"])
+
+
+def test_a_base_node_naming_another_component_is_replaced_whole(tmp_path):
+    (tmp_path / "parent.yaml").write_text(
+        "data: {name: grasps}\n"
+        "task: {name: vae, vae: {name: occupancy, encoding: {name: sinusoidal, n_freqs: 4}}}\n"
+    )
+    (tmp_path / "same.yaml").write_text(
+        "base: [parent.yaml]\ntask: {vae: {encoding: {name: sinusoidal, include_input: false}}}\n"
+    )
+    (tmp_path / "other.yaml").write_text(
+        "base: [parent.yaml]\ntask: {vae: {encoding: {name: fourier, n_features: 8}}}\n"
+    )
+    same = load_recipe(tmp_path / "same.yaml").cfg["task"]["vae"]["encoding"]
+    assert same == {"name": "sinusoidal", "n_freqs": 4, "include_input": False}  # merged
+    other = load_recipe(tmp_path / "other.yaml").cfg["task"]["vae"]["encoding"]
+    assert other == {"name": "fourier", "n_features": 8}  # n_freqs was sinusoidal's

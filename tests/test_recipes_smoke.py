@@ -19,9 +19,18 @@ def test_there_are_recipes():
     assert Path("recipes/vae_occupancy.yaml") in RECIPES
 
 
+@pytest.fixture(scope="module")
+def shared_home(tmp_path_factory) -> Path:
+    """One ZOO_HOME for the recipes: the tiny VAE most of them require is fitted once."""
+    return tmp_path_factory.mktemp("smoke-home")
+
+
 @pytest.mark.parametrize("path", RECIPES, ids=str)
-def test_recipe_runs_at_tiny_size(path):
-    recipe = load_recipe(path, tiny(path))
+def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch):
+    # every component the recipes name (each encoding, denoiser, objective and conditioner of
+    # seed 000's tables) trains a few steps and is evaluated
+    monkeypatch.setenv("ZOO_HOME", str(shared_home))
+    recipe = load_recipe(path, tiny(path, pictures=False))
     result = fit(recipe)
     assert result.run.finished
     assert result.metrics["metrics"], "the run reported no metrics"

@@ -134,3 +134,17 @@ def test_unknown_kind_lists_kinds():
 def test_builtin_entry_points_at_its_object():
     entry = next(e for e in ENCODINGS.entries() if e.name == "sinusoidal")
     assert entry.target == "zoo.models.encodings:SinusoidalEncoding"
+
+
+def test_accepts_key_follows_component_nodes_and_stages():
+    from zoo.recipe import load_recipe
+    from zoo.registry import accepts_key
+
+    cfg = load_recipe("recipes/cond_fm_contacts_warm.yaml").cfg
+    assert accepts_key(cfg, "data.n_surface_samples")  # a default the recipe does not write
+    assert accepts_key(cfg, "task.denoiser.dropout")
+    assert accepts_key(cfg, "task.objective.sigma_min")
+    assert accepts_key(cfg, "requires.vae.task.vae.encoding.include_input")
+    assert not accepts_key(cfg, "task.denoiser.dropuot")
+    assert not accepts_key(cfg, "task.objective.sigma_max")  # flow matching has none
+    assert not accepts_key(cfg, "nothing.at_all")

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import pickle
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -40,11 +42,18 @@ def read_checkpoint(path: str | Path) -> dict:
     return ckpt
 
 
-def load(path: str | Path) -> Task:
+def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Task:
     """Rebuild the trained task of a zoo checkpoint, in eval mode on the CPU.
 
     The checkpoint carries its resolved recipe, so nothing else is needed; a stage that uses
     another (a flow model and its frozen VAE) carries that one's weights too.
+
+    Args:
+        path: the checkpoint.
+        task_settings: task arguments to change before the weights are loaded, e.g.
+            ``{"sample_steps": 5}`` to evaluate with fewer sampler steps; checked against the
+            task's signature like the recipe itself. Settings that change the weights' shapes
+            fail to load.
 
     Example:
         >>> task = zoo.load(".zoo/runs/vae_occupancy/<hash>/checkpoints/best.ckpt")  # doctest: +SKIP
@@ -52,7 +61,7 @@ def load(path: str | Path) -> Task:
     """
     ckpt = read_checkpoint(path)
     recipe = Recipe.from_yaml(ckpt["zoo"]["recipe"])
-    task = TASKS.build(recipe.cfg["task"], "task")
+    task = TASKS.build({**recipe.cfg["task"], **(task_settings or {})}, "task")
     missing, unexpected = task.load_state_dict(ckpt["state_dict"], strict=False)
     if missing or unexpected:
         raise UsageError(

@@ -50,6 +50,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("eval", help="evaluate a checkpoint on the val and held-out splits")
     p.add_argument("checkpoint", type=Path, help="a zoo checkpoint (.ckpt)")
+    p.add_argument(
+        "settings", nargs="*", help="evaluation settings of the task, e.g. task.sample_steps=5"
+    )
+
+    p = sub.add_parser("sweep", help="run a sweep: a grid of overrides over a base recipe")
+    p.add_argument("sweep", type=Path, help="sweep YAML file (recipes/sweeps/)")
+    p.add_argument("--dry-run", action="store_true", help="list the points and stop")
+    p.add_argument("--fresh", action="store_true", help="train every point again")
+
+    p = sub.add_parser("compare", help="tables and plots of runs, sweeps or a wandb group")
+    p.add_argument("sources", nargs="*", help="run folders, sweep files or sweep names")
+    p.add_argument("--group", help="add the runs of this wandb group (offline runs included)")
+    p.add_argument("--split", action="append", help="only this split (repeatable)")
+    p.add_argument(
+        "--out", type=Path, default=Path("comparison"), help="path stem of the .md/.csv/.png"
+    )
 
     p = sub.add_parser("sample", help="estimate a shape from one grasp with a flow checkpoint")
     p.add_argument("checkpoint", type=Path, help="a flow-stage checkpoint (.ckpt)")
@@ -61,6 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
     p.add_argument("--format", default="ply", choices=["ply", "obj"], help="mesh file format")
     p.add_argument("--out", type=Path, default=Path("samples"), help="folder for the files")
+    p.add_argument(
+        "--dense",
+        action="store_true",
+        help="decode every voxel (default: coarse grid refined near the surface)",
+    )
 
     p = sub.add_parser("list", help="list registered components and plugins")
     p.add_argument("pattern", nargs="?", default="*", help='fnmatch pattern, e.g. "denoiser/*"')
@@ -113,9 +134,46 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    from zoo.recipe import parse_value
     from zoo.runs import evaluate_checkpoint
 
-    print(format_metrics(evaluate_checkpoint(args.checkpoint)))
+    settings = {}
+    for item in args.settings:
+        key, sep, value = item.partition("=")
+        if not sep or not key.startswith("task.") or "." in key[len("task.") :]:
+            raise UsageError(f"{item!r}: evaluation settings look like task.<key>=<value>")
+        settings[key[len("task.") :]] = parse_value(value)
+    print(format_metrics(evaluate_checkpoint(args.checkpoint, settings)))
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from zoo.sweep import describe, load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    if args.dry_run:
+        print(f"sweep {sweep.name}: {len(sweep.points)} points over {sweep.recipe_path}")
+        print(describe(sweep.points))
+        return 0
+    sweep = run_sweep(sweep, fresh=args.fresh)
+    print(describe(sweep.points))
+    print(f"state: {sweep.state_file}")
+    return 1 if any(p.status == "failed" for p in sweep.points) else 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from zoo.compare import compare
+
+    if not args.sources and not args.group:
+        raise UsageError("give run folders, sweeps or --group NAME to compare")
+    words = [*map(str, args.sources), *(["--group", args.group] if args.group else [])]
+    words += [w for split in args.split or [] for w in ("--split", split)]
+    command = " ".join(["zoo compare", *words, "--out", str(args.out)])
+    tables, paths = compare(args.sources, args.out, args.group, args.split, command)
+    for table in tables:
+        print(table.markdown() + "\n")
+    for path in paths:
+        print(f"wrote {path}")
     return 0
 
 
@@ -131,6 +189,7 @@ def cmd_sample(args: argparse.Namespace) -> int:
         args.resolution,
         args.steps,
         args.format,
+        dense=args.dense,
     )
     for path in paths:
         print(f"wrote {path}")
@@ -287,6 +346,8 @@ COMMANDS = {
     "show": cmd_show,
     "eval": cmd_eval,
     "sample": cmd_sample,
+    "sweep": cmd_sweep,
+    "compare": cmd_compare,
     "prepare": cmd_prepare,
     "show-data": cmd_show_data,
     "list": cmd_list,

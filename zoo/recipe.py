@@ -310,9 +310,29 @@ def _compose(ref: Path, base_dir: Path, chain: tuple[Path, ...]) -> DictConfig:
     if not isinstance(bases, (list, ListConfig)):
         raise RecipeError(f"{path}: `base:` must be a recipe path or a list of them")
     merged = [_compose(Path(str(b)), path.parent, (*chain, path)) for b in bases]
+    for base in merged:
+        _drop_replaced(base, node)
     node = OmegaConf.merge(*merged, node) if merged else node
     node.name = own_name or path.stem  # a base's name never names the recipe built on it
     return node
+
+
+def _drop_replaced(base: DictConfig, child: DictConfig) -> None:
+    """Remove from ``base`` the component nodes that ``child`` replaces: a node that names
+    another component (``denoiser: {name: dit}`` over ``{name: resmlp, blocks: 4}``) replaces
+    the inherited node whole, since the old component's arguments are not the new one's."""
+    for key in list(child.keys()):
+        if key not in base:
+            continue
+        b, c = base._get_node(key), child._get_node(key)
+        if b is None or c is None or b._is_interpolation() or c._is_interpolation():
+            continue
+        if not isinstance(base[key], DictConfig) or not isinstance(child[key], DictConfig):
+            continue
+        if "name" in child[key] and "name" in base[key] and child[key].name != base[key].name:
+            del base[key]
+        else:
+            _drop_replaced(base[key], child[key])
 
 
 def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
@@ -326,13 +346,13 @@ def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise RecipeError(f"override {item!r}: unknown section {key.split('.')[0]!r}{hint}")
         try:
-            OmegaConf.update(node, key, _parse_value(value), merge=False, force_add=True)
+            OmegaConf.update(node, key, parse_value(value), merge=False, force_add=True)
         except OmegaConfBaseException as exc:
             raise RecipeError(f"override {item!r}: {_omegaconf_message(exc)}") from exc
     return node
 
 
-def _parse_value(text: str) -> Any:
+def parse_value(text: str) -> Any:
     """A command-line value read as YAML by OmegaConf (so ``1e-4`` is a float), else the text."""
     if text == "":
         return ""

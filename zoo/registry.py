@@ -435,3 +435,47 @@ def _type_error(value: Any, hint: Any, path: str, what: str) -> RegistryError:
     return RegistryError(
         f"{path}: expected {shown} for {what}, got {type(value).__name__} {value!r}"
     )
+
+
+def accepts_key(cfg: Mapping[str, Any], key: str) -> bool:
+    """Whether the dotted ``key`` names an argument of the component whose node holds it.
+
+    ``data.n_surface_samples`` is accepted when the ``data`` node's datamodule takes
+    ``n_surface_samples``, whether or not the recipe writes it; nested component nodes
+    (``task.vae.encoding.n_freqs``) are followed through their constructors' type hints, and
+    ``requires.<stage>.`` into the stage's own recipe.
+    """
+    parts = key.split(".")
+    while parts[:1] == ["requires"] and len(parts) > 2:
+        cfg = (cfg.get("requires") or {}).get(parts[1])
+        if not isinstance(cfg, Mapping):
+            return False
+        parts = parts[2:]
+    top = {"data": "datamodule", "task": "task"}
+    if len(parts) < 2 or parts[0] not in top:
+        return False
+    node: Any = cfg.get(parts[0])
+    kind = top[parts[0]]
+    for i, part in enumerate(parts[1:]):
+        if not isinstance(node, Mapping) or "name" not in node:
+            return False
+        try:
+            obj = _REGISTRIES[kind].get(str(node["name"]))
+        except RegistryError:
+            return False
+        params = inspect.signature(obj).parameters
+        if part not in params:
+            return False
+        if i == len(parts) - 2:
+            return True
+        hint = _type_hints(obj).get(part)
+        args = (
+            typing.get_args(hint)
+            if typing.get_origin(hint) in (typing.Union, types.UnionType)
+            else (hint,)
+        )
+        kinds = [k for k in (_component_kind(a) for a in args) if k]
+        if not kinds:
+            return False
+        kind, node = kinds[0], node.get(part)
+    return False

@@ -170,8 +170,10 @@ class EpochSummary(Callback):
         self.echo(f"epoch {trainer.current_epoch} step {trainer.global_step}: " + "  ".join(parts))
 
 
-def make_logger(recipe: Recipe, stage: str, run_dir: Path) -> Any:
-    """The recipe's ``logger``: wandb (offline unless ``WANDB_MODE`` says otherwise), csv or none."""
+def make_logger(recipe: Recipe, stage: str, run_dir: Path, group: str | None = None) -> Any:
+    """The recipe's ``logger``: wandb (offline unless ``WANDB_MODE`` says otherwise), csv or none.
+
+    wandb's group is ``group`` (a sweep's name) or the recipe's name."""
     if recipe.logger == "none":
         return False
     if recipe.logger == "csv":
@@ -186,7 +188,7 @@ def make_logger(recipe: Recipe, stage: str, run_dir: Path) -> Any:
         project=os.environ.get("WANDB_PROJECT", "zoo"),
         name=f"{recipe.name}-{recipe.hash[:8]}",
         id=recipe.hash,
-        group=recipe.name,
+        group=group or recipe.name,
         job_type=stage,
         save_dir=str(run_dir),
         config=recipe.cfg,
@@ -205,11 +207,13 @@ def fit(
     fresh: bool = False,
     echo: Callable[[str], None] = log.info,
     composition: Composition | None = None,
+    group: str | None = None,
 ) -> FitResult:
     """Fit ``recipe``'s required stages (or reuse them) and then the recipe itself.
 
     A finished run of the same resolved recipe is reported instead of trained again, unless
-    ``fresh``; ``fresh`` applies to this stage only, never to reused required stages.
+    ``fresh``; ``fresh`` applies to this stage only, never to reused required stages. ``group``
+    names the wandb group of every run fitted here (default: each recipe's name).
     """
     comp = composition or compose(recipe)  # every problem of every stage surfaces before any write
     run = RunFolder.of(recipe)
@@ -225,17 +229,21 @@ def fit(
             echo(
                 f"requires.{stage}: no finished {sub.name} run with hash {sub.hash}; fitting it first"
             )
-            found = fit(sub, echo=echo, composition=comp.requires[stage]).run
+            found = fit(sub, echo=echo, composition=comp.requires[stage], group=group).run
         checkpoints[stage] = found.best_checkpoint
     if run.path.exists():
         if not fresh:
             echo(f"{recipe.name}: an unfinished run is in {run.path}; starting it over")
         shutil.rmtree(run.path)
-    return _train(comp, run, checkpoints, echo)
+    return _train(comp, run, checkpoints, echo, group)
 
 
 def _train(
-    comp: Composition, run: RunFolder, checkpoints: dict[str, Path], echo: Callable[[str], None]
+    comp: Composition,
+    run: RunFolder,
+    checkpoints: dict[str, Path],
+    echo: Callable[[str], None],
+    group: str | None = None,
 ) -> FitResult:
     recipe, task, datamodule = comp.recipe, comp.task, comp.datamodule
     run.path.mkdir(parents=True)
@@ -254,7 +262,7 @@ def _train(
         mode="min",
         save_last=True,
     )
-    logger = make_logger(recipe, task.stage, run.path)
+    logger = make_logger(recipe, task.stage, run.path, group)
     trainer = L.Trainer(
         default_root_dir=run.path,
         logger=logger,
@@ -276,10 +284,8 @@ def _train(
     tested = time.perf_counter()
     values = {k: float(v) for result in results for k, v in result.items()}
     metrics = {
-        "recipe": recipe.name,
-        "stage": task.stage,
-        "hash": recipe.hash,
-        "checkpoint": str(run.best_checkpoint),
+        **run_info(recipe.name, task, recipe.hash, run.best_checkpoint),
+        "group": group or recipe.name,
         "steps": trainer.global_step,
         "wall_time_s": {
             "prepare": round(prepared - started, 2),
@@ -304,8 +310,24 @@ def _flatten(results: list[dict[str, Any]]) -> dict[str, float]:
     return {k: float(v) for result in results for k, v in result.items()}
 
 
-def evaluate_checkpoint(path: Path) -> dict[str, Any]:
+def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> dict[str, Any]:
+    """The head of a ``metrics.json``: what ran, and how ``zoo compare`` reads its metrics
+    (``row``: the task's own row of ``split/row/metric`` keys; ``higher_is_better`` by metric)."""
+    return {
+        "recipe": name,
+        "stage": task.stage,
+        "hash": run_hash,
+        "checkpoint": str(checkpoint),
+        "row": getattr(task, "row_name", None),
+        "higher_is_better": dict(getattr(task, "higher_is_better", {})),
+    }
+
+
+def evaluate_checkpoint(path: Path, task_settings: dict[str, Any] | None = None) -> dict[str, Any]:
     """Test a checkpoint on its recipe's evaluation splits; the metrics in ``metrics.json``'s form.
+
+    ``task_settings`` change evaluation settings of the task first (``{"sample_steps": 5}``);
+    they are recorded under ``"settings"``.
 
     Raises:
         UsageError: the file is missing, unreadable or not a zoo checkpoint.
@@ -313,7 +335,7 @@ def evaluate_checkpoint(path: Path) -> dict[str, Any]:
     from zoo.checkpoint import load, read_checkpoint
 
     info = read_checkpoint(path)["zoo"]
-    task = load(path)
+    task = load(path, task_settings)
     recipe = Recipe.from_yaml(info["recipe"])
     datamodule = stage_datamodule(recipe, task)
     trainer_kwargs = {
@@ -332,10 +354,8 @@ def evaluate_checkpoint(path: Path) -> dict[str, Any]:
     started = time.perf_counter()
     results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {
-        "recipe": recipe.name,
-        "stage": task.stage,
-        "hash": info.get("hash"),
-        "checkpoint": str(path),
+        **run_info(recipe.name, task, info.get("hash"), Path(path)),
+        "settings": dict(task_settings or {}),
         "wall_time_s": {"test": round(time.perf_counter() - started, 2)},
         "metrics": _flatten(results),
     }

@@ -11,6 +11,7 @@ import torch
 from zoo.errors import UsageError
 from zoo.geometry.grasp_file import GraspFileError, read_grasp_file
 from zoo.geometry.meshing import grid_to_mesh
+from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid
 from zoo.tasks.latent_flow import LatentFlowTask
 
@@ -47,10 +48,20 @@ def estimate_shape(
     samples: int,
     resolution: int,
     steps: int | None = None,
+    dense: bool = False,
 ) -> ShapeEstimate:
-    """Mean decoded occupancy of ``samples`` generated latents for one grasp."""
+    """Mean decoded occupancy of ``samples`` generated latents for one grasp.
+
+    By default the grid is decoded at multiple resolutions (:func:`decode_grid_multires`, from
+    the base nearest 16^3, refined near the mean's 0.5 level set, where the mesh is); ``dense``
+    decodes every voxel of every sample instead (:func:`decode_grid`).
+    """
     z = task.estimate(grasp_batch(grasp, samples), steps)
-    probs = torch.stack([decode_grid(task.vae, zi[None], resolution)[0] for zi in z]).mean(0)
+    if dense:
+        probs = torch.stack([decode_grid(task.vae, zi[None], resolution)[0] for zi in z]).mean(0)
+    else:
+        base = base_resolution_for(resolution)
+        probs = decode_grid_multires(task.vae, z, resolution, base, reduce="mean")[0]
     return ShapeEstimate(probs.numpy(), z.numpy(), grasp["contacts"], grasp["normals"])
 
 
@@ -98,10 +109,12 @@ def sample_to_files(
     resolution: int,
     steps: int | None,
     mesh_format: str,
+    dense: bool = False,
 ) -> list[Path]:
     """Write ``<stem>.<mesh_format>``, ``<stem>.npz`` and ``<stem>.png`` into ``out``.
 
-    Every input is checked before anything is written.
+    Every input is checked before anything is written. ``dense`` decodes every voxel of the
+    grid instead of the multiresolution decode (see :func:`estimate_shape`).
     """
     if (grasp_file is None) == (val_index is None):
         raise UsageError("give exactly one of --grasp FILE or --val-index N")
@@ -123,7 +136,7 @@ def sample_to_files(
     limit = task.conditioner.n_points // (2 if task.conditioner.normals else 1)
     if len(grasp["contacts"]) > limit:
         raise UsageError(f"{len(grasp['contacts'])} contacts; this model encodes at most {limit}")
-    estimate = estimate_shape(task, grasp, samples, resolution, steps)
+    estimate = estimate_shape(task, grasp, samples, resolution, steps, dense)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     mesh = grid_to_mesh(estimate.probability)

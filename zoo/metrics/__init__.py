@@ -7,7 +7,9 @@ torchmetrics, scipy and this package. Each metric is also registered as ``metric
 from zoo.metrics.chamfer import ChamferDistance
 from zoo.metrics.exterior_distance import ExteriorDistanceFieldError
 from zoo.metrics.mmd import MMD2
+from zoo.metrics.occupancy_entropy import OccupancyEntropy
 from zoo.metrics.occupancy_iou import OccupancyIoU
+from zoo.metrics.posterior_spread import PosteriorSigmaSpread
 from zoo.metrics.prdc import Coverage, Density
 from zoo.metrics.ray_visibility import RayVisibilityError
 
@@ -17,6 +19,8 @@ __all__ = [
     "Coverage",
     "Density",
     "ExteriorDistanceFieldError",
+    "OccupancyEntropy",
     "OccupancyIoU",
+    "PosteriorSigmaSpread",
     "RayVisibilityError",
 ]

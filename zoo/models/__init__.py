@@ -3,25 +3,52 @@
 Importing this package registers zoo's own models.
 """
 
-from zoo.models.conditioners import Conditioner, VAEContactEncoder
-from zoo.models.denoisers import Denoiser, ResMLP
-from zoo.models.encodings import IdentityEncoding, PositionalEncoding, SinusoidalEncoding
-from zoo.models.objectives import FlowMatching, Objective
+from zoo.models.conditioners import (
+    Conditioner,
+    HandConfigMLP,
+    LinearFingertipEncoder,
+    PointNetEncoder,
+    VAEContactEncoder,
+    VAEFingertipEncoder,
+)
+from zoo.models.denoisers import MLP, Denoiser, DiT, ResMLP, UNet1D
+from zoo.models.encodings import (
+    FourierFeatureEncoding,
+    IdentityEncoding,
+    LearnableEncoding,
+    PositionalEncoding,
+    SinusoidalEncoding,
+)
+from zoo.models.multires import decode_grid_multires
+from zoo.models.objectives import DDPM, EDM, FlowMatching, Objective, Regression
 from zoo.models.time_embedding import SinusoidalTimeEmbedding
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 
 __all__ = [
+    "DDPM",
+    "EDM",
+    "MLP",
     "Conditioner",
     "Denoiser",
+    "DiT",
     "FlowMatching",
+    "FourierFeatureEncoding",
+    "HandConfigMLP",
     "IdentityEncoding",
+    "LearnableEncoding",
+    "LinearFingertipEncoder",
     "Objective",
     "OccupancyVAE",
+    "PointNetEncoder",
     "PositionalEncoding",
+    "Regression",
     "ResMLP",
     "SinusoidalEncoding",
     "SinusoidalTimeEmbedding",
+    "UNet1D",
     "VAEContactEncoder",
+    "VAEFingertipEncoder",
     "decode_grid",
+    "decode_grid_multires",
     "encode_shapes",
 ]

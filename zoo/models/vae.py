@@ -100,6 +100,14 @@ class OccupancyVAE(nn.Module):
         """Logits ``(B, M)`` from :meth:`point_features` ``(B or 1, M, hidden)`` and ``z (B, D)``."""
         return self.decoder(features + self.decoder_latent(z)[:, None, :]).squeeze(-1)
 
+    def decode_gathered(
+        self, features: torch.Tensor, z: torch.Tensor, index: torch.Tensor
+    ) -> torch.Tensor:
+        """Logits ``(N,)`` of points of different shapes: :meth:`point_features` ``(N, hidden)``,
+        latents ``z (B, D)`` and each point's shape ``index (N,)`` into ``z``. The latent's part
+        of the first layer is computed once per shape and gathered per point."""
+        return self.decoder(features + self.decoder_latent(z)[index]).squeeze(-1)
+
     @staticmethod
     def sample_posterior(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
         """Reparameterised sample ``mu + sigma * eps``, ``(B, D)``."""

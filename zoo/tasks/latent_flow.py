@@ -25,7 +25,7 @@ from zoo.models.objectives import Objective
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
-from zoo.tasks.shape_metrics import ShapeRowMetrics
+from zoo.tasks.shape_metrics import HIGHER_IS_BETTER, ShapeRowMetrics
 
 log = logging.getLogger("zoo")
 
@@ -58,8 +58,9 @@ class LatentFlowTask(Task):
             from the required ``vae`` stage and stay frozen.
         denoiser: the denoiser node; ``dim`` must equal the VAE's latent size and ``cond_dim``
             the conditioner's output size.
-        objective: the objective node (``flow_matching``).
-        conditioner: the grasp encoder node.
+        objective: the objective node (``flow_matching``, ``ddpm``, ``edm`` or ``regression``).
+        conditioner: the grasp encoder node (``null``: unconditional generation, the seed's
+            Table II; evaluation then reports the generative metrics only).
         source: ``gaussian`` (standard normal source) or ``warm`` (source mean = the
             conditioner's VAE encoding of the contacts, the seed's warm init).
         warm_sigma: standard deviation around the warm-init mean (in normalised latent units).
@@ -74,6 +75,10 @@ class LatentFlowTask(Task):
         eval_shapes: shapes of each split evaluated (``null``: all).
         batch_size: this stage's batch size (``null``: the data node's, which it shares with
             the VAE stage through the link).
+        baselines: evaluate the baseline rows (VAE reconstruction, random training latent,
+            nearest training shape) beside the model.
+        probability_samples: latents sampled for each pictured val shape; their mean decoded
+            occupancy is pictured beside the estimates (the seed's Fig. 5; 0: none).
 
     Latents are standardised per dimension with the training set's mean and standard
     deviation (saved with the model), so that one source scale suits every VAE.
@@ -81,13 +86,14 @@ class LatentFlowTask(Task):
 
     stage = "flow"
     summary_keys = ("train/loss", "val/loss", "val/iou")
+    higher_is_better = HIGHER_IS_BETTER
 
     def __init__(
         self,
         vae: OccupancyVAE,
         denoiser: Denoiser,
         objective: Objective,
-        conditioner: Conditioner,
+        conditioner: Conditioner | None,
         source: Literal["gaussian", "warm"] = "gaussian",
         warm_sigma: float = 1.0,
         lr: float = 1e-3,
@@ -99,6 +105,8 @@ class LatentFlowTask(Task):
         pictures: int = 4,
         eval_shapes: int | None = None,
         batch_size: int | None = None,
+        baselines: bool = True,
+        probability_samples: int = 24,
     ) -> None:
         super().__init__()
         self.vae = vae.requires_grad_(False).eval()
@@ -116,9 +124,12 @@ class LatentFlowTask(Task):
         self.pictures = pictures
         self.eval_shapes = eval_shapes
         self.batch_size = batch_size
+        self.baselines = baselines
+        self.probability_samples = probability_samples
         self._check_links()
-        conditioner.bind_vae(self.vae)
-        if source == "warm" and not conditioner.has_latent:
+        if conditioner is not None:
+            conditioner.bind_vae(self.vae)
+        if source == "warm" and (conditioner is None or not conditioner.has_latent):
             raise ValueError(
                 "source: warm needs a conditioner with a VAE latent (e.g. vae_contacts)"
             )
@@ -130,7 +141,18 @@ class LatentFlowTask(Task):
 
     @property
     def row_name(self) -> str:
-        return f"flow_{self.source}"
+        """This model's row in the evaluation table: ``<objective>_<source>`` (``flow_warm``,
+        ``ddpm_gaussian``, ...), or the objective's name alone when it ignores the source."""
+        label = self.objective.row_label
+        return label if self.objective.deterministic else f"{label}_{self.source}"
+
+    @property
+    def conditional(self) -> bool:
+        return self.conditioner is not None
+
+    def condition(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
+        """The conditioner's output ``(B, C)``, or ``None`` for an unconditional model."""
+        return None if self.conditioner is None else self.conditioner(batch)
 
     def _check_links(self) -> None:
         problems = []
@@ -138,9 +160,11 @@ class LatentFlowTask(Task):
             problems.append(
                 f"task.denoiser.dim={self.denoiser.dim} but the VAE's latent_dim={self.vae.latent_dim}"
             )
-        if self.denoiser.cond_dim != self.conditioner.out_features:
+        cond_features = 0 if self.conditioner is None else self.conditioner.out_features
+        if self.denoiser.cond_dim != cond_features:
             problems.append(
-                f"task.denoiser.cond_dim={self.denoiser.cond_dim} but the conditioner gives {self.conditioner.out_features}"
+                f"task.denoiser.cond_dim={self.denoiser.cond_dim} but the conditioner gives {cond_features}"
+                + (" (no conditioner: set cond_dim: 0)" if self.conditioner is None else "")
             )
         if problems:
             raise ValueError(
@@ -191,18 +215,28 @@ class LatentFlowTask(Task):
         self.latent_mean.copy_(train.mean(0))
         self.latent_std.copy_(train.std(0).clamp(min=1e-4))
 
-    def source_sample(self, batch: dict[str, torch.Tensor], n: int) -> torch.Tensor:
-        """Source samples ``(n, D)`` in normalised latent units."""
+    def condition_and_source(
+        self, batch: dict[str, torch.Tensor], n: int, mu_c: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor | None, torch.Tensor]:
+        """The condition ``(n, C)`` (``None`` unconditional) and source samples ``(n, D)`` in
+        normalised latent units, from one encoding of the grasp: a conditioner with a VAE latent
+        ``mu_c`` (given, or computed here) projects it to the condition, and the warm source is
+        centred on it, so condition and source see the same encoding, in training as here."""
+        if self.conditioner is not None and self.conditioner.has_latent:
+            mu_c = self.conditioner.latent(batch) if mu_c is None else mu_c
+            cond = self.conditioner.project(mu_c)
+        else:
+            cond = self.condition(batch)
         noise = torch.randn(n, self.vae.latent_dim, device=self.device)
         if self.source == "gaussian":
-            return noise
-        return self.normalize(self.conditioner.latent(batch)) + self.warm_sigma * noise
+            return cond, noise
+        return cond, self.normalize(mu_c) + self.warm_sigma * noise
 
     @torch.no_grad()
     def estimate(self, batch: dict[str, torch.Tensor], steps: int | None = None) -> torch.Tensor:
-        """Generated latents ``(B, D)`` (in the VAE's units) for a grasp batch."""
-        cond = self.conditioner(batch)
-        x0 = self.source_sample(batch, len(cond))
+        """Generated latents ``(B, D)`` (in the VAE's units) for a grasp batch (unconditional:
+        one sample per item of the batch)."""
+        cond, x0 = self.condition_and_source(batch, len(next(iter(batch.values()))))
         x = self.objective.sample(self.denoiser, cond, steps or self.sample_steps, x0=x0)
         return self.denormalize(x)
 
@@ -212,14 +246,14 @@ class LatentFlowTask(Task):
     def _grasp_latents(self, split: str, chunk: int = 512) -> torch.Tensor | None:
         """The conditioner's latent of every grasp of a split, ``(S, G, D)``, computed once
         (``None`` for a conditioner without one)."""
-        if not self.conditioner.has_latent:
+        if self.conditioner is None or not self.conditioner.has_latent:
             return None
         if split not in self._cond_latents:
             a = self.trainer.datamodule.splits[split].arrays
             S, G = a["grasp_mask"].shape
             flat = {
                 k: torch.from_numpy(a[k].reshape(S * G, *a[k].shape[2:]))
-                for k in ("contacts", "normals", "contact_mask")
+                for k in self.conditioner.batch_keys
             }
             parts = [
                 self.conditioner.latent(
@@ -233,17 +267,8 @@ class LatentFlowTask(Task):
     def _loss(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
         x1 = self.normalize(self._split_latents(split)[batch["index"]])
         latents = self._grasp_latents(split) if "grasp" in batch else None
-        if latents is None:
-            cond = self.conditioner(batch)
-            x0 = self.source_sample(batch, len(x1)) if self.source == "warm" else None
-        else:
-            mu_c = latents[batch["index"], batch["grasp"]]
-            cond = self.conditioner.project(mu_c)
-            x0 = (
-                self.normalize(mu_c) + self.warm_sigma * torch.randn_like(x1)
-                if self.source == "warm"
-                else None
-            )
+        mu_c = None if latents is None else latents[batch["index"], batch["grasp"]]
+        cond, x0 = self.condition_and_source(batch, len(x1), mu_c)
         return self.objective.loss(self.denoiser, x1, cond, x0=x0)
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
@@ -263,7 +288,7 @@ class LatentFlowTask(Task):
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         B = len(batch["index"])
         self.log("val/loss", self._loss(batch, "val"), on_epoch=True, batch_size=B)
-        n = min(B, self.iou_shapes - self._val_seen)
+        n = min(B, self.iou_shapes - self._val_seen) if self.conditional else 0
         if n > 0:
             sub = {k: v[:n] for k, v in batch.items()}
             probs = decode_grid(self.vae, self.estimate(sub), sub["grid"].shape[-1])
@@ -279,7 +304,8 @@ class LatentFlowTask(Task):
     def on_test_epoch_start(self) -> None:
         dm = self.trainer.datamodule
         self._rows: dict[tuple[str, str], ShapeRowMetrics] = {}
-        self._retrieval = ContactRetrieval(dm.splits["train"].arrays["surface"])
+        if self.conditional and self.baselines:
+            self._retrieval = ContactRetrieval(dm.splits["train"].arrays["surface"])
         self._train_grids = dm.splits["train"]
         self._random = torch.randperm(
             len(self._split_latents("train")), generator=torch.Generator().manual_seed(0)
@@ -302,41 +328,58 @@ class LatentFlowTask(Task):
             if not keep.any():
                 return
             batch = {k: v[keep] for k, v in batch.items()}
-        R = batch["grid"].shape[-1]
         real = self._split_latents(split)[batch["index"]]
-        train_latents = self._split_latents("train")
-        estimates: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
-        z = self.estimate(batch)
-        estimates[self.row_name] = (decode_grid(self.vae, z, R), z)
+        latents = {self.row_name: self.estimate(batch)}
         for other in self.compared.values():
-            z = other.estimate(batch)
-            estimates[other.row_name] = (decode_grid(other.vae, z, R), z)
-        estimates["vae_recon"] = (decode_grid(self.vae, real, R), real)
-        z = train_latents[self._random[batch["index"] % len(self._random)]]
-        estimates["random_latent"] = (decode_grid(self.vae, z, R), z)
-        nearest = self._retrieval.query(
-            batch["contacts"].cpu().numpy(), batch["contact_mask"].cpu().numpy()
-        )
-        grids = torch.stack(
-            [torch.from_numpy(self._train_grids.grid(int(i))) for i in nearest]
-        ).float()
-        estimates["nearest_shape"] = (
-            grids.to(self.device),
-            train_latents[torch.from_numpy(nearest).to(self.device)],
-        )
-        for row, (probs, latents) in estimates.items():
-            self._row(split, row).update(probs, batch["grid"], batch["surface"], latents, real)
+            latents[other.row_name] = other.estimate(batch)
+        train_latents = self._split_latents("train")
+        if self.baselines:
+            latents["vae_recon"] = real
+            latents["random_latent"] = train_latents[
+                self._random[batch["index"] % len(self._random)]
+            ]
+        if not self.conditional:  # generated latents against the real ones: Table II
+            for row, z in latents.items():
+                self._row(split, row).update(None, None, None, z, real)
+            return
+        R = batch["grid"].shape[-1]
+        grids = {row: decode_grid(self.vae, z, R) for row, z in latents.items()}
+        if self.baselines:
+            nearest = self._retrieval.query(
+                batch["contacts"].cpu().numpy(), batch["contact_mask"].cpu().numpy()
+            )
+            grids["nearest_shape"] = torch.stack(
+                [torch.from_numpy(self._train_grids.grid(int(i))) for i in nearest]
+            ).to(self.device, torch.float32)
+            latents["nearest_shape"] = train_latents[torch.from_numpy(nearest).to(self.device)]
+        for row, probs in grids.items():
+            self._row(split, row).update(probs, batch["grid"], batch["surface"], latents[row], real)
         if split == "val" and len(self._figures) < self.pictures:
-            for i in range(min(len(batch["index"]), self.pictures - len(self._figures))):
-                self._figures.append(
-                    {
-                        "index": int(batch["index"][i]),
-                        "truth": batch["grid"][i].float().cpu().numpy(),
-                        "estimates": {k: v[0][i].cpu().numpy() for k, v in estimates.items()},
-                        "contacts": batch["contacts"][i][batch["contact_mask"][i]].cpu().numpy(),
-                        "normals": batch["normals"][i][batch["contact_mask"][i]].cpu().numpy(),
-                    }
-                )
+            self._collect_figures(batch, grids)
+
+    def _collect_figures(
+        self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor]
+    ) -> None:
+        R = batch["grid"].shape[-1]
+        for i in range(min(len(batch["index"]), self.pictures - len(self._figures))):
+            estimates = {k: v[i].cpu().numpy() for k, v in grids.items()}
+            if self.probability_samples > 0:  # the seed's Fig. 5: mean over sampled shapes
+                one = {
+                    k: v[i : i + 1].expand(self.probability_samples, *v.shape[1:])
+                    for k, v in batch.items()
+                }
+                mean = decode_grid(self.vae, self.estimate(one), R).mean(0)
+                estimates[f"mean of {self.probability_samples}"] = mean.cpu().numpy()
+            mask = batch["contact_mask"][i]
+            self._figures.append(
+                {
+                    "index": int(batch["index"][i]),
+                    "truth": batch["grid"][i].float().cpu().numpy(),
+                    "estimates": estimates,
+                    "contacts": batch["contacts"][i][mask].cpu().numpy(),
+                    "normals": batch["normals"][i][mask].cpu().numpy(),
+                }
+            )
 
     def on_test_epoch_end(self) -> None:
         for (split, row), metrics in self._rows.items():

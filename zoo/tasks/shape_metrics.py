@@ -53,17 +53,30 @@ class ShapeRowMetrics(nn.Module):
             {"mmd2": MMD2(), "coverage": Coverage(k=coverage_k), "density": Density(k=coverage_k)}
         )
         self._has_latents = False
+        self._has_shapes = False
 
     def update(
         self,
-        probs: torch.Tensor,
-        grid: torch.Tensor,
-        surface: torch.Tensor,
+        probs: torch.Tensor | None,
+        grid: torch.Tensor | None,
+        surface: torch.Tensor | None,
         latents: torch.Tensor | None = None,
         real_latents: torch.Tensor | None = None,
     ) -> None:
         """Add a batch: estimated ``probs (B, R, R, R)`` against the true ``grid (B, R, R, R)``
-        and ``surface (B, N, 3)``; ``latents (B, D)`` against ``real_latents (B, D)``."""
+        and ``surface (B, N, 3)``; ``latents (B, D)`` against ``real_latents (B, D)``. Either
+        part may be left out (``None``): an unconditional model has no shape to compare."""
+        if probs is not None:
+            self._update_shapes(probs, grid, surface)
+        if latents is not None and real_latents is not None:
+            self._has_latents = True
+            for metric in self.generative.values():
+                metric.update(latents.float().cpu(), real_latents.float().cpu())
+
+    def _update_shapes(
+        self, probs: torch.Tensor, grid: torch.Tensor, surface: torch.Tensor
+    ) -> None:
+        self._has_shapes = True
         probs, grid = probs.float().cpu(), grid.cpu()
         self.shape["iou"].update(probs, grid)
         self.shape["extdf"].update(probs, grid)
@@ -75,13 +88,11 @@ class ShapeRowMetrics(nn.Module):
             for i, p in enumerate(probs)
         ]
         self.shape["chamfer"].update(samples, list(surface.float().cpu()))
-        if latents is not None and real_latents is not None:
-            self._has_latents = True
-            for metric in self.generative.values():
-                metric.update(latents.float().cpu(), real_latents.float().cpu())
 
     def compute(self) -> dict[str, float]:
-        out = {name: float(m.compute()) for name, m in self.shape.items()}
+        out = {}
+        if self._has_shapes:
+            out.update({name: float(m.compute()) for name, m in self.shape.items()})
         if self._has_latents:
             for name, metric in self.generative.items():
                 try:

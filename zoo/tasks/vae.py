@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torchmetrics import Metric
 
 from zoo.errors import RecipeError
-from zoo.metrics import OccupancyIoU
+from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
@@ -59,6 +62,13 @@ class VAETask(Task):
         cross_view: decode points other than the encoded ones.
         iou_shapes: val shapes whose grids are decoded at each validation (the final test
             decodes all of them).
+        pictures: after the final evaluation, picture the decoded interpolation between the
+            first two val shapes (the seed's Fig. 3) and a t-SNE of the val and held-out
+            latents coloured by family, in the run's ``pictures/`` (and wandb).
+
+    Evaluation metrics per split: ``bce``, ``kl``, ``loss``, ``sigma_spread`` (the seed's
+    std(σ/dim), :class:`~zoo.metrics.PosteriorSigmaSpread`), ``entropy`` of the decoded grids
+    (:class:`~zoo.metrics.OccupancyEntropy`), ``iou`` and ``iou_random_latent``.
     """
 
     stage = "vae"
@@ -70,6 +80,15 @@ class VAETask(Task):
         "val/iou",
         "val/iou_random_latent",
     )
+    higher_is_better = {
+        "bce": False,
+        "kl": False,
+        "loss": False,
+        "sigma_spread": False,
+        "entropy": False,
+        "iou": True,
+        "iou_random_latent": True,
+    }
 
     def __init__(
         self,
@@ -82,6 +101,7 @@ class VAETask(Task):
         decode_points: int | None = None,
         cross_view: bool = False,
         iou_shapes: int = 64,
+        pictures: bool = True,
     ) -> None:
         super().__init__()
         if not cross_view and decode_points not in (None, encode_points):
@@ -97,7 +117,8 @@ class VAETask(Task):
         self.decode_points = decode_points
         self.cross_view = cross_view
         self.iou_shapes = iou_shapes
-        self.iou = nn.ModuleDict()
+        self.pictures = pictures
+        self.eval_metrics = nn.ModuleDict()
         self._random_latents: torch.Tensor | None = None
         self._iou_seen = 0
 
@@ -124,14 +145,14 @@ class VAETask(Task):
 
     def losses(
         self, enc_pts, enc_occ, dec_pts, dec_occ, sample: bool
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """BCE ``()``, KL ``()`` and the posterior mean ``(B, D)``."""
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """BCE ``()``, KL ``()`` and the posterior mean and log-variance ``(B, D)``."""
         mu, logvar = self.vae.encode(enc_pts, enc_occ)
         z = self.vae.sample_posterior(mu, logvar) if sample else mu
         logits = self.vae.decode(dec_pts, z)
         bce = F.binary_cross_entropy_with_logits(logits, dec_occ.float())
         kl = self.vae.kl(mu, logvar).mean()
-        return bce, kl, mu
+        return bce, kl, mu, logvar
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         points, occ = batch["points"], batch["occ"]
@@ -143,7 +164,7 @@ class VAETask(Task):
         else:
             (i_enc,) = pick_points(P, (enc,), B, points.device)
             i_dec = i_enc
-        bce, kl, _ = self.losses(
+        bce, kl, _, _ = self.losses(
             gather_points(points, i_enc),
             gather_points(occ, i_enc),
             gather_points(points, i_dec),
@@ -166,19 +187,19 @@ class VAETask(Task):
 
     # -- evaluation -------------------------------------------------------------------------------
 
-    def _log_iou(self, key: str, preds: torch.Tensor, target: torch.Tensor) -> None:
-        """Update the OccupancyIoU logged as ``key`` (created on first use) with grids."""
+    def _log_metric(self, key: str, metric_type: type[Metric], *args: torch.Tensor) -> None:
+        """Update the metric logged as ``key`` (a ``metric_type`` made on first use)."""
         name = key.replace("/", "_")
-        if name not in self.iou:
-            self.iou[name] = OccupancyIoU().to(self.device)
-        self.iou[name].update(preds, target)
+        if name not in self.eval_metrics:
+            self.eval_metrics[name] = metric_type().to(self.device)
+        self.eval_metrics[name].update(*args)
         self.log(
             key,
-            self.iou[name],
+            self.eval_metrics[name],
             on_epoch=True,
-            batch_size=len(target),
+            batch_size=len(args[0]),
             add_dataloader_idx=False,
-            metric_attribute=f"iou.{name}",
+            metric_attribute=f"eval_metrics.{name}",
         )
 
     @torch.no_grad()
@@ -202,23 +223,29 @@ class VAETask(Task):
     def _evaluate(self, batch: dict[str, torch.Tensor], split: str, limit: int | None) -> None:
         points, occ = batch["points"], batch["occ"]
         B = len(points)
-        bce, kl, mu = self.losses(points, occ, points, occ, sample=False)
+        bce, kl, mu, logvar = self.losses(points, occ, points, occ, sample=False)
         self.log_dict(
             {f"{split}/bce": bce, f"{split}/kl": kl, f"{split}/loss": bce + self.kl_weight * kl},
             on_epoch=True,
             batch_size=B,
             add_dataloader_idx=False,
         )
+        self._log_metric(f"{split}/sigma_spread", PosteriorSigmaSpread, logvar)
         n = B if limit is None else max(0, min(B, limit - self._iou_seen))
         if n == 0 or "grid" not in batch:
             return
         self._iou_seen += n
         target = batch["grid"][:n]
         resolution = target.shape[-1]
-        self._log_iou(f"{split}/iou", decode_grid(self.vae, mu[:n], resolution), target)
+        probs = decode_grid(self.vae, mu[:n], resolution)
+        self._log_metric(f"{split}/iou", OccupancyIoU, probs, target)
+        self._log_metric(f"{split}/entropy", OccupancyEntropy, probs)
         random_z = self._random_latents[batch["index"][:n] % len(self._random_latents)]
-        self._log_iou(
-            f"{split}/iou_random_latent", decode_grid(self.vae, random_z, resolution), target
+        self._log_metric(
+            f"{split}/iou_random_latent",
+            OccupancyIoU,
+            decode_grid(self.vae, random_z, resolution),
+            target,
         )
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
@@ -228,3 +255,46 @@ class VAETask(Task):
         self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
     ) -> None:
         self._evaluate(batch, self.trainer.datamodule.eval_splits[dataloader_idx], limit=None)
+
+    def on_test_epoch_end(self) -> None:
+        if self.pictures and self.trainer.default_root_dir and self.trainer.is_global_zero:
+            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
+
+    @torch.no_grad()
+    def _write_pictures(self, folder: Path, steps: int = 7) -> None:
+        """The seed's Fig. 3 (decoded interpolation between val shapes 0 and 1) and a t-SNE of
+        the val and held-out posterior means coloured by family."""
+        from zoo.viz.latent_space import plot_interpolation, plot_tsne, tsne_2d
+
+        splits = self.trainer.datamodule.splits
+        val = splits["val"]
+        latents, labels = [], []
+        for name in self.trainer.datamodule.eval_splits:
+            a = splits[name].arrays
+            z = encode_shapes(self.vae, a["points"], a["occ"], self.device)
+            latents.append(z)
+            labels += [f"{name}: {splits[name].families[f]}" for f in a["family"]]
+        paths = []
+        if len(val) >= 2:
+            ends = latents[0][:2]
+            alphas = torch.linspace(0, 1, steps, device=self.device)
+            path_z = (1 - alphas[:, None]) * ends[0] + alphas[:, None] * ends[1]
+            grids = decode_grid(self.vae, path_z, val.grid(0).shape[0]).cpu().numpy()
+            paths.append(
+                plot_interpolation(
+                    list(grids),
+                    alphas.tolist(),
+                    folder / "latent_interpolation.png",
+                    title="decoded latent interpolation, val shapes 0 → 1 (colour: depth)",
+                )
+            )
+        z = torch.cat(latents).cpu().numpy()
+        if len(z) >= 3:
+            paths.append(
+                plot_tsne(
+                    tsne_2d(z), labels, folder / "latent_tsne.png", title="t-SNE of VAE latents"
+                )
+            )
+        log_image = getattr(self.logger, "log_image", None)
+        if log_image is not None and paths:
+            log_image(key="latent_space", images=[str(p) for p in paths])

@@ -1,8 +1,4 @@
-"""Denoisers of latent vectors, registered as ``denoiser/<name>``.
-
-Every denoiser has the signature ``forward(x (B, D), t (B,), cond (B, C) | None) -> (B, D)``
-with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any objective.
-"""
+"""Residual MLP denoiser, ``denoiser/resmlp``: the seed paper's Table II "ResMLP" row (its best)."""
 
 from __future__ import annotations
 
@@ -11,38 +7,23 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.time_embedding import SinusoidalTimeEmbedding
+from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, zero_init
 from zoo.registry import DENOISERS
 
 
-class Denoiser(nn.Module):
-    """Base class: ``dim`` is the size of ``x``, ``cond_dim`` that of the condition (0: none).
-
-    A parameter annotated with this class takes a ``denoiser`` node in a recipe; the task
-    supplies ``dim`` and ``cond_dim`` from the linked VAE and conditioner when the recipe does
-    not.
-    """
-
-    zoo_kind = "denoiser"
-
-    def __init__(self, dim: int, cond_dim: int = 0) -> None:
-        super().__init__()
-        self.dim = dim
-        self.cond_dim = cond_dim
-
-
 class FiLMResBlock(nn.Module):
-    """Pre-norm residual MLP block modulated by FiLM: ``h + MLP(norm(h) * (1 + s) + b)``."""
+    """Pre-norm residual MLP block modulated by FiLM: ``h + MLP(norm(h) * (1 + s) + b)``.
+
+    The FiLM projection is zero-initialised, so the block starts unmodulated.
+    """
 
     def __init__(self, hidden: int, film_dim: int, dropout: float = 0.0) -> None:
         super().__init__()
         self.norm = nn.LayerNorm(hidden, elementwise_affine=False)
-        self.film = nn.Linear(film_dim, 2 * hidden)
+        self.film = zero_init(nn.Linear(film_dim, 2 * hidden))
         self.mlp = nn.Sequential(
             nn.Linear(hidden, hidden), nn.SiLU(), nn.Dropout(dropout), nn.Linear(hidden, hidden)
         )
-        nn.init.zeros_(self.film.weight)
-        nn.init.zeros_(self.film.bias)
 
     def forward(self, h: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
         scale, shift = self.film(film).chunk(2, dim=-1)
@@ -54,9 +35,10 @@ class ResMLP(Denoiser):
     """Residual MLP denoiser (the seed's best: hidden 512, FiLM on a 32-d time embedding).
 
     The time embedding goes through a small MLP; the condition's linear projection is added to
-    it, and the sum modulates every block by FiLM (``time_mode: film``). With
-    ``time_mode: concat`` the embedding (and condition projection) is concatenated to the input
-    instead and the blocks are unmodulated.
+    it (:class:`~zoo.models.denoisers.base.TimeCondEmbedding`), and the sum modulates every
+    block by FiLM (``time_mode: film``). With ``time_mode: concat`` the embedding is
+    concatenated to the input instead and the blocks are unmodulated. The output layer is
+    zero-initialised, so the initial output is 0.
 
     Args:
         dim: size of the latent ``x``.
@@ -86,30 +68,20 @@ class ResMLP(Denoiser):
         dropout: float = 0.0,
     ) -> None:
         super().__init__(dim, cond_dim)
+        if time_mode not in ("film", "concat"):
+            raise ValueError(f"time_mode must be 'film' or 'concat', got {time_mode!r}")
         self.time_mode = time_mode
-        self.time = SinusoidalTimeEmbedding(time_dim)
-        self.time_mlp = nn.Sequential(
-            nn.Linear(time_dim, hidden), nn.SiLU(), nn.Linear(hidden, hidden)
-        )
-        self.cond_proj = nn.Linear(cond_dim, hidden) if cond_dim > 0 else None
+        self.embed = TimeCondEmbedding(hidden, cond_dim, time_dim)
         in_dim = dim + (hidden if time_mode == "concat" else 0)
         self.inp = nn.Linear(in_dim, hidden)
         film_dim = hidden if time_mode == "film" else 1
         self.blocks = nn.ModuleList(FiLMResBlock(hidden, film_dim, dropout) for _ in range(blocks))
-        self.out = nn.Sequential(nn.LayerNorm(hidden), nn.SiLU(), nn.Linear(hidden, dim))
-        nn.init.zeros_(self.out[-1].weight)
-        nn.init.zeros_(self.out[-1].bias)
+        self.out = nn.Sequential(nn.LayerNorm(hidden), nn.SiLU(), zero_init(nn.Linear(hidden, dim)))
 
     def forward(
         self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
     ) -> torch.Tensor:
-        emb = self.time_mlp(self.time(t))
-        if self.cond_proj is not None:
-            if cond is None:
-                raise ValueError(
-                    f"this denoiser is conditional (cond_dim={self.cond_dim}): pass cond"
-                )
-            emb = emb + self.cond_proj(cond)
+        emb = self.embed(t, cond)
         if self.time_mode == "film":
             h, film = self.inp(x), nn.functional.silu(emb)
         else:

@@ -1,8 +1,8 @@
-"""Training objectives and samplers, registered as ``objective/<name>``.
+"""Conditional flow matching, registered as ``objective/flow_matching``.
 
-An objective is a small, framework-free object: it draws a training pair and target, computes
-the loss from a denoiser's output, and samples with a chosen number of steps from a chosen
-source: Gaussian noise, or a warm start ``x0 = mu_c + sigma * eps`` passed by the caller.
+Lipman, Chen, Ben-Hamu, Nickel and Le, "Flow Matching for Generative Modeling", ICLR 2023: the
+network regresses the velocity of the optimal-transport path between a source sample and the
+data, and sampling integrates that velocity field.
 """
 
 from __future__ import annotations
@@ -13,37 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from zoo.models.objectives.base import Objective
 from zoo.registry import OBJECTIVES
-
-
-class Objective(nn.Module):
-    """Base class of objectives.
-
-    ``loss(denoiser, x1, cond, x0=None) -> ()`` and
-    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1`` is data, ``x0``
-    the source sample (``None``: standard Gaussian noise). The denoiser sees ``t`` in [0, 1].
-    """
-
-    zoo_kind = "objective"
-
-    def loss(
-        self,
-        denoiser: nn.Module,
-        x1: torch.Tensor,
-        cond: torch.Tensor | None,
-        x0: torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        raise NotImplementedError
-
-    def sample(
-        self,
-        denoiser: nn.Module,
-        cond: torch.Tensor | None,
-        steps: int,
-        x0: torch.Tensor | None = None,
-        shape: tuple[int, ...] | None = None,
-    ) -> torch.Tensor:
-        raise NotImplementedError
 
 
 @OBJECTIVES.register("flow_matching")
@@ -65,6 +36,8 @@ class FlowMatching(Objective):
         >>> xt[:, 0], u[0]
         (tensor([0.2500, 0.5000]), tensor([1., 1., 1.]))
     """
+
+    row_label = "flow"
 
     def __init__(self, sigma_min: float = 0.0, sampler: Literal["euler", "heun"] = "euler") -> None:
         super().__init__()

@@ -1,0 +1,6 @@
+# Seed 000, Table I, row "4-layer architecture": 4 hidden layers in encoder and decoder.
+base: [vae_default.yaml]
+description: "Table I: 4-layer architecture"
+task:
+  vae:
+    layers: 4

@@ -1,0 +1,6 @@
+# Seed 000, Table I, row "bottleneck = 64".
+base: [vae_default.yaml]
+description: "Table I: bottleneck = 64"
+task:
+  vae:
+    latent_dim: 64

@@ -1,0 +1,5 @@
+# Seed 000, Table II, row "ResMLP - eps-pred".
+base: [uncond_resmlp_fm.yaml]
+description: "Table II: ResMLP - eps-pred"
+task:
+  objective: {name: ddpm, prediction: eps, sampler: ddim}

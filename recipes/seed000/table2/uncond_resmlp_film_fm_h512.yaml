@@ -1,0 +1,5 @@
+# Seed 000, Table II, row "ResMLP (FiLM) - FM (h512)".
+base: [uncond_resmlp_fm.yaml]
+description: "Table II: ResMLP (FiLM) - FM (h512)"
+task:
+  denoiser: {time_mode: film, hidden: 512}

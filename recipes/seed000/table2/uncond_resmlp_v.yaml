@@ -1,0 +1,5 @@
+# Seed 000, Table II, row "ResMLP - v-pred".
+base: [uncond_resmlp_fm.yaml]
+description: "Table II: ResMLP - v-pred"
+task:
+  objective: {name: ddpm, prediction: v, sampler: ddim}

@@ -1,0 +1,5 @@
+# Seed 000, Table III, row "FM FiLM, cond: contacts (VAE)".
+base: [cond_contacts_normals_vae.yaml]
+description: "Table III: FM FiLM, cond: contacts (VAE)"
+task:
+  conditioner: {normals: false}

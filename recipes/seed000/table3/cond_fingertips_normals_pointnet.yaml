@@ -1,0 +1,5 @@
+# Seed 000, Table III, row "FM FiLM, cond: fingertips+normals (PointNet)".
+base: [cond_contacts_normals_vae.yaml]
+description: "Table III: FM FiLM, cond: fingertips+normals (PointNet)"
+task:
+  conditioner: {name: pointnet, points: fingertips, normals: true, cond_dim: 128}

@@ -1,0 +1,5 @@
+# Seed 000, Table III, row "FM FiLM, cond: fingertips (PointNet)".
+base: [cond_contacts_normals_vae.yaml]
+description: "Table III: FM FiLM, cond: fingertips (PointNet)"
+task:
+  conditioner: {name: pointnet, points: fingertips, normals: false, cond_dim: 128}

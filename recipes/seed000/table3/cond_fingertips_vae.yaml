@@ -1,0 +1,5 @@
+# Seed 000, Table III, row "FM FiLM, cond: fingertips (VAE)".
+base: [cond_contacts_normals_vae.yaml]
+description: "Table III: FM FiLM, cond: fingertips (VAE)"
+task:
+  conditioner: {name: vae_fingertips, latent_dim: '${requires.vae.task.vae.latent_dim}', cond_dim: 128, normals: false}

@@ -1,0 +1,5 @@
+# Seed 000, Table III, row "baseline: deterministic regressor, cond: contacts+normals (VAE)".
+base: [cond_contacts_normals_vae.yaml]
+description: "Table III: baseline: deterministic regressor, cond: contacts+normals (VAE)"
+task:
+  objective: {name: regression}

@@ -1,0 +1,28 @@
+# Seed 000, Table III at the seed's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
+# 100,000 steps a row, 100 sampling steps, every val and held-out shape evaluated.
+name: table3_cond_paper
+description: "Seed 000 Table III: conditional flow matching (the seed's sizes, GPU)"
+recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml
+set:
+  requires.vae.task.vae.hidden: 256
+  requires.vae.task.encode_points: null
+  requires.vae.task.decode_points: null
+  requires.vae.task.cross_view: false
+  requires.vae.trainer.max_steps: 50000
+  requires.vae.trainer.check_val_every_n_epoch: 20
+  trainer.max_steps: 100000
+  task.sample_steps: 100
+  task.eval_shapes: null
+points:
+  - {label: "FM FiLM, cond: hand config", recipe: ../../seed000/table3/cond_hand_config.yaml}
+  - {label: "FM FiLM, cond: fingertips", recipe: ../../seed000/table3/cond_fingertips.yaml}
+  - {label: "FM FiLM, cond: fingertips (PointNet)", recipe: ../../seed000/table3/cond_fingertips_pointnet.yaml}
+  - {label: "FM FiLM, cond: fingertips (VAE)", recipe: ../../seed000/table3/cond_fingertips_vae.yaml}
+  - {label: "FM FiLM, cond: fingertips+normals", recipe: ../../seed000/table3/cond_fingertips_normals.yaml}
+  - {label: "FM FiLM, cond: fingertips+normals (PointNet)", recipe: ../../seed000/table3/cond_fingertips_normals_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts (PointNet)", recipe: ../../seed000/table3/cond_contacts_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts+normals (PointNet)", recipe: ../../seed000/table3/cond_contacts_normals_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts (VAE)", recipe: ../../seed000/table3/cond_contacts_vae.yaml}
+  - {label: "FM FiLM, cond: contacts+normals (VAE)", recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml}
+  - {label: "FM FiLM, warm init, cond: contacts+normals (VAE)", recipe: ../../seed000/table3/cond_warm_contacts_normals_vae.yaml}
+  - {label: "regressor (MLP), cond: contacts+normals (VAE)", recipe: ../../seed000/table3/cond_regressor_contacts_normals_vae.yaml}

@@ -1,0 +1,20 @@
+# Seed 000, Table II: unconditional latent denoising, denoisers x objectives, each a recipe of
+# recipes/seed000/table2/. Every row uses the main job's VAE (recipes/vae_occupancy.yaml, fitted
+# once, reused by hash) and 600 steps at batch 256: about 10 minutes on a 2-core CPU.
+# Run: zoo sweep recipes/sweeps/table2_uncond.yaml
+# Table: zoo compare recipes/sweeps/table2_uncond.yaml --out docs/results/table2_uncond
+description: "Seed 000 Table II: unconditional denoising (CPU size)"
+recipe: ../seed000/table2/uncond_resmlp_fm.yaml
+set:
+  trainer.max_steps: 600
+points:
+  - {label: "MLP Baseline - eps-pred", recipe: ../seed000/table2/uncond_mlp_eps.yaml}
+  - {label: "DiT - per latent tokenization", recipe: ../seed000/table2/uncond_dit_flat_eps.yaml}
+  - {label: "DiT - per dim tokenization", recipe: ../seed000/table2/uncond_dit_per_dim_eps.yaml}
+  - {label: "1D UNet - eps-pred", recipe: ../seed000/table2/uncond_unet1d_eps.yaml}
+  - {label: "ResMLP - eps-pred", recipe: ../seed000/table2/uncond_resmlp_eps.yaml}
+  - {label: "ResMLP - v-pred", recipe: ../seed000/table2/uncond_resmlp_v.yaml}
+  - {label: "ResMLP - EDM (sigma_max = 10)", recipe: ../seed000/table2/uncond_resmlp_edm.yaml}
+  - {label: "ResMLP - FM", recipe: ../seed000/table2/uncond_resmlp_fm.yaml}
+  - {label: "ResMLP (FiLM) - FM", recipe: ../seed000/table2/uncond_resmlp_film_fm.yaml}
+  - {label: "ResMLP (FiLM) - FM (h512)", recipe: ../seed000/table2/uncond_resmlp_film_fm_h512.yaml}

@@ -1,0 +1,26 @@
+# Seed 000, Table III: conditional latent flow matching, one row per condition encoder (each a
+# recipe of recipes/seed000/table3/), plus the deterministic regressor baseline; the nearest
+# training shape by contact fit, the VAE reconstruction and a random training latent come with
+# every run. All rows share the main job's VAE (reused by hash). 1,000 steps a row, the first 50
+# shapes of val and of the held-out family evaluated: about 25 minutes on a 2-core CPU.
+# Run: zoo sweep recipes/sweeps/table3_cond.yaml
+# Table: zoo compare recipes/sweeps/table3_cond.yaml --out docs/results/table3_cond
+description: "Seed 000 Table III: conditional flow matching (CPU size)"
+recipe: ../seed000/table3/cond_contacts_normals_vae.yaml
+set:
+  trainer.max_steps: 1000
+  task.eval_shapes: 50
+  task.pictures: 2
+points:
+  - {label: "FM FiLM, cond: hand config", recipe: ../seed000/table3/cond_hand_config.yaml}
+  - {label: "FM FiLM, cond: fingertips", recipe: ../seed000/table3/cond_fingertips.yaml}
+  - {label: "FM FiLM, cond: fingertips (PointNet)", recipe: ../seed000/table3/cond_fingertips_pointnet.yaml}
+  - {label: "FM FiLM, cond: fingertips (VAE)", recipe: ../seed000/table3/cond_fingertips_vae.yaml}
+  - {label: "FM FiLM, cond: fingertips+normals", recipe: ../seed000/table3/cond_fingertips_normals.yaml}
+  - {label: "FM FiLM, cond: fingertips+normals (PointNet)", recipe: ../seed000/table3/cond_fingertips_normals_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts (PointNet)", recipe: ../seed000/table3/cond_contacts_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts+normals (PointNet)", recipe: ../seed000/table3/cond_contacts_normals_pointnet.yaml}
+  - {label: "FM FiLM, cond: contacts (VAE)", recipe: ../seed000/table3/cond_contacts_vae.yaml}
+  - {label: "FM FiLM, cond: contacts+normals (VAE)", recipe: ../seed000/table3/cond_contacts_normals_vae.yaml}
+  - {label: "FM FiLM, warm init, cond: contacts+normals (VAE)", recipe: ../seed000/table3/cond_warm_contacts_normals_vae.yaml}
+  - {label: "regressor (MLP), cond: contacts+normals (VAE)", recipe: ../seed000/table3/cond_regressor_contacts_normals_vae.yaml}

@@ -1,0 +1,104 @@
+"""`zoo compare`: tables from run folders and sweeps, checked on hand-made runs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+from conftest import ZOO, zoo_env
+
+from zoo.compare import compare
+from zoo.errors import UsageError
+
+
+def fake_run(
+    root: Path, name: str, latent_dim: int, seed: int, metrics: dict, group: str = "g"
+) -> Path:
+    """A finished run folder as `zoo fit` writes it, with chosen metrics."""
+    folder = root / "runs" / name / f"{name}{latent_dim}s{seed}"
+    folder.mkdir(parents=True)
+    (folder / "recipe.yaml").write_text(
+        f"name: {name}\nseed: {seed}\ndata: {{name: grasps}}\n"
+        f"task: {{name: latent_flow, vae: {{name: occupancy, latent_dim: {latent_dim}}}}}\n"
+    )
+    (folder / "metrics.json").write_text(
+        json.dumps(
+            {
+                "recipe": name,
+                "row": "flow_gaussian",
+                "group": group,
+                "higher_is_better": {"iou": True, "chamfer": False},
+                "metrics": metrics,
+            }
+        )
+    )
+    return folder
+
+
+def flow_metrics(iou: float, chamfer: float) -> dict:
+    return {
+        "val/flow_gaussian/iou": iou,
+        "val/flow_gaussian/chamfer": chamfer,
+        "val/nearest_shape/iou": 0.5,
+        "val/nearest_shape/chamfer": 0.05,
+    }
+
+
+def test_table_averages_seeds_bolds_the_best_and_lists_baselines_once(tmp_path, zoo_home):
+    runs = [
+        fake_run(zoo_home, "fm", 32, 0, flow_metrics(0.30, 0.08)),
+        fake_run(zoo_home, "fm", 32, 1, flow_metrics(0.40, 0.06)),
+        fake_run(zoo_home, "fm", 64, 0, flow_metrics(0.20, 0.05)),
+    ]
+    tables, paths = compare(runs, tmp_path / "table", command="zoo compare ...")
+    (table,) = tables
+    assert table.metrics == ["iou", "chamfer"]
+    labels = [r.label for r in table.rows]
+    assert labels == [
+        "task.vae.latent_dim=32",
+        "task.vae.latent_dim=64",
+        "baseline: nearest_shape",
+    ]
+    md = paths[0].read_text()
+    assert "| val | iou ↑ | chamfer ↓ |" in md
+    std = math.sqrt(((0.30 - 0.35) ** 2 + (0.40 - 0.35) ** 2) / 1)
+    assert f"**0.3500 ± {std:.4f}**" in md  # best IoU: the 32-d pair of seeds
+    assert "| task.vae.latent_dim=64 | 0.2000 | **0.0500** |" in md
+    assert "| baseline: nearest_shape | 0.5000 | 0.0500 |" in md  # baselines are never bold
+    with paths[1].open() as f:
+        rows = list(csv.DictReader(f))
+    first = next(r for r in rows if r["row"] == "task.vae.latent_dim=32" and r["metric"] == "iou")
+    assert float(first["mean"]) == pytest.approx(0.35) and first["n"] == "2"
+    assert paths[2].stat().st_size > 0 and paths[2].suffix == ".png"
+
+
+def test_group_finds_the_runs_of_a_wandb_group(tmp_path, zoo_home):
+    fake_run(zoo_home, "fm", 32, 0, flow_metrics(0.3, 0.1), group="mine")
+    fake_run(zoo_home, "fm", 64, 0, flow_metrics(0.2, 0.1), group="other")
+    tables, _ = compare([], tmp_path / "t", group="mine")
+    assert [r.label for r in tables[0].rows if not r.baseline] == ["fm"]
+    with pytest.raises(UsageError, match="wandb group 'none'"):
+        compare([], tmp_path / "t", group="none")
+
+
+def test_runs_without_common_metrics_are_a_one_line_error(tmp_path, zoo_home):
+    a = fake_run(zoo_home, "fm", 32, 0, {"val/flow_gaussian/iou": 0.3})
+    b = fake_run(zoo_home, "fm", 64, 0, {"val/flow_gaussian/chamfer": 0.1})
+    done = subprocess.run(
+        [ZOO, "compare", str(a), str(b), "--out", str(tmp_path / "t")],
+        capture_output=True,
+        text=True,
+        env=zoo_env(zoo_home),
+    )
+    assert done.returncode == 2
+    assert "no metric in common" in done.stderr and done.stderr.count("\n") == 1
+    assert not (tmp_path / "t.md").exists()
+
+
+def test_a_folder_that_is_no_run_is_refused(tmp_path, zoo_home):
+    with pytest.raises(UsageError, match="not a run folder nor a sweep"):
+        compare([tmp_path], tmp_path / "t")

@@ -1,0 +1,111 @@
+"""`zoo sweep`: points from a grid, skipped by hash, failures recorded, resumable."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+from conftest import TINY, ZOO, zoo_env
+
+from zoo.errors import RecipeError
+from zoo.recipe import load_recipe
+from zoo.sweep import load_sweep, run_sweep
+
+VAE = Path("recipes/vae_occupancy.yaml").resolve()
+
+
+def tiny_set() -> str:
+    """TINY as the YAML of a sweep's `set:` mapping."""
+    items = []
+    for item in TINY:
+        key, _, value = item.partition("=")
+        items.append(f"  {key}: {value}")
+    return "\n".join(items)
+
+
+def write_sweep(folder: Path, body: str, name: str = "vae_sweep") -> Path:
+    path = folder / f"{name}.yaml"
+    path.write_text(f"recipe: {VAE}\nset:\n{tiny_set()}\n  task.vae.hidden: 8\n{body}")
+    return path
+
+
+def test_points_are_the_product_of_rows_grid_and_seeds(tmp_path):
+    sweep = load_sweep(
+        write_sweep(
+            tmp_path,
+            "points:\n"
+            "  - {label: 'no encoding', set: {task.vae.encoding: {name: none}}}\n"
+            "  - {label: fourier, set: {task.vae.encoding: {name: fourier, n_features: 8}}}\n"
+            "grid: {task.vae.latent_dim: [8, 16]}\nseeds: [0, 1]\n",
+        )
+    )
+    assert len(sweep.points) == 8
+    assert sweep.points[0].label == "no encoding, task.vae.latent_dim=8"
+    # each point is the base recipe with its overrides: the same hash as `zoo fit` would give
+    first = sweep.points[0]
+    assert first.hash == load_recipe(VAE, first.overrides).hash
+    assert sweep.recipes[4].cfg["task"]["vae"]["encoding"]["name"] == "fourier"
+    assert sweep.recipes[3].cfg["seed"] == 1
+    assert len({p.hash for p in sweep.points}) == 8
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (
+            "points:\n  - {label: a, set: {task.vae.latnt_dim: 8}}\n",
+            "did you mean 'task.vae.latent_dim'",
+        ),
+        ("grid: {}\n", "grid: is empty"),
+        ("grid: {task.lr: []}\n", "grid: is empty"),
+        ("points: []\n", "points: is empty"),
+        ("", "has no points"),
+        ("grid: {task.lr: [0.1]}\nrows: 3\n", "unknown sweep key 'rows'"),
+        ("grid: {task.lr: [0.1]}\nevaluate: {nothing: [1]}\n", "evaluate.nothing"),
+    ],
+)
+def test_bad_sweeps_fail_before_anything_runs(tmp_path, zoo_home, body, message):
+    with pytest.raises(RecipeError, match=message):
+        load_sweep(write_sweep(tmp_path, body))
+    assert not (zoo_home / "runs").exists()
+
+
+def test_bad_sweep_is_a_one_line_error_on_the_command_line(tmp_path, zoo_home):
+    path = write_sweep(tmp_path, "grid: {task.vae.hiden: [8]}\n")
+    done = subprocess.run(
+        [ZOO, "sweep", str(path)], capture_output=True, text=True, env=zoo_env(zoo_home)
+    )
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "did you mean 'task.vae.hidden'" in done.stderr
+
+
+def test_sweep_runs_records_failures_and_resumes(tmp_path, zoo_home):
+    path = write_sweep(
+        tmp_path,
+        "points:\n"
+        "  - {label: 'no encoding', set: {task.vae.encoding: {name: none}}}\n"
+        "  - {label: 'bad lr', set: {task.lr: -1.0}}\n"
+        "  - {label: learnable, set: {task.vae.encoding: {name: learnable, n_freqs: 2}}}\n"
+        "evaluate: {pictures: [false]}\n",
+    )
+    messages: list[str] = []
+    sweep = run_sweep(load_sweep(path), echo=messages.append)
+    assert [p.status for p in sweep.points] == ["finished", "failed", "finished"]
+    assert "Invalid learning rate" in sweep.points[1].error
+    state = json.loads(sweep.state_file.read_text())
+    assert [p["status"] for p in state["points"]] == ["finished", "failed", "finished"]
+    evaluation = Path(state["points"][0]["evaluations"][0]["file"])
+    assert json.loads(evaluation.read_text())["settings"] == {"pictures": False}
+    run = Path(state["points"][0]["run"])
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["group"] == "vae_sweep" and metrics["hash"] == sweep.points[0].hash
+
+    # started again: finished points are skipped by hash, the failed one is tried again
+    messages.clear()
+    again = run_sweep(load_sweep(path), echo=messages.append)
+    assert sum("finished before" in m for m in messages) == 2
+    assert sum("fitting" in m for m in messages) == 1
+    assert json.loads((run / "metrics.json").read_text()) == metrics
+    assert [p.status for p in again.points] == ["finished", "failed", "finished"]

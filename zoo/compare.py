@@ -1,0 +1,413 @@
+"""Paper-style tables from finished runs: ``zoo compare``.
+
+Sources are run folders, sweeps (their state under ``$ZOO_HOME/sweeps``) or a wandb group (the
+runs whose ``metrics.json`` names it: offline runs live in their run folders). Each run gives
+one row: its own row of metrics (``split/<row>/metric`` keys, ``row`` in ``metrics.json``) or
+its ``split/metric`` keys. Rows with the same label (a sweep point over several seeds) are
+averaged, shown as mean ± std. The other rows a run reports (a flow model's baselines: the VAE
+reconstruction, a random training latent, the nearest training shape) are listed once, below
+the models, from the first run that has them.
+
+One table per split, written as Markdown and CSV, ↑/↓ per metric (from the run's
+``higher_is_better``), the best model of each column in bold, and a picture: one bar chart per
+metric, or, when the rows vary along one numeric setting (``sample_steps``), the metric against
+that setting, one line per model.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from zoo.errors import UsageError
+from zoo.paths import runs_root
+from zoo.recipe import Recipe
+
+#: recipe keys never used as row labels
+_NOT_LABELS = ("name", "description", "logger", "seed")
+
+
+@dataclass
+class Row:
+    """One row of a table: a label and ``split -> metric -> values`` (one value per seed)."""
+
+    label: str
+    values: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    baseline: bool = False
+    axis: float | None = None  # the numeric setting this row varies along, if any
+    series: str = ""  # the line it belongs to in a plot along the axis
+
+    def add(self, metrics: Mapping[str, Mapping[str, float | None]]) -> None:
+        for split, values in metrics.items():
+            for name, value in values.items():
+                v = float("nan") if value is None else float(value)
+                self.values.setdefault(split, {}).setdefault(name, []).append(v)
+
+
+@dataclass
+class _Result:
+    """One ``metrics.json`` (a run's, or an evaluation's) with its recipe and label parts."""
+
+    metrics: dict[str, Any]
+    recipe: Recipe | None
+    label: str | None = None
+    axis: tuple[str, float] | None = None
+
+
+def split_metrics(result: Mapping[str, Any]) -> tuple[dict, dict[str, dict]]:
+    """``(own, others)`` of a metrics.json: own ``split -> metric -> value`` and the other rows'
+    ``row -> split -> metric -> value``."""
+    own_row = result.get("row")
+    own: dict[str, dict[str, Any]] = {}
+    others: dict[str, dict[str, dict[str, Any]]] = {}
+    for key, value in result.get("metrics", {}).items():
+        parts = key.split("/")
+        if len(parts) == 2:
+            own.setdefault(parts[0], {})[parts[1]] = value
+        elif len(parts) == 3:
+            split, row, metric = parts
+            if row == own_row:
+                own.setdefault(split, {})[metric] = value
+            else:
+                others.setdefault(row, {}).setdefault(split, {})[metric] = value
+    return own, others
+
+
+# -- sources ----------------------------------------------------------------------------------------
+
+
+def _run_result(folder: Path) -> _Result:
+    metrics_file = folder / "metrics.json"
+    if not metrics_file.is_file():
+        raise UsageError(
+            f"{folder}: no metrics.json (the run is not finished, or not a run folder)"
+        )
+    recipe_file = folder / "recipe.yaml"
+    recipe = Recipe.from_yaml(recipe_file.read_text()) if recipe_file.is_file() else None
+    return _Result(json.loads(metrics_file.read_text()), recipe)
+
+
+def _sweep_results(state: Mapping[str, Any]) -> list[_Result]:
+    axis_key = _axis(state) or None
+    out = []
+    for point in state["points"]:
+        if point["status"] != "finished":
+            continue
+        folder = Path(point["run"])
+        if not point["evaluations"]:
+            result = _run_result(folder)
+            result.label = point["label"]
+            out.append(result)
+        for ev in point["evaluations"]:
+            if ev["status"] != "finished" or not Path(ev["file"]).is_file():
+                continue
+            metrics = json.loads(Path(ev["file"]).read_text())
+            recipe_file = folder / "recipe.yaml"
+            varied = {k: v for k, v in ev["settings"].items() if k in _varied(state)}
+            rest = {k: v for k, v in varied.items() if k != axis_key}
+            label = ", ".join([point["label"], *(f"{k}={v}" for k, v in varied.items())])
+            result = _Result(metrics, Recipe.from_yaml(recipe_file.read_text()), label)
+            if axis_key is not None:
+                series = ", ".join([point["label"], *(f"{k}={v}" for k, v in rest.items())])
+                result.axis = (series, float(ev["settings"][axis_key]))
+            out.append(result)
+    return out
+
+
+def _varied(state: Mapping[str, Any]) -> list[str]:
+    """The evaluation settings of a sweep that take several values."""
+    return [k for k, v in (state.get("evaluate") or {}).items() if isinstance(v, list)]
+
+
+def _axis(state: Mapping[str, Any]) -> str:
+    """The sweep's one numeric evaluation setting that varies (``sample_steps``), or ``""``."""
+    evaluate = state.get("evaluate") or {}
+    numeric = [
+        k
+        for k in _varied(state)
+        if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in evaluate[k])
+    ]
+    return numeric[0] if len(numeric) == 1 else ""
+
+
+def collect(sources: Sequence[str | Path], group: str | None = None) -> tuple[list[_Result], str]:
+    """The results of run folders, sweeps (a sweep file or name) and a wandb group, and the
+    name of the numeric axis (``""`` if none).
+
+    Raises:
+        UsageError: a source that is neither a run folder nor a sweep that has been run.
+    """
+    from zoo.sweep import read_state
+
+    results: list[_Result] = []
+    axis = ""
+    for source in sources:
+        path = Path(source)
+        if path.is_dir() and (path / "recipe.yaml").is_file():
+            results.append(_run_result(path))
+            continue
+        try:
+            state = read_state(path)
+        except Exception as exc:
+            raise UsageError(
+                f"{source}: not a run folder nor a sweep that has been run ({exc})"
+            ) from exc
+        axis = axis or _axis(state)
+        results += _sweep_results(state)
+    if group is not None:
+        found = []
+        for metrics_file in sorted(runs_root().glob("*/*/metrics.json")):
+            if json.loads(metrics_file.read_text()).get("group") == group:
+                found.append(_run_result(metrics_file.parent))
+        if not found:
+            raise UsageError(f"no finished run under {runs_root()} is in the wandb group {group!r}")
+        results += found
+    if not results:
+        raise UsageError("nothing to compare: no finished run among the sources")
+    return results, axis
+
+
+# -- rows -------------------------------------------------------------------------------------------
+
+
+def _flatten(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in cfg.items():
+        if isinstance(v, Mapping) and "name" not in v:
+            out.update(_flatten(v, f"{prefix}{k}."))
+        elif isinstance(v, Mapping):  # a component node: its name, then its arguments
+            out[f"{prefix}{k}"] = v["name"]
+            out.update(_flatten({a: b for a, b in v.items() if a != "name"}, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def difference_labels(recipes: Sequence[Recipe | None]) -> list[str]:
+    """Row labels from what differs between the recipes (``task.vae.latent_dim=64``); seeds and
+    names are left out, so repeats over seeds share a label."""
+    flat = [
+        {k: v for k, v in _flatten(r.cfg).items() if k.split(".")[-1] not in _NOT_LABELS}
+        if r is not None
+        else {}
+        for r in recipes
+    ]
+    keys = sorted({k for f in flat for k in f})
+    varying = [k for k in keys if len({json.dumps(f.get(k), default=str) for f in flat}) > 1]
+    labels = []
+    for r, f in zip(recipes, flat, strict=True):
+        parts = [f"{k}={f.get(k)}" for k in varying if not k.startswith("requires.")]
+        parts = parts or [f"{k}={f.get(k)}" for k in varying]
+        labels.append(", ".join(parts) or (r.name if r is not None else "run"))
+    return labels
+
+
+def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
+    """Model rows (averaged by label) then baseline rows, and ``metric -> higher is better``."""
+    directions: dict[str, bool] = {}
+    auto = difference_labels([r.recipe for r in results])
+    rows: dict[str, Row] = {}
+    own_rows = {r.metrics.get("row") for r in results}
+    baselines: dict[str, Row] = {}
+    for result, fallback in zip(results, auto, strict=True):
+        directions.update(result.metrics.get("higher_is_better") or {})
+        own, others = split_metrics(result.metrics)
+        label = result.label or fallback
+        row = rows.setdefault(label, Row(label))
+        row.add(own)
+        if result.axis is not None:
+            row.series, row.axis = result.axis
+        for name, metrics in others.items():
+            if name not in own_rows and name not in baselines:
+                baselines[name] = Row(f"baseline: {name}", baseline=True)
+                baselines[name].add(metrics)
+    return [*rows.values(), *baselines.values()], directions
+
+
+# -- tables -----------------------------------------------------------------------------------------
+
+
+def _mean_std(values: list[float]) -> tuple[float, float | None]:
+    finite = [v for v in values if not math.isnan(v)]
+    if not finite:
+        return float("nan"), None
+    mean = sum(finite) / len(finite)
+    if len(finite) < 2:
+        return mean, None
+    var = sum((v - mean) ** 2 for v in finite) / (len(finite) - 1)
+    return mean, math.sqrt(var)
+
+
+def _number(value: float) -> str:
+    if math.isnan(value):
+        return "n/a"
+    if value != 0 and abs(value) < 1e-3:
+        return f"{value:.2e}"
+    return f"{value:.4f}"
+
+
+def common_metrics(rows: Sequence[Row], split: str) -> list[str]:
+    models = [r for r in rows if not r.baseline and split in r.values]
+    if not models:
+        return []
+    names = list(models[0].values[split])
+    return [n for n in names if all(n in r.values[split] for r in models)]
+
+
+@dataclass
+class Table:
+    """One split's table: columns, rows and the best model per column."""
+
+    split: str
+    metrics: list[str]
+    rows: list[Row]
+    directions: dict[str, bool]
+
+    def cell(self, row: Row, metric: str) -> tuple[float, float | None]:
+        return _mean_std(row.values.get(self.split, {}).get(metric, [float("nan")]))
+
+    def best(self, metric: str) -> str | None:
+        if metric not in self.directions:
+            return None
+        scored = [
+            (self.cell(r, metric)[0], r.label)
+            for r in self.rows
+            if not r.baseline and not math.isnan(self.cell(r, metric)[0])
+        ]
+        if len(scored) < 2:
+            return None
+        pick = max if self.directions[metric] else min
+        return pick(scored)[1]
+
+    def header(self) -> list[str]:
+        arrows = {True: " ↑", False: " ↓"}
+        return [f"{m}{arrows.get(self.directions.get(m), '')}" for m in self.metrics]
+
+    def markdown(self) -> str:
+        lines = [
+            f"| {self.split} | " + " | ".join(self.header()) + " |",
+            "|---" * (len(self.metrics) + 1) + "|",
+        ]
+        best = {m: self.best(m) for m in self.metrics}
+        for row in self.rows:
+            cells = []
+            for m in self.metrics:
+                mean, std = self.cell(row, m)
+                text = _number(mean) + (f" ± {_number(std)}" if std is not None else "")
+                cells.append(f"**{text}**" if best[m] == row.label else text)
+            label = row.label.replace("|", "\\|")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
+
+def make_tables(
+    rows: Sequence[Row], directions: Mapping[str, bool], splits: Iterable[str] | None = None
+) -> list[Table]:
+    """One table per split that every model row has, with the metrics they all have.
+
+    Raises:
+        UsageError: the runs share no metric.
+    """
+    models = [r for r in rows if not r.baseline]
+    all_splits = list(dict.fromkeys(s for r in models for s in r.values))
+    wanted = list(splits) if splits else all_splits
+    unknown = [s for s in wanted if s not in all_splits]
+    if unknown:
+        raise UsageError(f"split {unknown[0]!r} is in no run; splits: {', '.join(all_splits)}")
+    tables = []
+    for split in wanted:
+        metrics = common_metrics(rows, split)
+        if metrics:
+            tables.append(Table(split, metrics, list(rows), dict(directions)))
+    if not tables:
+        raise UsageError("the runs have no metric in common: compare runs of the same kind of task")
+    return tables
+
+
+def write_outputs(
+    tables: Sequence[Table], out: Path, command: str = "", axis: str = ""
+) -> list[Path]:
+    """``<out>.md``, ``<out>.csv`` and ``<out>.png``; returns the paths."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    md = out.with_suffix(".md")
+    parts = [f"Made by `{command}`\n" if command else ""]
+    parts += [t.markdown() + "\n" for t in tables]
+    md.write_text("\n".join(p for p in parts if p))
+    csv_path = out.with_suffix(".csv")
+    with csv_path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["split", "row", "baseline", "metric", "mean", "std", "n"])
+        for t in tables:
+            for row in t.rows:
+                for m in t.metrics:
+                    mean, std = t.cell(row, m)
+                    n = len(row.values.get(t.split, {}).get(m, []))
+                    writer.writerow(
+                        [t.split, row.label, row.baseline, m, mean, "" if std is None else std, n]
+                    )
+    png = _plot(tables, out.with_suffix(".png"), axis)
+    return [md, csv_path, png]
+
+
+def _plot(tables: Sequence[Table], path: Path, axis: str) -> Path:
+    from zoo.viz.figures import new_figure, save_figure
+
+    table = tables[0]
+    metrics = table.metrics
+    cols = min(4, len(metrics))
+    rows_n = math.ceil(len(metrics) / cols)
+    fig = new_figure(3.6 * cols, 2.9 * rows_n + (0.3 * len(table.rows) if not axis else 0))
+    for i, metric in enumerate(metrics):
+        ax = fig.add_subplot(rows_n, cols, i + 1)
+        arrow = {True: " ↑", False: " ↓"}.get(table.directions.get(metric), "")
+        if axis:
+            series: dict[str, list[tuple[float, float, float]]] = {}
+            for row in table.rows:
+                if row.axis is None:
+                    continue
+                mean, std = table.cell(row, metric)
+                series.setdefault(row.series, []).append((row.axis, mean, std or 0.0))
+            for name, pts in series.items():
+                pts.sort()
+                xs, ys, es = zip(*pts, strict=True)
+                ax.errorbar(xs, ys, yerr=es, marker="o", ms=3, label=name, capsize=2)
+            if (
+                series
+                and max(r.axis or 1 for r in table.rows)
+                / max(1e-9, min(r.axis or 1 for r in table.rows))
+                > 10
+            ):
+                ax.set_xscale("log")
+            ax.set_xlabel(axis)
+            if i == 0:
+                ax.legend(fontsize=7)
+        else:
+            labels = [r.label for r in table.rows]
+            means = [table.cell(r, metric)[0] for r in table.rows]
+            stds = [table.cell(r, metric)[1] or 0.0 for r in table.rows]
+            colours = ["tab:gray" if r.baseline else "tab:blue" for r in table.rows]
+            ax.barh(range(len(labels)), means, xerr=stds, color=colours)
+            ax.set_yticks(range(len(labels)))
+            ax.set_yticklabels(labels if i % cols == 0 else [""] * len(labels), fontsize=7)
+            ax.invert_yaxis()
+        ax.set_title(f"{table.split}: {metric}{arrow}", fontsize=9)
+    return save_figure(fig, path, dpi=100)
+
+
+def compare(
+    sources: Sequence[str | Path],
+    out: Path,
+    group: str | None = None,
+    splits: Sequence[str] | None = None,
+    command: str = "",
+) -> tuple[list[Table], list[Path]]:
+    """Collect, tabulate and write: the whole of ``zoo compare``."""
+    results, axis = collect(sources, group)
+    rows, directions = build_rows(results)
+    tables = make_tables(rows, directions, splits)
+    return tables, write_outputs(tables, out, command, axis)

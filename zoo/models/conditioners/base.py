@@ -1,0 +1,114 @@
+"""The :class:`Conditioner` base and :func:`grasp_points`, the grasp measurements as points.
+
+Shared by every condition encoder of the seed's Table III (Sec. III-D); no row of its own.
+
+A grasp batch (DESIGN.md) is a dict of tensors: ``contacts (B, K, 3)``, ``normals (B, K, 3)``
+(outward surface normals), ``contact_mask (B, K)`` (padded slots ``False``), ``fingertips
+(B, 4, 3)``, ``fingertip_rot (B, 4, 3, 3)`` (columns x = pad direction, y = joint axis, z =
+along the distal link; see :mod:`zoo.geometry.hand`), ``base_pose (B, 4, 4)`` (hand base
+transform: rotation's z column = palm normal / approach direction, translation = base
+position) and ``hand_config (B, 18)``. Coordinates are in the cube [-0.5, 0.5]^3.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+from torch import nn
+
+Points = Literal["contacts", "fingertips"]
+
+#: number of fingertip points: the 4 fingertips and the hand base
+N_FINGERTIP_POINTS = 5
+
+
+class Conditioner(nn.Module):
+    """Base class: ``forward(batch) -> (B, out_features)``.
+
+    Attributes:
+        out_features: size of the condition (every zoo conditioner: its ``cond_dim``).
+        batch_keys: the batch keys :meth:`forward` (and :meth:`latent`) read; a batch of just
+            these keys suffices, so a task may precompute from stored arrays of exactly these.
+        has_latent: True when :meth:`latent` and :meth:`project` exist, so a task may
+            precompute latents (and use them as the warm-init source mean).
+    """
+
+    zoo_kind = "conditioner"
+    out_features: int
+    batch_keys: tuple[str, ...] = ()
+    has_latent = False
+
+    def bind_vae(self, vae: nn.Module) -> None:
+        """Called by the task with its frozen VAE; conditioners that do not use it ignore it."""
+
+    def latent(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
+        """The condition's VAE posterior mean ``(B, D)``, or ``None`` if it has none."""
+        return None
+
+    def project(self, latent: torch.Tensor) -> torch.Tensor:
+        """The condition from a precomputed :meth:`latent` (for conditioners that have one)."""
+        raise NotImplementedError(f"{type(self).__name__} has no latent to project")
+
+
+def point_keys(points: str, orientations: bool) -> tuple[str, ...]:
+    """The batch keys :func:`grasp_points` reads for ``points`` and ``orientations``."""
+    if points == "contacts":
+        return (
+            ("contacts", "normals", "contact_mask")
+            if orientations
+            else ("contacts", "contact_mask")
+        )
+    if points == "fingertips":
+        return (
+            ("fingertips", "fingertip_rot", "base_pose")
+            if orientations
+            else ("fingertips", "base_pose")
+        )
+    raise ValueError(f"points must be 'contacts' or 'fingertips', got {points!r}")
+
+
+def grasp_points(
+    batch: dict[str, torch.Tensor], points: Points, orientations: bool
+) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+    """A grasp's measurements as a masked point set with optional unit directions.
+
+    Args:
+        batch: a grasp batch (see the module docstring).
+        points: ``"contacts"``: the ``K`` contacts, directions = their outward normals, mask =
+            ``contact_mask``. ``"fingertips"``: the 4 fingertips then the hand base position
+            (5 points, all valid), directions = the 4 pad directions (``fingertip_rot[..., :,
+            0]``, pointing towards the object) then the palm normal (``base_pose[:, :3, 2]``,
+            also facing the object).
+        orientations: return the directions (else ``None``, and they are not read).
+
+    Returns:
+        ``xyz (B, P, 3)``, ``directions (B, P, 3)`` or ``None``, ``mask (B, P)`` bool, with
+        ``P = K`` for contacts and ``P = 5`` for fingertips.
+
+    Example:
+        >>> batch = {"fingertips": torch.zeros(2, 4, 3), "base_pose": torch.eye(4).repeat(2, 1, 1)}
+        >>> xyz, dirs, mask = grasp_points(batch, "fingertips", orientations=False)
+        >>> xyz.shape, dirs, mask.all().item()
+        (torch.Size([2, 5, 3]), None, True)
+    """
+    keys = point_keys(points, orientations)
+    missing = [k for k in keys if k not in batch]
+    if missing:
+        raise KeyError(
+            f"points={points!r} with orientations={orientations} reads batch keys {keys}; "
+            f"the batch lacks {missing} (it has {sorted(batch)})"
+        )
+    if points == "contacts":
+        xyz = batch["contacts"]
+        mask = batch["contact_mask"].bool()
+        directions = batch["normals"] if orientations else None
+        return xyz, directions, mask
+    base = batch["base_pose"]
+    xyz = torch.cat([batch["fingertips"], base[:, None, :3, 3]], dim=1)
+    mask = torch.ones(xyz.shape[:2], dtype=torch.bool, device=xyz.device)
+    directions = None
+    if orientations:
+        pads = batch["fingertip_rot"][..., :, 0]  # (B, 4, 3): column x of each rotation
+        directions = torch.cat([pads, base[:, None, :3, 2]], dim=1)
+    return xyz, directions, mask

@@ -1,0 +1,24 @@
+"""Denoisers of latent vectors, registered as ``denoiser/<name>`` (the seed paper's Table II).
+
+Every denoiser has the signature ``forward(x (B, D), t (B,), cond (B, C) | None) -> (B, D)``
+with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any objective.
+
+=========  ==================================  =============================================
+name       class                               architecture
+=========  ==================================  =============================================
+mlp        :class:`~.mlp.MLP`                  plain MLP, time concatenated or by FiLM
+resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the seed's best)
+unet1d     :class:`~.unet1d.UNet1D`            1D conv UNet over the latent dimensions
+dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim or flat tokens
+=========  ==================================  =============================================
+
+Importing this package registers all of them.
+"""
+
+from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding
+from zoo.models.denoisers.dit import DiT
+from zoo.models.denoisers.mlp import MLP
+from zoo.models.denoisers.resmlp import ResMLP
+from zoo.models.denoisers.unet1d import UNet1D
+
+__all__ = ["MLP", "Denoiser", "DiT", "ResMLP", "TimeCondEmbedding", "UNet1D"]

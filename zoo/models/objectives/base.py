@@ -1,0 +1,64 @@
+"""The interface of training objectives and samplers, registered as ``objective/<name>``.
+
+An objective is a small, framework-free object: it draws a training pair and target, computes
+the loss from a denoiser's output, and samples with a chosen number of steps from a chosen
+source: Gaussian noise, or a warm start ``x0 = mu_c + sigma * eps`` passed by the caller.
+Every objective feeds the denoiser a time ``t`` in [0, 1], so any denoiser trains under any
+objective.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class Objective(nn.Module):
+    """Base class of objectives.
+
+    ``loss(denoiser, x1, cond, x0=None) -> ()`` and
+    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1`` is data, ``x0``
+    the source sample (``None``: standard Gaussian noise). The denoiser sees ``t`` in [0, 1].
+
+    A parameter annotated with this class takes an ``objective`` node in a recipe
+    (``objective: {name: ddpm, prediction: v}``).
+    """
+
+    zoo_kind = "objective"
+    #: the model's name in evaluation tables (``flow_gaussian``, ``ddpm_warm``, ...)
+    row_label = "model"
+    #: True when sampling ignores the source (a regressor): its table row has no source
+    deterministic = False
+
+    def loss(
+        self,
+        denoiser: nn.Module,
+        x1: torch.Tensor,
+        cond: torch.Tensor | None,
+        x0: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        raise NotImplementedError
+
+    def sample(
+        self,
+        denoiser: nn.Module,
+        cond: torch.Tensor | None,
+        steps: int,
+        x0: torch.Tensor | None = None,
+        shape: tuple[int, ...] | None = None,
+    ) -> torch.Tensor:
+        raise NotImplementedError
+
+
+def source_noise(
+    denoiser: nn.Module, x0: torch.Tensor | None, shape: tuple[int, ...] | None
+) -> torch.Tensor:
+    """``x0`` itself, or standard Gaussian noise of ``shape`` on the denoiser's device."""
+    if x0 is not None:
+        return x0
+    if shape is None:
+        raise ValueError("give x0 or the shape of the samples")
+    param = next(denoiser.parameters(), None)
+    device = param.device if param is not None else None
+    dtype = param.dtype if param is not None else None
+    return torch.randn(shape, device=device, dtype=dtype)

@@ -1,0 +1,65 @@
+"""Deterministic regression of the latent, registered as ``objective/regression``.
+
+The seed issue's "deterministic regressor" baseline: the same denoiser network, given a zero
+input and ``t = 0``, is trained to map the condition straight to the latent with a mean squared
+error. It is the point estimate (the conditional mean) that the generative objectives are
+compared with.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from zoo.models.objectives.base import Objective
+from zoo.registry import OBJECTIVES
+
+
+@OBJECTIVES.register("regression")
+class Regression(Objective):
+    """The deterministic regressor baseline (condition -> latent), with any denoiser network.
+
+    ``loss = mse(denoiser(zeros_like(x1), t = 0, cond), x1)``; ``sample`` returns
+    ``denoiser(zeros, 0, cond)`` whatever ``steps`` and ``x0`` (``x0`` only gives the shape, as
+    ``shape`` does when ``x0`` is ``None``). Without a condition it learns the data mean.
+
+    Shapes: ``x1 (B, D)``, ``cond (B, C)`` or ``None``; samples ``(B, D)``.
+
+    Example:
+        >>> reg = Regression()
+        >>> net = lambda x, t, cond: x + cond
+        >>> reg.loss(net, torch.ones(2, 3), torch.ones(2, 3))
+        tensor(0.)
+    """
+
+    row_label = "regressor"
+    deterministic = True
+
+    def loss(
+        self,
+        denoiser: nn.Module,
+        x1: torch.Tensor,
+        cond: torch.Tensor | None,
+        x0: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        x = torch.zeros_like(x1)
+        return F.mse_loss(denoiser(x, x.new_zeros(len(x)), cond), x1)
+
+    @torch.no_grad()
+    def sample(
+        self,
+        denoiser: nn.Module,
+        cond: torch.Tensor | None,
+        steps: int,
+        x0: torch.Tensor | None = None,
+        shape: tuple[int, ...] | None = None,
+    ) -> torch.Tensor:
+        if x0 is not None:
+            x = torch.zeros_like(x0)
+        elif shape is not None:
+            param = next(denoiser.parameters(), None)
+            x = torch.zeros(shape, device=param.device if param is not None else None)
+        else:
+            raise ValueError("give x0 or the shape of the samples")
+        return denoiser(x, x.new_zeros(len(x)), cond)

@@ -1,0 +1,355 @@
+"""Sweeps: a grid of overrides over a base recipe, run point by point, resumable.
+
+A sweep file (``recipes/sweeps/*.yaml``)::
+
+    description: Table I of seed 000, VAE variants
+    name: table1_vae                     # the state's and wandb group's name (default: the stem)
+    recipe: ../vae_occupancy.yaml        # the base recipe, relative to this file
+    set: {trainer.max_steps: 1200}       # settings of every point (dotted keys)
+    points:                              # rows of the table: a label and its settings
+      - {label: "pos enc: none", set: {task.vae.encoding: {name: none}}}
+      - {label: "bottleneck = 64", set: {task.vae.latent_dim: 64}}
+      - {label: "4-layer", recipe: ../seed000/table1/vae_4layer.yaml}  # a row's own recipe
+    grid:                                # a cartesian product over every point (optional)
+      task.lr: [1.0e-3, 3.0e-4]
+    seeds: [0, 1, 2]                     # repeats over the recipe's seed (optional)
+    evaluate:                            # evaluation-only task settings (optional): each
+      sample_steps: [1, 10, 100]         # listed value re-evaluates the trained checkpoint,
+      baselines: false                   # a single value applies to every evaluation
+
+Each point is an ordinary ``zoo fit`` of the base recipe with the point's overrides: a point
+whose resolved recipe already has a finished run (same hash) is skipped, so shared stages (the
+VAE of every Table III row) are fitted once, and a sweep stopped at any moment picks up where it
+was when started again. A point that fails is recorded as failed, with its error, and the rest
+go on. The sweep's state (``$ZOO_HOME/sweeps/<name>/state.json``) says which run holds each
+point; ``zoo compare`` reads it. wandb groups every run of a sweep under the sweep's name.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from zoo.errors import RecipeError
+from zoo.paths import zoo_home
+from zoo.recipe import Recipe, find_recipe_file, load_recipe
+from zoo.registry import accepts_key
+from zoo.runs import RunFolder, evaluate_checkpoint, fit, write_json_atomic
+
+log = logging.getLogger("zoo")
+
+_SWEEP_KEYS = ("name", "description", "recipe", "set", "points", "grid", "seeds", "evaluate")
+
+
+@dataclass
+class Evaluation:
+    """One evaluation-only setting of a point's trained checkpoint."""
+
+    settings: dict[str, Any]
+    file: str
+    status: str = "pending"
+    error: str | None = None
+
+
+@dataclass
+class SweepPoint:
+    """One run of a sweep: its row label, its overrides and what became of it."""
+
+    label: str
+    overrides: list[str]
+    seed: int | None = None
+    hash: str = ""
+    run: str = ""
+    status: str = "pending"  # pending | finished | failed
+    error: str | None = None
+    evaluations: list[Evaluation] = field(default_factory=list)
+
+
+@dataclass
+class Sweep:
+    """A parsed sweep file: its points, each with its resolved recipe."""
+
+    name: str
+    path: Path
+    recipe_path: Path
+    points: list[SweepPoint]
+    recipes: list[Recipe]
+    evaluate: dict[str, list[Any]]
+    description: str = ""
+
+    @property
+    def state_file(self) -> Path:
+        return zoo_home() / "sweeps" / self.name / "state.json"
+
+    def write_state(self) -> None:
+        self.state_file.parent.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(
+            self.state_file,
+            {
+                "sweep": self.name,
+                "file": str(self.path),
+                "recipe": str(self.recipe_path),
+                "description": self.description,
+                "evaluate": self.evaluate,
+                "points": [asdict(p) for p in self.points],
+            },
+        )
+
+
+def _override(key: str, value: Any) -> str:
+    """A dotted override whose value OmegaConf reads back as ``value`` (JSON is YAML)."""
+    return f"{key}={json.dumps(OmegaConf.to_container(value) if OmegaConf.is_config(value) else value)}"
+
+
+def _has_key(cfg: Mapping[str, Any], key: str) -> bool:
+    node: Any = cfg
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _keys(cfg: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out = []
+    for k, v in cfg.items():
+        out.append(prefix + str(k))
+        if isinstance(v, Mapping):
+            out += _keys(v, f"{prefix}{k}.")
+    return out
+
+
+def _check_settings(settings: Mapping[str, Any], base: Recipe, where: str, file: Path) -> list[str]:
+    """Overrides for ``settings``; every key must exist in the base recipe, be an argument of
+    the component that holds it (a default the recipe does not write), or lie under a node that
+    an earlier setting of the same point replaced."""
+    out, replaced = [], []
+    for key, value in settings.items():
+        key = str(key)
+        known = _has_key(base.cfg, key) or accepts_key(base.cfg, key) or _trainer_takes(key)
+        if not known and not any(key.startswith(r + ".") for r in replaced):
+            close = difflib.get_close_matches(key, _keys(base.cfg), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise RecipeError(
+                f"{file}: {where}: {key!r} is not a key of the base recipe {base.path}{hint}"
+            )
+        replaced.append(key)
+        out.append(_override(key, value))
+    return out
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file and resolve every point's recipe; nothing runs, nothing is written.
+
+    Raises:
+        RecipeError: an unknown section, an empty grid, an override key that the base recipe
+            lacks, or a point whose recipe does not resolve; the message names the place.
+    """
+    file = Path(path)
+    if not file.is_file():
+        raise RecipeError(f"sweep file not found: {file}")
+    raw = OmegaConf.to_container(OmegaConf.load(file), resolve=False)
+    if not isinstance(raw, dict) or "recipe" not in raw:
+        raise RecipeError(f"{file}: a sweep names its base recipe: `recipe: <path>`")
+    unknown = sorted(set(raw) - set(_SWEEP_KEYS))
+    if unknown:
+        raise RecipeError(
+            f"{file}: unknown sweep key {unknown[0]!r}; valid keys: {', '.join(_SWEEP_KEYS)}"
+        )
+    recipe_path = find_recipe_file(Path(raw["recipe"]), file.parent)
+    base = load_recipe(recipe_path)
+    bases: dict[Path, Recipe] = {recipe_path: base}
+    grid = raw.get("grid")
+    if grid is not None and (
+        not isinstance(grid, dict) or not grid or any(not v for v in grid.values())
+    ):
+        raise RecipeError(f"{file}: grid: is empty; give each key a non-empty list of values")
+    grid = grid or {}
+    for key, values in grid.items():
+        if not isinstance(values, list):
+            raise RecipeError(f"{file}: grid.{key} must be a list of values")
+    points_raw = raw.get("points")
+    if points_raw is not None and not points_raw:
+        raise RecipeError(f"{file}: points: is empty; list the rows or leave the key out")
+    if points_raw is None and not grid:
+        raise RecipeError(f"{file}: the sweep has no points: give `points:` or `grid:`")
+    named_points = points_raw is not None  # a grid alone labels its points by its values
+    points_raw = points_raw or [{"label": base.name}]
+    seeds = raw.get("seeds")
+    if seeds is not None and (not isinstance(seeds, list) or not seeds):
+        raise RecipeError(f"{file}: seeds: must be a non-empty list of integers")
+    evaluate = raw.get("evaluate") or {}
+    if not isinstance(evaluate, dict) or any(v == [] for v in evaluate.values()):
+        raise RecipeError(
+            f"{file}: evaluate: maps task settings to values (a list: one evaluation each)"
+        )
+    for key in evaluate:
+        if not _has_key(base.cfg.get("task", {}), str(key)) and not _task_takes(base, str(key)):
+            raise RecipeError(f"{file}: evaluate.{key}: task/{base.task_name} has no such setting")
+
+    points: list[SweepPoint] = []
+    recipes: list[Recipe] = []
+    for i, spec in enumerate(points_raw):
+        if not isinstance(spec, dict) or set(spec) - {"label", "recipe", "set"}:
+            raise RecipeError(
+                f"{file}: points[{i}] must be {{label: ..., recipe: <optional path>, set: {{...}}}}"
+            )
+        label = str(spec.get("label", f"point {i}"))
+        point_path = recipe_path
+        if spec.get("recipe"):
+            point_path = find_recipe_file(Path(spec["recipe"]), file.parent)
+            if point_path not in bases:
+                bases[point_path] = load_recipe(point_path)
+        point_base = bases[point_path]
+        common = _check_settings(raw.get("set") or {}, point_base, "set", file)
+        own = _check_settings(spec.get("set") or {}, point_base, f"points[{i}] ({label})", file)
+        for combo in itertools.product(*grid.values()) if grid else [()]:
+            values = dict(zip(grid, combo, strict=True))
+            grid_overrides = _check_settings(values, point_base, f"grid ({label})", file)
+            row = ", ".join([label] * named_points + [f"{k}={v}" for k, v in values.items()])
+            for seed in seeds or [None]:
+                overrides = common + own + grid_overrides
+                if seed is not None:
+                    overrides.append(f"seed={int(seed)}")
+                try:
+                    recipe = load_recipe(point_path, overrides)
+                except RecipeError as exc:
+                    raise RecipeError(f"{file}: point {row!r}: {exc}") from exc
+                point = SweepPoint(row or label, overrides, seed, recipe.hash)
+                point.run = str(RunFolder.of(recipe).path)
+                point.evaluations = [
+                    Evaluation(s, str(Path(point.run) / "evaluations" / f"{_slug(s)}.json"))
+                    for s in _products(evaluate)
+                ]
+                points.append(point)
+                recipes.append(recipe)
+    return Sweep(
+        str(raw.get("name") or file.stem),
+        file,
+        recipe_path,
+        points,
+        recipes,
+        evaluate,
+        raw.get("description", ""),
+    )
+
+
+def _trainer_takes(key: str) -> bool:
+    import inspect
+
+    import lightning as L
+
+    parts = key.split(".")
+    while parts[:1] == ["requires"] and len(parts) > 2:
+        parts = parts[2:]
+    return (
+        len(parts) == 2
+        and parts[0] == "trainer"
+        and parts[1] in inspect.signature(L.Trainer).parameters
+    )
+
+
+def _task_takes(base: Recipe, key: str) -> bool:
+    import inspect
+
+    from zoo.registry import TASKS
+
+    return key in inspect.signature(TASKS.get(base.task_name)).parameters
+
+
+def _products(evaluate: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Every combination of the listed values; a single value is a setting of them all."""
+    if not evaluate:
+        return []
+    lists = {k: v if isinstance(v, list) else [v] for k, v in evaluate.items()}
+    return [dict(zip(lists, c, strict=True)) for c in itertools.product(*lists.values())]
+
+
+def _slug(settings: Mapping[str, Any]) -> str:
+    return "_".join(f"{k}={v}" for k, v in settings.items()).replace("/", "-")
+
+
+def run_sweep(sweep: Sweep, fresh: bool = False, echo: Callable[[str], None] = log.info) -> Sweep:
+    """Run every point not finished yet (by hash), then its evaluations; record each outcome in
+    the state file as it happens. A failing point is recorded and the sweep goes on."""
+    sweep.write_state()
+    total = len(sweep.points)
+    for i, (point, recipe) in enumerate(zip(sweep.points, sweep.recipes, strict=True)):
+        head = f"sweep {sweep.name} [{i + 1}/{total}] {point.label}"
+        run = RunFolder.of(recipe)
+        if run.finished and not fresh:
+            echo(f"{head}: finished before ({run.path})")
+        else:
+            echo(f"{head}: fitting {recipe.name} {recipe.hash}")
+            try:
+                fit(recipe, fresh=fresh, echo=echo, group=sweep.name)
+            except Exception as exc:  # noqa: BLE001 -- recorded, the sweep goes on
+                point.status, point.error = "failed", _one_line(exc)
+                echo(f"{head}: FAILED: {point.error}")
+                sweep.write_state()
+                continue
+        point.status, point.error = "finished", None
+        for ev in point.evaluations:
+            _evaluate(point, ev, run, head, echo, fresh)
+        sweep.write_state()
+    failed = [p for p in sweep.points if p.status == "failed"]
+    echo(
+        f"sweep {sweep.name}: {total - len(failed)} of {total} points finished"
+        + (f", {len(failed)} failed (see {sweep.state_file})" if failed else "")
+    )
+    return sweep
+
+
+def _evaluate(
+    point: SweepPoint, ev: Evaluation, run: RunFolder, head: str, echo, fresh: bool
+) -> None:
+    out = Path(ev.file)
+    if out.is_file() and not fresh:
+        ev.status = "finished"
+        return
+    echo(f"{head}: evaluating with {_slug(ev.settings)}")
+    try:
+        result = evaluate_checkpoint(run.best_checkpoint, dict(ev.settings))
+    except Exception as exc:  # noqa: BLE001 -- recorded, the sweep goes on
+        ev.status, ev.error = "failed", _one_line(exc)
+        echo(f"{head}: evaluation {_slug(ev.settings)} FAILED: {ev.error}")
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out, result)
+    ev.status, ev.error = "finished", None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
+
+
+def read_state(name_or_file: str | Path) -> dict[str, Any]:
+    """The state of a sweep, by its name or its file.
+
+    Raises:
+        RecipeError: the sweep has not been run under this ``ZOO_HOME``.
+    """
+    path = Path(name_or_file)
+    name = path.stem
+    if path.is_file():
+        raw = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        if isinstance(raw, dict) and raw.get("name"):
+            name = str(raw["name"])
+    state = zoo_home() / "sweeps" / name / "state.json"
+    if not state.is_file():
+        raise RecipeError(f"sweep {name!r} has no state in {state.parent}: run `zoo sweep` first")
+    return json.loads(state.read_text())
+
+
+def describe(points: Sequence[SweepPoint]) -> str:
+    """One line per point: status, hash and label."""
+    return "\n".join(f"  {p.status:<9} {p.hash[:12]}  {p.label}" for p in points)
