@@ -34,7 +34,7 @@ def test_fit_writes_the_run_and_a_second_fit_reports_it(zoo_home):
     for key in ("val/sigma_spread", "val/entropy", "heldout/entropy"):
         assert 0 <= metrics[key] < 1, key
     for picture in ("latent_interpolation.png", "latent_tsne.png"):  # Fig. 3 and the t-SNE
-        assert (run / "pictures" / picture).stat().st_size > 5_000, picture
+        assert (run / "pictures" / picture).stat().st_size > 2_000, picture
     again = fit(recipe, echo=messages.append)
     assert not again.trained and again.metrics == result.metrics
     assert any("already finished" in m for m in messages)

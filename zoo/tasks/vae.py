@@ -267,7 +267,6 @@ class VAETask(Task):
         from zoo.viz.latent_space import plot_interpolation, plot_tsne, tsne_2d
 
         splits = self.trainer.datamodule.splits
-        val = splits["val"]
         latents, labels = [], []
         for name in self.trainer.datamodule.eval_splits:
             a = splits[name].arrays
@@ -275,17 +274,19 @@ class VAETask(Task):
             latents.append(z)
             labels += [f"{name}: {splits[name].families[f]}" for f in a["family"]]
         paths = []
-        if len(val) >= 2:
-            ends = latents[0][:2]
+        every = torch.cat(latents)
+        if len(every) >= 2:  # the first two val shapes (a held-out one if val has only one)
+            ends = every[:2]
             alphas = torch.linspace(0, 1, steps, device=self.device)
             path_z = (1 - alphas[:, None]) * ends[0] + alphas[:, None] * ends[1]
-            grids = decode_grid(self.vae, path_z, val.grid(0).shape[0]).cpu().numpy()
+            resolution = splits[self.trainer.datamodule.eval_splits[0]].grid(0).shape[0]
+            grids = decode_grid(self.vae, path_z, resolution).cpu().numpy()
             paths.append(
                 plot_interpolation(
                     list(grids),
                     alphas.tolist(),
                     folder / "latent_interpolation.png",
-                    title="decoded latent interpolation, val shapes 0 → 1 (colour: depth)",
+                    title=f"decoded latent interpolation, {labels[0]} → {labels[1]} (colour: depth)",
                 )
             )
         z = torch.cat(latents).cpu().numpy()
