@@ -1,5 +1,5 @@
 # Seed 000, Table I: the VAE variants, each a recipe of recipes/seed000/table1/, at a size that
-# runs on a 2-core CPU in about 12 minutes (800 steps a row; data prepared once for all).
+# runs on a 2-core CPU in about 10 minutes (800 steps a row; data prepared once for all).
 # Run: zoo sweep recipes/sweeps/table1_vae.yaml
 # Table: zoo compare recipes/sweeps/table1_vae.yaml --out docs/results/table1_vae
 description: "Seed 000 Table I: VAE architecture comparison (CPU size)"
