@@ -98,20 +98,18 @@ def _sweep_results(state: Mapping[str, Any]) -> list[_Result]:
     for point in state["points"]:
         if point["status"] != "finished":
             continue
-        folder = Path(point["run"])
+        run = _run_result(Path(point["run"]))
         if not point["evaluations"]:
-            result = _run_result(folder)
-            result.label = point["label"]
-            out.append(result)
+            run.label = point["label"]
+            out.append(run)
         for ev in point["evaluations"]:
             if ev["status"] != "finished" or not Path(ev["file"]).is_file():
                 continue
             metrics = json.loads(Path(ev["file"]).read_text())
-            recipe_file = folder / "recipe.yaml"
             varied = {k: v for k, v in ev["settings"].items() if k in _varied(state)}
             rest = {k: v for k, v in varied.items() if k != axis_key}
             label = ", ".join([point["label"], *(f"{k}={v}" for k, v in varied.items())])
-            result = _Result(metrics, Recipe.from_yaml(recipe_file.read_text()), label)
+            result = _Result(metrics, run.recipe, label)
             if axis_key is not None:
                 series = ", ".join([point["label"], *(f"{k}={v}" for k, v in rest.items())])
                 result.axis = (series, float(ev["settings"][axis_key]))

@@ -192,7 +192,7 @@ def load_sweep(path: str | Path) -> Sweep:
             f"{file}: evaluate: maps task settings to values (a list: one evaluation each)"
         )
     for key in evaluate:
-        if not _has_key(base.cfg.get("task", {}), str(key)) and not _task_takes(base, str(key)):
+        if not _has_key(base.cfg, f"task.{key}") and not accepts_key(base.cfg, f"task.{key}"):
             raise RecipeError(f"{file}: evaluate.{key}: task/{base.task_name} has no such setting")
 
     points: list[SweepPoint] = []
@@ -255,14 +255,6 @@ def _trainer_takes(key: str) -> bool:
         and parts[0] == "trainer"
         and parts[1] in inspect.signature(L.Trainer).parameters
     )
-
-
-def _task_takes(base: Recipe, key: str) -> bool:
-    import inspect
-
-    from zoo.registry import TASKS
-
-    return key in inspect.signature(TASKS.get(base.task_name)).parameters
 
 
 def _products(evaluate: Mapping[str, Any]) -> list[dict[str, Any]]:

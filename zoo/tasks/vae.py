@@ -289,7 +289,7 @@ class VAETask(Task):
                     title=f"decoded latent interpolation, {labels[0]} → {labels[1]} (colour: depth)",
                 )
             )
-        z = torch.cat(latents).cpu().numpy()
+        z = every.cpu().numpy()
         if len(z) >= 3:
             paths.append(
                 plot_tsne(

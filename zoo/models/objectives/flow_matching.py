@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from zoo.models.objectives.base import Objective
+from zoo.models.objectives.base import Objective, source_noise
 from zoo.registry import OBJECTIVES
 
 
@@ -73,10 +73,7 @@ class FlowMatching(Objective):
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
     ) -> torch.Tensor:
-        if x0 is None:
-            if shape is None:
-                raise ValueError("give x0 or the shape of the samples")
-            x0 = torch.randn(shape, device=next(denoiser.parameters()).device)
+        x0 = source_noise(denoiser, x0, shape)
         if steps < 1:
             raise ValueError(f"steps must be >= 1, got {steps}")
         x, dt = x0, 1.0 / steps
