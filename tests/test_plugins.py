@@ -103,3 +103,22 @@ def test_zoo_list_cli_shows_plugins_and_zoo_plugins_0_hides_them(site, zoo_home)
         [ZOO, "list", "encoding/*"], capture_output=True, text=True, env={**env, "ZOO_PLUGINS": "0"}
     )
     assert "plug_fourier" not in out.stdout and "encoding/sinusoidal" in out.stdout
+
+
+def test_zoo_list_shows_a_plugin_target_without_importing_it(tmp_path, monkeypatch, capsys):
+    # plugins are code by design: `zoo list` says what each would import, and imports nothing
+    from zoo.cli import main
+
+    marker = tmp_path / "imported"
+    code = f"open({str(marker)!r}, 'w').close()\nraise RuntimeError('imported by zoo list')\n"
+    make_distribution(tmp_path / "site", "loudplug", "denoiser/loud = loudplug.nets:Loud", code)
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    reset_discovery()
+    try:
+        assert main(["list"]) == 0
+        line = next(x for x in capsys.readouterr().out.splitlines() if "denoiser/loud" in x)
+        assert "plugin loudplug 0.1.0" in line and line.endswith("loudplug.nets:Loud")
+    finally:
+        monkeypatch.undo()
+        reset_discovery()
+    assert not marker.exists() and "loudplug" not in sys.modules

@@ -109,3 +109,22 @@ def test_sweep_runs_records_failures_and_resumes(tmp_path, zoo_home):
     assert sum("fitting" in m for m in messages) == 1
     assert json.loads((run / "metrics.json").read_text()) == metrics
     assert [p.status for p in again.points] == ["finished", "failed", "finished"]
+
+
+def test_a_machines_share_of_points_and_the_wandb_agent_config(tmp_path, zoo_home):
+    import yaml
+
+    from zoo.cli import main
+
+    path = write_sweep(tmp_path, "grid: {seed: [0, 1, 2]}\n")
+    out = tmp_path / "agent.yaml"
+    assert main(["sweep", str(path), "--wandb-config", str(out)]) == 0
+    config = yaml.safe_load(out.read_text())
+    assert config["parameters"] == {"point": {"values": [0, 1, 2]}}
+    assert config["command"] == ["zoo", "sweep", str(path), "${args}"]
+    # what an agent runs: `zoo sweep FILE --point=1`
+    assert main(["sweep", str(path), "--point=1"]) == 0
+    state = json.loads((zoo_home / "sweeps" / "vae_sweep" / "state.json").read_text())
+    assert [p["status"] for p in state["points"]] == ["pending", "finished", "pending"]
+    with pytest.raises(RecipeError, match="there is no point 3"):
+        run_sweep(load_sweep(path), only=[3])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import re
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -17,14 +18,20 @@ from zoo.tasks.base import Task
 
 
 def read_checkpoint(path: str | Path) -> dict:
-    """The checkpoint's contents, read with ``weights_only=True`` (no code runs)."""
+    """The checkpoint's contents, read with ``weights_only=True`` (no code runs).
+
+    Raises:
+        UsageError: the file is missing, unreadable, not a zoo checkpoint, or holds objects
+            that only running code could rebuild (refused, never run).
+    """
     path = Path(path)
     if not path.is_file():
         raise UsageError(f"checkpoint not found: {path}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        raise UsageError(_unpickling_message(path, exc)) from exc
     except (
-        pickle.UnpicklingError,
         RuntimeError,
         zipfile.BadZipFile,
         EOFError,
@@ -36,10 +43,36 @@ def read_checkpoint(path: str | Path) -> dict:
     if (
         not isinstance(ckpt, dict)
         or not isinstance(ckpt.get("zoo"), dict)
-        or not ckpt["zoo"].get("recipe")
+        or not isinstance(ckpt["zoo"].get("recipe"), str)
+        or not ckpt["zoo"]["recipe"]
     ):
         raise UsageError(f"{path} is not a zoo checkpoint (it carries no recipe)")
+    if not isinstance(ckpt.get("state_dict"), Mapping):
+        raise UsageError(f"{path} is not a zoo checkpoint (it carries no state_dict of weights)")
     return ckpt
+
+
+_REFUSED_GLOBAL = re.compile(r"GLOBAL ([\w.]+)")
+_UNPICKLER_DETAIL = re.compile(r"WeightsUnpickler error:\s*(\S[^\n]*)")
+
+
+def _unpickling_message(path: Path, exc: pickle.UnpicklingError) -> str:
+    """One line for a checkpoint that ``weights_only`` refused (or a broken pickle), without
+    torch's advice to load it with ``weights_only=False``."""
+    text = str(exc)
+    refused = _REFUSED_GLOBAL.search(text)
+    if refused:
+        return (
+            f"cannot read checkpoint {path}: refused, it holds a Python object "
+            f"({refused.group(1)}) that only running code could rebuild, and zoo runs no code "
+            "from a checkpoint; use a checkpoint written by `zoo fit`"
+        )
+    detail = _UNPICKLER_DETAIL.search(text)
+    if "Weights only load failed" in text:
+        first = detail.group(1).strip() if detail else "not a torch checkpoint"
+    else:
+        first = text.strip().splitlines()[0] if text.strip() else type(exc).__name__
+    return f"cannot read checkpoint {path}: damaged or not written by torch.save ({first})"
 
 
 def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Task:
@@ -61,6 +94,8 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
     """
     ckpt = read_checkpoint(path)
     recipe = Recipe.from_yaml(ckpt["zoo"]["recipe"])
+    if not isinstance(recipe.cfg.get("task"), Mapping):
+        raise UsageError(f"{path} is not a zoo checkpoint (its recipe has no `task:` node)")
     task = TASKS.build({**recipe.cfg["task"], **(task_settings or {})}, "task")
     missing, unexpected = task.load_state_dict(ckpt["state_dict"], strict=False)
     if missing or unexpected:

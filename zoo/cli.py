@@ -51,13 +51,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("eval", help="evaluate a checkpoint on the val and held-out splits")
     p.add_argument("checkpoint", type=Path, help="a zoo checkpoint (.ckpt)")
     p.add_argument(
-        "settings", nargs="*", help="evaluation settings of the task, e.g. task.sample_steps=5"
+        "settings",
+        nargs="*",
+        help="evaluation settings, e.g. task.sample_steps=5 or trainer.devices=1",
     )
 
     p = sub.add_parser("sweep", help="run a sweep: a grid of overrides over a base recipe")
     p.add_argument("sweep", type=Path, help="sweep YAML file (recipes/sweeps/)")
     p.add_argument("--dry-run", action="store_true", help="list the points and stop")
     p.add_argument("--fresh", action="store_true", help="train every point again")
+    p.add_argument(
+        "--point",
+        type=int,
+        action="append",
+        help="run only this point (0-based, repeatable): one machine's share",
+    )
+    p.add_argument(
+        "--wandb-config",
+        type=Path,
+        metavar="YAML",
+        help="write a wandb sweep configuration whose agents run the points, and stop",
+    )
 
     p = sub.add_parser("compare", help="tables and plots of runs, sweeps or a wandb group")
     p.add_argument("sources", nargs="*", help="run folders, sweep files or sweep names")
@@ -90,10 +104,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a record is logged (a caller that swaps it,
+    such as pytest's capture, gets the messages; a closed old stream is never written)."""
+
+    @property
+    def stream(self):  # type: ignore[override]
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if not log.handlers:
-        handler = logging.StreamHandler()
+        handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("%(message)s"))
         log.addHandler(handler)
         log.setLevel(logging.INFO)
@@ -126,24 +153,31 @@ def _load(args: argparse.Namespace):
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    from zoo.runs import fit
+    from zoo.runs import fit, is_primary_process
 
     result = fit(_load(args), fresh=args.fresh)
-    print(format_metrics(result.metrics))
+    if is_primary_process():  # the other processes of a multi-process run say nothing
+        print(format_metrics(result.metrics))
     return 0
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from zoo.recipe import parse_value
-    from zoo.runs import evaluate_checkpoint
+    from zoo.runs import evaluate_checkpoint, is_primary_process
 
-    settings = {}
+    settings: dict[str, dict] = {"task": {}, "trainer": {}}
     for item in args.settings:
         key, sep, value = item.partition("=")
-        if not sep or not key.startswith("task.") or "." in key[len("task.") :]:
-            raise UsageError(f"{item!r}: evaluation settings look like task.<key>=<value>")
-        settings[key[len("task.") :]] = parse_value(value)
-    print(format_metrics(evaluate_checkpoint(args.checkpoint, settings)))
+        section, _, name = key.partition(".")
+        if not sep or section not in settings or not name or "." in name:
+            raise UsageError(
+                f"{item!r}: evaluation settings look like task.<key>=<value> or "
+                "trainer.<key>=<value>"
+            )
+        settings[section][name] = parse_value(value)
+    result = evaluate_checkpoint(args.checkpoint, settings["task"], settings["trainer"])
+    if is_primary_process():
+        print(format_metrics(result))
     return 0
 
 
@@ -155,7 +189,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"sweep {sweep.name}: {len(sweep.points)} points over {sweep.recipe_path}")
         print(describe(sweep.points))
         return 0
-    sweep = run_sweep(sweep, fresh=args.fresh)
+    if args.wandb_config:
+        import yaml
+
+        from zoo.sweep import wandb_sweep_config
+
+        args.wandb_config.write_text(yaml.safe_dump(wandb_sweep_config(sweep), sort_keys=False))
+        print(
+            f"wrote {args.wandb_config}: `wandb sweep {args.wandb_config}`, then `wandb agent ID`"
+        )
+        return 0
+    sweep = run_sweep(sweep, fresh=args.fresh, only=args.point)
     print(describe(sweep.points))
     print(f"state: {sweep.state_file}")
     return 1 if any(p.status == "failed" for p in sweep.points) else 0

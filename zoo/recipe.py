@@ -10,12 +10,16 @@ A recipe is read by OmegaConf. Its top-level sections are::
     task: {name: vae, ...}       # a task node (a LightningModule) with its model nodes inside
     trainer: {max_steps: ...}    # arguments of lightning.Trainer
     logger: wandb                # wandb | csv | none
+    checkpoint_every: 100        # training steps between resumable checkpoints (0: epoch ends)
+    nonfinite_loss: stop         # stop | skip: what a NaN or infinite training loss does
 
 Dotted overrides from the command line (``task.vae.hidden=64``, ``requires.vae.seed=1``) are
 applied after ``base`` and ``requires`` are expanded, so they reach required stages too. Values
 that must agree are linked by interpolation (``latent_dim: ${requires.vae.task.vae.latent_dim}``)
 and resolved before anything is built. Nothing in a recipe runs code: components are registered
-names, and only OmegaConf's own resolvers exist.
+names, and interpolations are links (``${path}``) or one of :data:`ALLOWED_RESOLVERS`; any other
+resolver (``oc.env``, ``oc.decode``, one another library registered) is refused before anything
+resolves.
 
 Each artifact is keyed by the hash of the part of the recipe that determines it
 (:func:`artifact_hash`): settings that do not change results (logger, devices, progress bars)
@@ -36,7 +40,9 @@ from typing import Any
 
 import yaml
 from omegaconf import DictConfig, ListConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import GrammarParseError, MissingMandatoryValue, OmegaConfBaseException
+from omegaconf.grammar.gen.OmegaConfGrammarParser import OmegaConfGrammarParser
+from omegaconf.grammar_parser import parse as parse_interpolation
 
 from zoo.errors import RecipeError
 
@@ -51,14 +57,22 @@ SECTIONS = (
     "trainer",
     "logger",
     "eval",
+    "checkpoint_every",
+    "nonfinite_loss",
 )
 LOGGERS = ("wandb", "csv", "none")
+#: the OmegaConf resolvers a recipe may call; plain links ``${path.to.key}`` are always allowed
+ALLOWED_RESOLVERS = ("oc.select", "oc.dict.keys", "oc.dict.values")
+MAX_SEED = 2**32 - 1  # numpy's and Lightning's bound
+#: what a training step with a NaN or infinite loss does: stop the run, or skip the batch
+NONFINITE_LOSS = ("stop", "skip")
 
 # Settings that change how a run is carried out, not what it produces: left out of every hash.
 NON_DETERMINING = {
     "name": None,
     "description": None,
     "logger": None,
+    "checkpoint_every": None,
     "data": ("num_workers", "prepare_workers"),
     "trainer": (
         "accelerator",
@@ -104,13 +118,23 @@ class Recipe:
     def logger(self) -> str:
         return str(self.cfg.get("logger", "csv"))
 
+    @property
+    def seed(self) -> int:
+        """The seed of model initialisation, training order and noise, and evaluation."""
+        return int(self.cfg.get("seed", 0))
+
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.cfg, sort_keys=False)
 
     @classmethod
     def from_yaml(cls, text: str) -> Recipe:
         """Rebuild a resolved recipe (as saved in a run folder or a checkpoint)."""
-        cfg = yaml.safe_load(text)
+        try:
+            cfg = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise RecipeError(
+                f"saved recipe is malformed YAML: {str(exc).splitlines()[0]}"
+            ) from exc
         if not isinstance(cfg, dict):
             raise RecipeError("saved recipe is not a mapping")
         return cls(cfg, None, {k: cls(v) for k, v in (cfg.get("requires") or {}).items()})
@@ -166,10 +190,16 @@ def load_recipe(
             f"override of requires.{unknown[0]}: {file} requires no stage {unknown[0]!r}"
         )
     if requires:
-        node.requires = {stage: sub.cfg for stage, sub in requires.items()}
+        node.requires = {stage: _literal(sub.cfg) for stage, sub in requires.items()}
     node = _apply_overrides(node, own)
+    check_resolvers(OmegaConf.to_container(node, resolve=False), str(file))
     try:
-        cfg = OmegaConf.to_container(node, resolve=True)
+        cfg = OmegaConf.to_container(node, resolve=True, throw_on_missing=True)
+    except MissingMandatoryValue as exc:
+        key = getattr(exc, "full_key", None) or "a value"
+        raise RecipeError(
+            f"{file}: {key} is missing (???); set it in the recipe or with {key}=VALUE"
+        ) from exc
     except OmegaConfBaseException as exc:
         raise RecipeError(f"{file}: {_omegaconf_message(exc)}") from exc
     assert isinstance(cfg, dict)
@@ -248,6 +278,7 @@ def _check_sections(cfg: Mapping[str, Any], path: Path | None) -> None:
             raise RecipeError(
                 f"{where}: unknown section {key!r}; {hint}sections: {', '.join(SECTIONS)}"
             )
+    _check_name(cfg.get("name"), where)
     for section in ("data", "task"):
         if not isinstance(cfg.get(section), Mapping):
             raise RecipeError(f"{where}: needs a `{section}:` node with a `name:`")
@@ -256,6 +287,30 @@ def _check_sections(cfg: Mapping[str, Any], path: Path | None) -> None:
         raise RecipeError(f"{where}: logger must be one of {', '.join(LOGGERS)}, got {logger!r}")
     if not isinstance(cfg.get("trainer", {}), Mapping):
         raise RecipeError(f"{where}: `trainer:` must be a mapping of lightning.Trainer arguments")
+    for key, default in (("seed", 0), ("checkpoint_every", 100)):
+        value = cfg.get(key, default)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise RecipeError(f"{where}: {key} must be a non-negative integer, got {value!r}")
+    if cfg.get("seed", 0) > MAX_SEED:
+        raise RecipeError(f"{where}: seed must be at most {MAX_SEED}, got {cfg['seed']!r}")
+    if cfg.get("nonfinite_loss", "stop") not in NONFINITE_LOSS:
+        raise RecipeError(
+            f"{where}: nonfinite_loss must be one of {', '.join(NONFINITE_LOSS)}, "
+            f"got {cfg['nonfinite_loss']!r}"
+        )
+
+
+def _check_name(name: Any, where: str) -> None:
+    """A recipe's name is one folder name: its runs live in ``$ZOO_HOME/runs/<name>/``."""
+    if (
+        not isinstance(name, str)
+        or name.strip() in ("", ".", "..")
+        or any(c in name for c in "/\\\0")
+    ):
+        raise RecipeError(
+            f"{where}: name must be one folder name (no '/', not '.' or '..'), got {name!r}; "
+            "it names the run folder $ZOO_HOME/runs/<name>/"
+        )
 
 
 def find_recipe_file(ref: str | Path, base_dir: Path) -> Path:
@@ -280,7 +335,7 @@ def find_recipe_file(ref: str | Path, base_dir: Path) -> Path:
     )
 
 
-def _read_yaml(path: Path) -> DictConfig:
+def read_yaml(path: Path) -> DictConfig:
     try:
         node = OmegaConf.load(path)
     except yaml.YAMLError as exc:
@@ -294,6 +349,7 @@ def _read_yaml(path: Path) -> DictConfig:
         raise RecipeError(f"cannot read recipe {path}: {exc.strerror}") from exc
     if not isinstance(node, DictConfig):
         raise RecipeError(f"{path}: a recipe must be a YAML mapping, got a list")
+    check_resolvers(OmegaConf.to_container(node, resolve=False), str(path))
     return node
 
 
@@ -302,7 +358,7 @@ def _compose(ref: Path, base_dir: Path, chain: tuple[Path, ...]) -> DictConfig:
     if path in chain:
         cycle = " -> ".join(str(p) for p in (*chain, path))
         raise RecipeError(f"recipe inheritance loops: {cycle}")
-    node = _read_yaml(path)
+    node = read_yaml(path)
     own_name = node.get("name")
     bases = node.pop("base", None) or []
     if isinstance(bases, str):
@@ -345,21 +401,99 @@ def _apply_overrides(node: DictConfig, overrides: Sequence[str]) -> DictConfig:
             close = difflib.get_close_matches(key.split(".")[0], SECTIONS, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise RecipeError(f"override {item!r}: unknown section {key.split('.')[0]!r}{hint}")
+        parsed = parse_value(value)
+        check_resolvers(parsed, f"override {item!r}", key)
         try:
-            OmegaConf.update(node, key, parse_value(value), merge=False, force_add=True)
+            OmegaConf.update(node, key, parsed, merge=False, force_add=True)
         except OmegaConfBaseException as exc:
             raise RecipeError(f"override {item!r}: {_omegaconf_message(exc)}") from exc
     return node
 
 
 def parse_value(text: str) -> Any:
-    """A command-line value read as YAML by OmegaConf (so ``1e-4`` is a float), else the text."""
+    """A command-line value read as YAML by OmegaConf (so ``1e-4`` is a float), else the text.
+
+    Nothing resolves here: an interpolation stays a string (``${task.lr}``), and mappings and
+    lists come back as plain ``dict`` and ``list``.
+    """
     if text == "":
         return ""
     try:
-        return OmegaConf.create(f"v: {text}")["v"]
+        return OmegaConf.to_container(OmegaConf.create(f"v: {text}"), resolve=False)["v"]
     except (yaml.YAMLError, OmegaConfBaseException):
         return text
+
+
+# -- interpolations --------------------------------------------------------------------------------
+
+
+def check_resolvers(value: Any, where: str, key: str = "") -> None:
+    """Refuse every resolver call in ``value`` (plain data: dicts, lists, strings) other than
+    :data:`ALLOWED_RESOLVERS`, before anything resolves; links ``${path}`` pass.
+
+    Nested calls (``${oc.select:a,${oc.env:X}}``) and calls inside text (``"a_${oc.env:X}"``)
+    are found too.
+
+    Raises:
+        RecipeError: naming ``where`` (the file or the override), the key and the resolver.
+    """
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            check_resolvers(v, where, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            check_resolvers(v, where, f"{key}[{i}]")
+    elif isinstance(value, str) and "${" in value:
+        for name in _resolver_names(value, where, key):
+            if name not in ALLOWED_RESOLVERS:
+                raise RecipeError(_refusal(name, value, where, key))
+
+
+def _resolver_names(text: str, where: str, key: str) -> list[str]:
+    """The names of the resolvers that ``text`` calls, nested ones included; a name that is
+    itself an interpolation comes back as its text (``${x}``), which no allow-list holds."""
+    try:
+        tree = parse_interpolation(text)
+    except GrammarParseError as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise RecipeError(
+            f"{where}: {key or 'value'}: malformed interpolation {text!r} ({first}); "
+            "a link is written ${path.to.key}, a literal ${ as \\${"
+        ) from None
+    names: list[str] = []
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, OmegaConfGrammarParser.InterpolationResolverContext):
+            names.append(node.resolverName().getText())
+        stack.extend(getattr(node, "children", None) or [])
+    return names
+
+
+def _refusal(name: str, text: str, where: str, key: str) -> str:
+    if name == "oc.env":
+        instead = (
+            "write the value itself, or give it on the command line (key=value); environment "
+            "variables would be saved with the run"
+        )
+    else:
+        instead = "write the value itself, or link the key that holds it with ${path.to.key}"
+    return (
+        f"{where}: {key or 'value'}: resolver {name!r} in {text!r} is not allowed in a recipe; "
+        f"{instead} (allowed: links and {', '.join(ALLOWED_RESOLVERS)})"
+    )
+
+
+def _literal(obj: Any) -> Any:
+    """``obj`` (resolved plain data) with every ``${`` escaped, so that OmegaConf reads its
+    strings back as the same text instead of interpolating them again."""
+    if isinstance(obj, Mapping):
+        return {k: _literal(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_literal(v) for v in obj]
+    if isinstance(obj, str) and "${" in obj:
+        return re.sub(r"(\\*)\$\{", lambda m: m.group(1) * 2 + "\\${", obj)
+    return obj
 
 
 def _omegaconf_message(exc: OmegaConfBaseException) -> str:

@@ -42,12 +42,12 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any
 
-from zoo.errors import RegistryError
+from zoo.errors import RegistryError, ZooError
 
 ENTRY_POINT_GROUP = "zoo.plugins"
 
 # Modules whose import registers zoo's own components.
-_BUILTIN_MODULES = ("zoo.models", "zoo.metrics", "zoo.datamodules", "zoo.tasks")
+_BUILTIN_MODULES = ("zoo.models", "zoo.metrics", "zoo.datamodules.grasps", "zoo.tasks")
 
 
 @dataclass
@@ -141,9 +141,9 @@ class Registry:
     def get(self, name: str) -> Any:
         """The object registered as ``name``, importing its plugin if needed."""
         _discover()
-        entry = self._entries.get(name)
+        entry = self._entries.get(name) if isinstance(name, str) else None
         if entry is None:
-            raise RegistryError(self._unknown_message(name))
+            raise RegistryError(self._unknown_message(str(name)))
         if entry.obj is None:
             _load_plugin(entry)
         return entry.obj
@@ -171,24 +171,51 @@ class Registry:
         path = path or self.kind
         if not isinstance(cfg, Mapping):
             raise RegistryError(
-                f"{path}: expected a {self.kind} node (a mapping with `name:`), "
+                f"{path}: expected {_a(self.kind)} node (a mapping with `name:`), "
                 f"got {type(cfg).__name__} {cfg!r}"
             )
         if "name" not in cfg:
             raise RegistryError(
-                f"{path}: a {self.kind} node needs `name:`, one of: {', '.join(self.names())}"
+                f"{path}: {_a(self.kind)} node needs `name:`, one of: {', '.join(self.names())}"
             )
         kwargs = {k: v for k, v in cfg.items() if k != "name"}
         name = cfg["name"]
-        obj = self.get(name)
+        if not isinstance(name, str):
+            raise RegistryError(
+                f"{path}.name: expected the name of {_a(self.kind)} (a string), got "
+                f"{type(name).__name__} {name!r}; one of: {', '.join(self.names())}"
+            )
+        try:
+            obj = self.get(name)
+        except RegistryError as exc:  # say which node names it
+            raise RegistryError(f"{path}.name: {exc}") from exc
         kwargs = check_arguments(obj, kwargs, f"{self.kind}/{name}", path)
         try:
             return obj(**kwargs, **extra)
-        except ValueError as exc:  # a constructor's own check of a value: say where it sits
-            raise RegistryError(f"{path} ({self.kind}/{name}): {exc}") from exc
+        except ZooError:
+            raise  # says what to change already
+        except _VALUE_ERRORS as exc:  # the constructor refused the values: say where they sit
+            raise RegistryError(f"{path} ({self.kind}/{name}): {_first_line(exc)}") from exc
 
     def __repr__(self) -> str:
         return f"Registry({self.kind!r}, {len(self._entries)} entries)"
+
+
+# What a constructor raises when the recipe's values cannot work (a ValueError of its own
+# checks; a negative size reaching torch is a RuntimeError; an argument that a ``**kwargs``
+# signature hid is a TypeError).
+_VALUE_ERRORS = (ValueError, TypeError, RuntimeError, ArithmeticError)
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    return first if isinstance(exc, ValueError) else f"{type(exc).__name__}: {first}"
+
+
+def _a(kind: str) -> str:
+    """``kind`` with its indefinite article: "an encoding", "a vae"."""
+    return f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind}"
 
 
 _REGISTRIES: dict[str, Registry] = {}
@@ -343,6 +370,9 @@ def check_arguments(
                 f"{path}.{key}: unknown key for {what}; {hint}valid keys: "
                 f"{', '.join(params) or '(none)'}"
             )
+        if value is None and params[key].default is None:
+            out[key] = None  # null where the default is None: the default, whatever the hint
+            continue
         out[key] = _check_value(value, hints.get(key), f"{path}.{key}", what)
     missing = [n for n, p in params.items() if p.default is p.empty and n not in kwargs]
     if missing:
@@ -391,9 +421,13 @@ def _check_value(value: Any, hint: Any, path: str, what: str) -> Any:
         if isinstance(value, hint):
             return value
         raise RegistryError(
-            f"{path}: expected a {kind} node (a mapping with `name:`) for {what}, "
+            f"{path}: expected {_a(kind)} node (a mapping with `name:`) for {what}, "
             f"got {type(value).__name__} {value!r}"
         )
+    if _is_unchecked_class(hint) and _is_container_or_null(value) and not isinstance(value, hint):
+        # a class we cannot check a value against: a scalar may be coerced by the
+        # constructor (a path given as text), but no YAML null, list or mapping is one
+        raise _type_error(value, hint, path, what)
     if origin is typing.Literal:
         if value not in args:
             raise RegistryError(
@@ -430,11 +464,37 @@ def _check_value(value: Any, hint: Any, path: str, what: str) -> Any:
     return value  # an annotation we do not check (a tensor type, a protocol, ...)
 
 
-def _type_error(value: Any, hint: Any, path: str, what: str) -> RegistryError:
-    shown = getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
-    return RegistryError(
-        f"{path}: expected {shown} for {what}, got {type(value).__name__} {value!r}"
+def _is_unchecked_class(hint: Any) -> bool:
+    """A plain class other than the builtins that :func:`_check_value` checks itself."""
+    return (
+        inspect.isclass(hint)
+        and typing.get_origin(hint) is None
+        and hint not in (type(None), int, float, str, bool, list, tuple, dict)
     )
+
+
+def _is_container_or_null(value: Any) -> bool:
+    return value is None or isinstance(value, (Mapping, list, tuple))
+
+
+def _type_error(value: Any, hint: Any, path: str, what: str) -> RegistryError:
+    return RegistryError(
+        f"{path}: expected {_hint_name(hint)} for {what}, got {type(value).__name__} {value!r}"
+    )
+
+
+def _hint_name(hint: Any) -> str:
+    """A type hint as a recipe writer reads it: ``int | None``, ``'eps' | 'v'``, ``list[int]``."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_hint_name(a) for a in typing.get_args(hint))
+    if origin is typing.Literal:
+        return " | ".join(repr(a) for a in typing.get_args(hint))
+    if hint is type(None):
+        return "None"
+    if origin is not None:
+        return str(hint).replace("typing.", "")
+    return getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
 
 
 def accepts_key(cfg: Mapping[str, Any], key: str) -> bool:

@@ -3,12 +3,15 @@
 A run lives in ``$ZOO_HOME/runs/<recipe-name>/<hash>/``::
 
     recipe.yaml        the resolved recipe (required stages included)
-    checkpoints/       best.ckpt (lowest ``task.monitor``) and last.ckpt
+    checkpoints/       best.ckpt (lowest ``task.monitor``) and last.ckpt (every
+                       ``checkpoint_every`` steps: what a killed run resumes from)
     metrics.json       written last: its presence marks the run finished
     csv/ or wandb/     the logger's own files
 
-Required stages (``requires:``) are fitted first, or reused when a finished run with their hash
-exists anywhere under ``$ZOO_HOME/runs``.
+and ``<hash>.lock`` beside it while a process trains it. Required stages (``requires:``) are
+fitted first, or reused when a finished run with their hash exists anywhere under
+``$ZOO_HOME/runs``. An unfinished run with a readable ``last.ckpt`` is resumed; one that fails
+before its first checkpoint is removed.
 """
 
 from __future__ import annotations
@@ -18,18 +21,23 @@ import logging
 import os
 import shutil
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import lightning as L
-from lightning.pytorch.callbacks import Callback, ModelCheckpoint
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
-from zoo.errors import RecipeError
+from zoo.callbacks import AtomicCheckpointIO, EpochSummary, NonFiniteLoss, StepSeed
+from zoo.errors import RecipeError, UsageError, ZooError
 from zoo.paths import runs_root
 from zoo.recipe import Recipe
 from zoo.registry import DATAMODULES, TASKS, check_arguments
+from zoo.run_lock import RunLock
 from zoo.tasks.base import Task
 
 log = logging.getLogger("zoo")
@@ -49,39 +57,48 @@ class Composition:
     requires: dict[str, Composition]
 
 
-def compose(recipe: Recipe) -> Composition:
+def compose(recipe: Recipe, place: str = "") -> Composition:
     """Build the task, datamodule and Trainer arguments of ``recipe`` and of every required
     stage, checking keys, types and links. Writes nothing.
+
+    Args:
+        place: where ``recipe`` sits in the recipe being composed (``"requires.vae."`` for a
+            required stage), the prefix of the places that errors name.
 
     Raises:
         RecipeError: the first problem found, with its place in the recipe.
     """
-    requires = {stage: compose(sub) for stage, sub in recipe.requires.items()}
-    L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
-    task = TASKS.build(recipe.cfg["task"], "task")
+    requires = {
+        stage: compose(sub, f"{place}requires.{stage}.") for stage, sub in recipe.requires.items()
+    }
+    L.seed_everything(recipe.seed, workers=True, verbose=False)
+    task = TASKS.build(recipe.cfg["task"], f"{place}task")
     if not isinstance(task, Task):
         raise RecipeError(f"task/{recipe.task_name} is not a zoo.tasks.Task")
-    datamodule = stage_datamodule(recipe, task)
+    datamodule = stage_datamodule(recipe, task, place)
     task.check_compatible(datamodule)
     task.check_requirements(set(recipe.requires))
     trainer_cfg = dict(recipe.cfg.get("trainer") or {})
     for key in _ZOO_TRAINER_ARGS:
         if key in trainer_cfg:
             raise RecipeError(
-                f"trainer.{key} is set by zoo; use the recipe's `logger:` section or remove it"
+                f"{place}trainer.{key} is set by zoo; use the recipe's `logger:` section or "
+                "remove it"
             )
-    trainer_kwargs = check_arguments(L.Trainer, trainer_cfg, "lightning.Trainer", "trainer")
+    trainer_kwargs = check_arguments(L.Trainer, trainer_cfg, "lightning.Trainer", f"{place}trainer")
     task.recipe_yaml = recipe.to_yaml()
     task.run_hash = recipe.hash
     return Composition(recipe, task, datamodule, trainer_kwargs, requires)
 
 
-def stage_datamodule(recipe: Recipe, task: Task) -> L.LightningDataModule:
+def stage_datamodule(recipe: Recipe, task: Task, place: str = "") -> L.LightningDataModule:
     """The recipe's datamodule, with the task's own batch size when it has one (a stage may
     share its data node with another stage through a link and still batch differently)."""
-    datamodule = DATAMODULES.build(recipe.cfg["data"], "data")
+    datamodule = DATAMODULES.build(recipe.cfg["data"], f"{place}data")
     if getattr(task, "batch_size", None):
         datamodule.batch_size = task.batch_size
+    if hasattr(datamodule, "train_seed"):
+        datamodule.train_seed = recipe.seed
     return datamodule
 
 
@@ -111,8 +128,32 @@ class RunFolder:
         return self.checkpoint_dir / "best.ckpt"
 
     @property
+    def lock_file(self) -> Path:
+        """``<hash>.lock`` beside the folder, held while a process trains the run."""
+        return self.path.with_name(f"{self.path.name}.lock")
+
+    @property
+    def last_checkpoint(self) -> Path:
+        return self.checkpoint_dir / "last.ckpt"
+
+    @property
     def finished(self) -> bool:
         return self.metrics_file.is_file()
+
+    def resumable_checkpoint(self) -> Path | None:
+        """``last.ckpt`` of an unfinished run when it can be read (``None`` otherwise, with a
+        warning when it exists but is damaged)."""
+        if self.finished or not self.last_checkpoint.is_file():
+            return None
+        try:
+            ckpt = torch.load(self.last_checkpoint, map_location="cpu", weights_only=True)
+        except Exception as exc:  # noqa: BLE001 -- any unreadable file means: start over
+            log.warning("%s is unreadable (%s); starting the run over", self.last_checkpoint, exc)
+            return None
+        if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "loops" not in ckpt:
+            log.warning("%s is not a resumable checkpoint; starting over", self.last_checkpoint)
+            return None
+        return self.last_checkpoint
 
     def metrics(self) -> dict[str, Any]:
         return json.loads(self.metrics_file.read_text())
@@ -150,30 +191,13 @@ def _nan_to_none(obj: Any) -> Any:
 # -- fitting --------------------------------------------------------------------------------------
 
 
-class EpochSummary(Callback):
-    """Logs one line of the task's ``summary_keys`` after each epoch with a validation."""
-
-    def __init__(self, keys: tuple[str, ...], echo: Callable[[str], None]) -> None:
-        self.keys = keys
-        self.echo = echo
-        self._validated = False
-
-    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        self._validated = not trainer.sanity_checking
-
-    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        if not self._validated or trainer.global_rank != 0:
-            return
-        self._validated = False
-        metrics = trainer.callback_metrics
-        parts = [f"{k} {float(metrics[k]):.4f}" for k in self.keys if k in metrics]
-        self.echo(f"epoch {trainer.current_epoch} step {trainer.global_step}: " + "  ".join(parts))
-
-
-def make_logger(recipe: Recipe, stage: str, run_dir: Path, group: str | None = None) -> Any:
+def make_logger(
+    recipe: Recipe, stage: str, run_dir: Path, group: str | None = None, resume: bool = False
+) -> Any:
     """The recipe's ``logger``: wandb (offline unless ``WANDB_MODE`` says otherwise), csv or none.
 
-    wandb's group is ``group`` (a sweep's name) or the recipe's name."""
+    wandb's group is ``group`` (a sweep's name) or the recipe's name; a resumed run continues
+    the wandb run of the same id."""
     if recipe.logger == "none":
         return False
     if recipe.logger == "csv":
@@ -184,14 +208,17 @@ def make_logger(recipe: Recipe, stage: str, run_dir: Path, group: str | None = N
 
     os.environ.setdefault("WANDB_MODE", "offline")
     os.environ.setdefault("WANDB_SILENT", "true")
+    # under a wandb sweep agent the agent names the run; otherwise the run's id is its hash
+    under_agent = "WANDB_SWEEP_ID" in os.environ
     return WandbLogger(
         project=os.environ.get("WANDB_PROJECT", "zoo"),
         name=f"{recipe.name}-{recipe.hash[:8]}",
-        id=recipe.hash,
+        id=None if under_agent else recipe.hash,
         group=group or recipe.name,
         job_type=stage,
         save_dir=str(run_dir),
         config=recipe.cfg,
+        resume="allow" if resume and not under_agent else None,
     )
 
 
@@ -211,9 +238,13 @@ def fit(
 ) -> FitResult:
     """Fit ``recipe``'s required stages (or reuse them) and then the recipe itself.
 
-    A finished run of the same resolved recipe is reported instead of trained again, unless
-    ``fresh``; ``fresh`` applies to this stage only, never to reused required stages. ``group``
-    names the wandb group of every run fitted here (default: each recipe's name).
+    A finished run of the same resolved recipe is reported instead of trained again, and an
+    unfinished one with a checkpoint is resumed from it, unless ``fresh``; ``fresh`` applies to
+    this stage only, never to reused required stages. ``group`` names the wandb group of every
+    run fitted here (default: each recipe's name).
+
+    Under several processes (Lightning's DDP, torchrun, SLURM) every process runs this; only
+    the first (global rank 0) writes or deletes anything in the run folder.
     """
     comp = composition or compose(recipe)  # every problem of every stage surfaces before any write
     run = RunFolder.of(recipe)
@@ -231,11 +262,75 @@ def fit(
             )
             found = fit(sub, echo=echo, composition=comp.requires[stage], group=group).run
         checkpoints[stage] = found.best_checkpoint
-    if run.path.exists():
-        if not fresh:
-            echo(f"{recipe.name}: an unfinished run is in {run.path}; starting it over")
-        shutil.rmtree(run.path)
-    return _train(comp, run, checkpoints, echo, group)
+    if not is_primary_process():  # rank 0 decided for this run before these processes began
+        return _train(
+            comp, run, checkpoints, echo, group, None if fresh else run.resumable_checkpoint()
+        )
+    make_writable_folder(run.path.parent)
+    with RunLock(run.lock_file):
+        if run.finished and not fresh:  # another process finished it since the check above
+            return FitResult(run, run.metrics(), trained=False)
+        resume = None if fresh else run.resumable_checkpoint()
+        for partial in run.checkpoint_dir.glob(".*.tmp-*"):  # saves cut short by a kill
+            partial.unlink()
+        if resume is not None:
+            echo(f"{recipe.name}: resuming the unfinished run in {run.path} from {resume.name}")
+        elif run.path.exists():
+            reason = "--fresh" if fresh else "an unfinished run without a checkpoint"
+            echo(f"{recipe.name}: starting {run.path} over ({reason})")
+            shutil.rmtree(run.path)
+        return _train(comp, run, checkpoints, echo, group, resume)
+
+
+def is_primary_process() -> bool:
+    """Whether this is global rank 0 (always, without a distributed launcher): the process that
+    writes run folders."""
+    from lightning.pytorch.utilities.rank_zero import rank_zero_only
+
+    return getattr(rank_zero_only, "rank", 0) == 0
+
+
+def make_writable_folder(folder: Path) -> None:
+    """Create ``folder`` and check that a file can be written in it.
+
+    Raises:
+        ZooError: in one line, naming the folder and what to change.
+    """
+    probe = folder / f".zoo-write-test-{os.getpid()}"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as exc:
+        raise ZooError(
+            f"cannot write the run folder {folder}: {exc.strerror or exc}; "
+            "point ZOO_HOME at a writable folder"
+        ) from exc
+
+
+def check_room(folder: Path, task: Task, recipe: Recipe) -> None:
+    """Create ``folder`` and write the recipe into it, or fail in one line: the folder cannot be
+    written, or its disk has less room than three checkpoints of ``task`` need (best, last and
+    the temporary file of a save; weights and two Adam moments each).
+
+    Raises:
+        ZooError: naming the folder and what to change.
+    """
+    make_writable_folder(folder)
+    (folder / "recipe.yaml").write_text(recipe.to_yaml())
+    weights = sum(p.numel() * p.element_size() for p in task.parameters())
+    need = 3 * 3 * weights + MIN_FREE_BYTES
+    free = shutil.disk_usage(folder).free
+    if free < need:
+        raise ZooError(
+            f"only {free / 2**20:.0f} MiB free on the disk of {folder}; this run needs about "
+            f"{need / 2**20:.0f} MiB for its checkpoints: free some space or point ZOO_HOME "
+            "at another disk"
+        )
+
+
+#: room kept free beyond the checkpoints (logs, pictures, metrics)
+MIN_FREE_BYTES = 64 * 2**20
 
 
 def _train(
@@ -244,36 +339,83 @@ def _train(
     checkpoints: dict[str, Path],
     echo: Callable[[str], None],
     group: str | None = None,
+    resume: Path | None = None,
+) -> FitResult:
+    primary = is_primary_process()
+    try:
+        if primary:
+            check_room(run.path, comp.task, comp.recipe)
+        with warnings.catch_warnings():
+            # expected here: a resumed run's checkpoint folder is not empty, and a skipped
+            # non-finite batch is a `training_step` returning None (NonFiniteLoss says so)
+            warnings.filterwarnings("ignore", ".*exists and is not empty.*")
+            warnings.filterwarnings("ignore", ".*`training_step` returned `None`.*")
+            return _fit_and_test(comp, run, checkpoints, echo, group, resume)
+    except BaseException:
+        if primary and run.path.exists() and not any(run.checkpoint_dir.glob("*.ckpt")):
+            shutil.rmtree(run.path, ignore_errors=True)  # nothing to resume: leave no half run
+        raise
+
+
+def _fit_and_test(
+    comp: Composition,
+    run: RunFolder,
+    checkpoints: dict[str, Path],
+    echo: Callable[[str], None],
+    group: str | None,
+    resume: Path | None,
 ) -> FitResult:
     recipe, task, datamodule = comp.recipe, comp.task, comp.datamodule
-    run.path.mkdir(parents=True)
-    (run.path / "recipe.yaml").write_text(recipe.to_yaml())
+    resumed_from = _checkpoint_step(resume)
     echo(f"{recipe.name}: training stage {task.stage} in {run.path}")
     started = time.perf_counter()
     datamodule.prepare_data()
     prepared = time.perf_counter()
     task.use_requirements(checkpoints)
     # training draws its own random numbers from the recipe's seed, whatever ran before it
-    L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
-    saver = ModelCheckpoint(
+    L.seed_everything(recipe.seed, workers=True, verbose=False)
+    best = ModelCheckpoint(
+        dirpath=run.checkpoint_dir, filename="best", monitor=task.monitor, mode="min"
+    )
+    every = int(recipe.cfg.get("checkpoint_every", 100))
+    last = ModelCheckpoint(
         dirpath=run.checkpoint_dir,
-        filename="best",
-        monitor=task.monitor,
-        mode="min",
-        save_last=True,
+        filename="last",
+        save_top_k=1,
+        enable_version_counter=False,
+        every_n_train_steps=every or None,
+        save_on_train_epoch_end=True,
     )
-    logger = make_logger(recipe, task.stage, run.path, group)
-    trainer = L.Trainer(
-        default_root_dir=run.path,
-        logger=logger,
-        callbacks=[saver, EpochSummary(task.summary_keys, echo)],
-        **comp.trainer_kwargs,
+    guard = NonFiniteLoss(
+        str(recipe.cfg.get("nonfinite_loss", "stop")),
+        last_checkpoint=lambda: run.last_checkpoint if run.last_checkpoint.is_file() else None,
     )
-    trainer.fit(task, datamodule=datamodule)
+    logger = make_logger(recipe, task.stage, run.path, group, resume=resume is not None)
+    trainer_kwargs = dict(comp.trainer_kwargs)
+    plugins = list(trainer_kwargs.pop("plugins", None) or [])
+    try:
+        trainer = L.Trainer(
+            default_root_dir=run.path,
+            logger=logger,
+            callbacks=[
+                best,
+                last,
+                StepSeed(recipe.seed),
+                guard,
+                EpochSummary(task.summary_keys, echo),
+            ],
+            plugins=[AtomicCheckpointIO(), *plugins],
+            **trainer_kwargs,
+        )
+    except (ValueError, TypeError, MisconfigurationException) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RecipeError(f"trainer: {first}") from exc
+    trainer.fit(task, datamodule=datamodule, ckpt_path=resume, weights_only=True)
     fitted = time.perf_counter()
-    best = Path(saver.best_model_path) if saver.best_model_path else Path(saver.last_model_path)
-    if best != run.best_checkpoint:
-        shutil.copyfile(best, run.best_checkpoint)
+    if not best.best_model_path:  # no validation ran: the final weights are the best
+        trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
+    trainer.strategy.barrier("best checkpoint")
+    L.seed_everything(recipe.seed, workers=True, verbose=False)  # as `zoo eval` does
     results = trainer.test(
         task,
         datamodule=datamodule,
@@ -282,11 +424,15 @@ def _train(
         weights_only=True,
     )
     tested = time.perf_counter()
-    values = {k: float(v) for result in results for k, v in result.items()}
+    values = _flatten(results)
     metrics = {
         **run_info(recipe.name, task, recipe.hash, run.best_checkpoint),
         "group": group or recipe.name,
         "steps": trainer.global_step,
+        "seeds": recorded_seeds(recipe),
+        "resumed_from_step": resumed_from,
+        "skipped_batches": guard.skipped,
+        "processes": trainer.world_size,
         "wall_time_s": {
             "prepare": round(prepared - started, 2),
             "fit": round(fitted - prepared, 2),
@@ -299,11 +445,29 @@ def _train(
             {f"final/{k}": v for k, v in values.items()}, step=trainer.global_step
         )
         trainer.logger.finalize("success")
-        if recipe.logger == "wandb":
+        if recipe.logger == "wandb" and trainer.is_global_zero:
             trainer.logger.experiment.finish()
-    write_json_atomic(run.metrics_file, metrics)
-    echo(f"{recipe.name}: finished in {run.path}")
+    if trainer.is_global_zero:
+        write_json_atomic(run.metrics_file, metrics)
+        echo(f"{recipe.name}: finished in {run.path}")
     return FitResult(run, metrics, trained=True)
+
+
+def recorded_seeds(recipe: Recipe) -> dict[str, Any]:
+    """Where each random choice of a run comes from, for ``metrics.json``."""
+    return {
+        "data": recipe.cfg["data"].get("seed", 0),
+        "init": recipe.seed,
+        "training_order": recipe.seed,
+        "training_step": f"step_seed({recipe.seed}, epoch, batch, rank)",
+        "evaluation": recipe.seed,
+    }
+
+
+def _checkpoint_step(path: Path | None) -> int | None:
+    if path is None:
+        return None
+    return int(torch.load(path, map_location="cpu", weights_only=True).get("global_step", 0))
 
 
 def _flatten(results: list[dict[str, Any]]) -> dict[str, float]:
@@ -323,26 +487,39 @@ def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> d
     }
 
 
-def evaluate_checkpoint(path: Path, task_settings: dict[str, Any] | None = None) -> dict[str, Any]:
+#: Trainer settings that ``zoo eval`` takes from the recipe, and that its command line may change
+EVAL_TRAINER_KEYS = ("accelerator", "devices", "strategy", "num_nodes", "precision")
+
+
+def evaluate_checkpoint(
+    path: Path,
+    task_settings: dict[str, Any] | None = None,
+    trainer_settings: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Test a checkpoint on its recipe's evaluation splits; the metrics in ``metrics.json``'s form.
 
     ``task_settings`` change evaluation settings of the task first (``{"sample_steps": 5}``);
-    they are recorded under ``"settings"``.
+    they are recorded under ``"settings"``. ``trainer_settings`` change where it runs
+    (``{"devices": 1}``; keys of :data:`EVAL_TRAINER_KEYS`), by default as the recipe trained.
 
     Raises:
-        UsageError: the file is missing, unreadable or not a zoo checkpoint.
+        UsageError: the file is missing, unreadable or not a zoo checkpoint, or a trainer
+            setting is not one of :data:`EVAL_TRAINER_KEYS`.
     """
     from zoo.checkpoint import load, read_checkpoint
 
+    unknown = sorted(set(trainer_settings or {}) - set(EVAL_TRAINER_KEYS))
+    if unknown:
+        raise UsageError(
+            f"trainer.{unknown[0]} cannot change an evaluation; use {', '.join(EVAL_TRAINER_KEYS)}"
+        )
     info = read_checkpoint(path)["zoo"]
     task = load(path, task_settings)
     recipe = Recipe.from_yaml(info["recipe"])
     datamodule = stage_datamodule(recipe, task)
-    trainer_kwargs = {
-        k: v
-        for k, v in (recipe.cfg.get("trainer") or {}).items()
-        if k in ("accelerator", "devices", "precision")
-    }
+    trained_on = recipe.cfg.get("trainer") or {}
+    trainer_kwargs = {k: v for k, v in trained_on.items() if k in EVAL_TRAINER_KEYS}
+    trainer_kwargs.update(trainer_settings or {})
     trainer = L.Trainer(
         logger=False,
         enable_checkpointing=False,
@@ -350,12 +527,13 @@ def evaluate_checkpoint(path: Path, task_settings: dict[str, Any] | None = None)
         default_root_dir=Path(path).resolve().parent.parent,  # the run folder: pictures go there
         **trainer_kwargs,
     )
-    L.seed_everything(int(recipe.cfg.get("seed", 0)), workers=True, verbose=False)
+    L.seed_everything(recipe.seed, workers=True, verbose=False)
     started = time.perf_counter()
     results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {
         **run_info(recipe.name, task, info.get("hash"), Path(path)),
         "settings": dict(task_settings or {}),
+        "processes": trainer.world_size,
         "wall_time_s": {"test": round(time.perf_counter() - started, 2)},
         "metrics": _flatten(results),
     }

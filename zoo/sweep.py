@@ -40,7 +40,7 @@ from omegaconf import OmegaConf
 
 from zoo.errors import RecipeError
 from zoo.paths import zoo_home
-from zoo.recipe import Recipe, find_recipe_file, load_recipe
+from zoo.recipe import SECTIONS, Recipe, find_recipe_file, load_recipe, read_yaml
 from zoo.registry import accepts_key
 from zoo.runs import RunFolder, evaluate_checkpoint, fit, write_json_atomic
 
@@ -134,7 +134,12 @@ def _check_settings(settings: Mapping[str, Any], base: Recipe, where: str, file:
     out, replaced = [], []
     for key, value in settings.items():
         key = str(key)
-        known = _has_key(base.cfg, key) or accepts_key(base.cfg, key) or _trainer_takes(key)
+        known = (
+            _has_key(base.cfg, key)
+            or accepts_key(base.cfg, key)
+            or _trainer_takes(key)
+            or key in SECTIONS  # top-level settings with defaults: seed, checkpoint_every, ...
+        )
         if not known and not any(key.startswith(r + ".") for r in replaced):
             close = difflib.get_close_matches(key, _keys(base.cfg), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
@@ -156,7 +161,7 @@ def load_sweep(path: str | Path) -> Sweep:
     file = Path(path)
     if not file.is_file():
         raise RecipeError(f"sweep file not found: {file}")
-    raw = OmegaConf.to_container(OmegaConf.load(file), resolve=False)
+    raw = OmegaConf.to_container(read_yaml(file), resolve=False)
     if not isinstance(raw, dict) or "recipe" not in raw:
         raise RecipeError(f"{file}: a sweep names its base recipe: `recipe: <path>`")
     unknown = sorted(set(raw) - set(_SWEEP_KEYS))
@@ -269,14 +274,31 @@ def _slug(settings: Mapping[str, Any]) -> str:
     return "_".join(f"{k}={v}" for k, v in settings.items()).replace("/", "-")
 
 
-def run_sweep(sweep: Sweep, fresh: bool = False, echo: Callable[[str], None] = log.info) -> Sweep:
+def run_sweep(
+    sweep: Sweep,
+    fresh: bool = False,
+    echo: Callable[[str], None] = log.info,
+    only: Sequence[int] | None = None,
+) -> Sweep:
     """Run every point not finished yet (by hash), then its evaluations; record each outcome in
-    the state file as it happens. A failing point is recorded and the sweep goes on."""
+    the state file as it happens. A failing point is recorded and the sweep goes on.
+
+    ``only`` runs just those points (0-based): one machine's share, e.g. a wandb agent's (see
+    :func:`wandb_sweep_config`); the others are reported as their run folders say.
+    """
+    bad = sorted(set(only or ()) - set(range(len(sweep.points))))
+    if bad:
+        raise RecipeError(
+            f"sweep {sweep.name} has points 0 to {len(sweep.points) - 1}; there is no point {bad[0]}"
+        )
     sweep.write_state()
     total = len(sweep.points)
     for i, (point, recipe) in enumerate(zip(sweep.points, sweep.recipes, strict=True)):
         head = f"sweep {sweep.name} [{i + 1}/{total}] {point.label}"
         run = RunFolder.of(recipe)
+        if only is not None and i not in only:
+            point.status = "finished" if run.finished else point.status
+            continue
         if run.finished and not fresh:
             echo(f"{head}: finished before ({run.path})")
         else:
@@ -298,6 +320,21 @@ def run_sweep(sweep: Sweep, fresh: bool = False, echo: Callable[[str], None] = l
         + (f", {len(failed)} failed (see {sweep.state_file})" if failed else "")
     )
     return sweep
+
+
+def wandb_sweep_config(sweep: Sweep) -> dict[str, Any]:
+    """A wandb sweep configuration whose agents run this sweep's points, one point per agent
+    run (``zoo sweep FILE --point=N``): ``wandb sweep`` it once, then start ``wandb agent`` on
+    every machine. Points are ``grid`` values, so each runs once; finished ones are skipped by
+    hash as in ``zoo sweep``."""
+    return {
+        "name": sweep.name,
+        "description": sweep.description or f"zoo sweep {sweep.path}",
+        "program": "zoo",
+        "method": "grid",
+        "parameters": {"point": {"values": list(range(len(sweep.points)))}},
+        "command": ["zoo", "sweep", str(sweep.path), "${args}"],
+    }
 
 
 def _evaluate(
@@ -333,7 +370,7 @@ def read_state(name_or_file: str | Path) -> dict[str, Any]:
     path = Path(name_or_file)
     name = path.stem
     if path.is_file():
-        raw = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        raw = OmegaConf.to_container(read_yaml(path), resolve=False)
         if isinstance(raw, dict) and raw.get("name"):
             name = str(raw["name"])
     state = zoo_home() / "sweeps" / name / "state.json"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 import os
 from pathlib import Path
@@ -13,13 +14,17 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from zoo.datamodules.grasp_data import (
+    BrokenCacheError,
     PreparedSplit,
     PrepareSettings,
+    discard_prepared,
     load_prepared,
     mesh_file_specs,
     prepare_dataset,
     procedural_specs,
+    warn_rebuild,
 )
+from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
 from zoo.recipe import data_hash
@@ -42,7 +47,9 @@ class ShapeGraspDataset(Dataset):
     """Items of one split, one per shape, each with one of its grasps.
 
     A training item takes a random valid grasp of its shape (so each epoch sees every grasp in
-    turn, on average); an evaluation item always takes the shape's first valid grasp.
+    turn, on average), drawn from ``(seed, epoch, index)`` when the key is an ``(epoch, index)``
+    pair (see :class:`~zoo.datamodules.samplers.EpochShuffleSampler`): the same grasp whatever the
+    worker processes or a resume; an evaluation item always takes the shape's first valid grasp.
 
     Item keys and shapes (``P`` query points, ``K`` contact slots, ``R`` grid resolution):
     ``points (P, 3)``, ``occ (P,)`` bool, ``contacts (K, 3)``, ``normals (K, 3)``,
@@ -53,23 +60,27 @@ class ShapeGraspDataset(Dataset):
     surface samples.
     """
 
-    def __init__(self, split: PreparedSplit, random_grasp: bool, with_grid: bool) -> None:
+    def __init__(
+        self, split: PreparedSplit, random_grasp: bool, with_grid: bool, seed: int = 0
+    ) -> None:
         self.split = split
         self.random_grasp = random_grasp
         self.with_grid = with_grid
+        self.seed = seed
         a = split.arrays
         self._valid = [np.flatnonzero(m) for m in a["grasp_mask"]]
 
     def __len__(self) -> int:
         return len(self.split)
 
-    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        epoch, i = key if isinstance(key, tuple) else (0, key)
         a = self.split.arrays
         valid = self._valid[i]
         if len(valid) == 0:
             g = 0  # no grasp found for this shape: padded, all-masked grasp slot
         elif self.random_grasp:
-            g = int(valid[torch.randint(len(valid), ()).item()])
+            g = int(valid[np.random.default_rng((self.seed, epoch, i)).integers(len(valid))])
         else:
             g = int(valid[0])
         item = {
@@ -158,7 +169,22 @@ class GraspDataModule(L.LightningDataModule):
             raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
         if n_shapes < 2:
             raise ValueError(f"n_shapes must be at least 2 (train and val), got {n_shapes}")
-        self.config = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        counts = {
+            "batch_size": batch_size,
+            "grid_resolution": grid_resolution,
+            "grasps_per_shape": grasps_per_shape,
+            "max_contacts": max_contacts,
+            "n_surface_samples": n_surface_samples,
+        }
+        for key, value in counts.items():
+            if value < 1:
+                raise ValueError(f"{key} must be at least 1, got {value}")
+        if num_workers < 0 or n_uniform < 0 or n_surface < 0 or n_uniform + n_surface < 1:
+            raise ValueError(
+                "num_workers, n_uniform and n_surface must be >= 0, with at least one query point"
+            )
+        arguments = locals()
+        self.config = {k: arguments[k] for k in inspect.signature(GraspDataModule).parameters}
         self.config["families"] = list(families)
         self.settings = PrepareSettings(
             n_uniform,
@@ -173,6 +199,9 @@ class GraspDataModule(L.LightningDataModule):
         )
         self.batch_size = batch_size
         self.num_workers = num_workers
+        #: seed of the training order and of each item's grasp draw; zoo sets it to the
+        #: recipe's ``seed`` (so seeds of a sweep vary the order, not the data)
+        self.train_seed = seed
         self.splits: dict[str, PreparedSplit] = {}
         self.meta: dict[str, Any] = {}
 
@@ -188,11 +217,18 @@ class GraspDataModule(L.LightningDataModule):
         return self.settings.n_uniform + self.settings.n_surface
 
     def prepare_data(self, progress: bool = True) -> Path:
-        """Prepare the dataset unless its cache exists; returns the cache folder."""
+        """Prepare the dataset unless its cache exists; returns the cache folder.
+
+        A cache folder without ``meta.json`` (not written by a preparation) is discarded with
+        a warning; :meth:`setup` checks the files of a cache that looks whole.
+        """
         target = self.cache_dir
         if (target / "meta.json").exists():
             log.info("data: using prepared dataset %s", target)
             return target
+        if target.exists():
+            warn_rebuild(target, "it has no meta.json")
+            discard_prepared(target)
         c = self.config
         if c["meshes"] is not None:
             specs = mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
@@ -211,7 +247,16 @@ class GraspDataModule(L.LightningDataModule):
         return prepare_dataset(target, specs, self.settings, c["repair"], meta, progress, workers)
 
     def setup(self, stage: str | None = None) -> None:
-        if not self.splits:
+        """Prepare (unless cached) and load the splits, once; a cache whose files do not match
+        their checksums is discarded with a warning and prepared again."""
+        if self.splits:
+            return
+        self.prepare_data()
+        try:
+            self.splits, self.meta = load_prepared(self.cache_dir)
+        except BrokenCacheError as exc:
+            warn_rebuild(exc.folder, exc.reason)
+            discard_prepared(exc.folder)
             self.prepare_data()
             self.splits, self.meta = load_prepared(self.cache_dir)
 
@@ -227,27 +272,55 @@ class GraspDataModule(L.LightningDataModule):
             self.splits[split],
             random_grasp=train if random_grasp is None else random_grasp,
             with_grid=not train,
+            seed=self.train_seed,
         )
 
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        return DataLoader(
-            self.dataset(split),
-            batch_size=self.batch_size,
-            shuffle=shuffle,
-            drop_last=shuffle and len(self.splits[split]) > self.batch_size,
-            num_workers=self.num_workers,
-            persistent_workers=self.num_workers > 0,
-        )
+    def _process(self) -> tuple[int, int]:
+        """``(rank, world_size)`` of this process under the attached Trainer (``(0, 1)``
+        without one)."""
+        trainer = getattr(self, "trainer", None)
+        return (trainer.global_rank, trainer.world_size) if trainer is not None else (0, 1)
+
+    def _loader_options(self) -> dict[str, Any]:
+        return {
+            "batch_size": self.batch_size,
+            "num_workers": self.num_workers,
+            "persistent_workers": self.num_workers > 0,
+        }
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", shuffle=True)
+        """Seeded order, resumable mid-epoch, an equal share per process (see
+        :mod:`zoo.datamodules.samplers`)."""
+        dataset = self.dataset("train")
+        rank, world = self._process()
+        sampler = EpochShuffleSampler(len(dataset), self.train_seed, rank, world)
+        return ResumableLoader(
+            dataset,
+            sampler,
+            batches_done=self._train_batches_done,
+            drop_last=len(sampler) > self.batch_size,
+            **self._loader_options(),
+        )
+
+    def _train_batches_done(self) -> int:
+        if self.trainer is None:
+            return 0
+        return self.trainer.fit_loop.epoch_loop.batch_progress.current.processed
+
+    def _eval_loader(self, split: str) -> DataLoader:
+        dataset = self.dataset(split)
+        rank, world = self._process()
+        return DataLoader(
+            dataset, sampler=ShardSampler(len(dataset), rank, world), **self._loader_options()
+        )
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader("val", shuffle=False)
+        return self._eval_loader("val")
 
     def test_dataloader(self) -> list[DataLoader]:
-        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1)."""
-        return [self._loader(s, shuffle=False) for s in self.eval_splits]
+        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1); each
+        process evaluates its own shard, no shape twice."""
+        return [self._eval_loader(s) for s in self.eval_splits]
 
     @property
     def eval_splits(self) -> list[str]:

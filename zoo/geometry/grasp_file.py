@@ -18,13 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
+from zoo.errors import UsageError
 from zoo.geometry.grasps import Grasp
 
 _TOLERANCE = 1e-4
 
 
-class GraspFileError(ValueError):
-    """A grasp file that cannot be used; the message names the file and the problem."""
+class GraspFileError(UsageError, ValueError):
+    """A grasp file that cannot be used; the message names the file and the problem (a
+    ``UsageError``: the command line prints it in one line and exits with status 2)."""
 
 
 def write_grasp_file(path: str | os.PathLike, grasp: Grasp) -> Path:
@@ -46,12 +48,12 @@ def read_grasp_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
     ``fingertips (4, 3)`` / ``hand_config (18,)`` when present.
 
     Raises:
-        GraspFileError: missing file, unreadable content, wrong shapes, NaNs, points outside
-            the cube or zero normals.
+        GraspFileError: missing file, unreadable content, no contacts, wrong shapes, NaN or
+            infinite values, points outside the cube or zero normals (a ``UsageError``).
     """
     path = Path(path)
     if not path.is_file():
-        raise GraspFileError(f"grasp file not found: {path}")
+        raise GraspFileError(f"{path}: no such grasp file; check the path")
     try:
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as npz:
@@ -77,16 +79,18 @@ def read_grasp_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
             value = np.asarray(raw[key], dtype=np.float32)
         except (TypeError, ValueError) as exc:
             raise GraspFileError(f"{path}: {key!r} is not numeric ({exc})") from exc
+        if key == "contacts" and value.size == 0:
+            raise GraspFileError(f"{path}: 'contacts' is empty; give at least one contact")
         expected = "x".join("K" if s == -1 else str(s) for s in shape)
         if value.ndim != len(shape) or any(
             s not in (-1, v) for s, v in zip(shape, value.shape, strict=True)
         ):
             raise GraspFileError(f"{path}: {key!r} has shape {value.shape}, expected ({expected})")
         if not np.isfinite(value).all():
-            raise GraspFileError(f"{path}: {key!r} contains NaN or infinite values")
+            raise GraspFileError(
+                f"{path}: {key!r} contains NaN or infinite values; fix or remove those entries"
+            )
         out[key] = value
-    if len(out["contacts"]) == 0:
-        raise GraspFileError(f"{path}: 'contacts' is empty; give at least one contact")
     if len(out["normals"]) != len(out["contacts"]):
         raise GraspFileError(
             f"{path}: {len(out['contacts'])} contacts but {len(out['normals'])} normals"

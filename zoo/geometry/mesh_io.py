@@ -8,11 +8,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from zoo.errors import UsageError
 from zoo.geometry.shapes import normalize_mesh
 
 
-class MeshError(ValueError):
-    """A mesh file that cannot be used: missing, unreadable, empty or not watertight."""
+class MeshError(UsageError, ValueError):
+    """A mesh file that cannot be used: missing, unreadable, empty, with NaN or infinite
+    coordinates, degenerate (no surface area) or not watertight; the message names the file."""
 
 
 def _open_edges(mesh: trimesh.Trimesh) -> int:
@@ -24,24 +26,60 @@ def _open_edges(mesh: trimesh.Trimesh) -> int:
 
 
 def _read(path: Path) -> trimesh.Trimesh:
+    """The file's triangles, unprocessed (trimesh's processing silently drops NaN vertices)."""
     try:
-        loaded = trimesh.load(path, process=True)
+        loaded = trimesh.load(path, process=False)
     except Exception as exc:  # trimesh raises many kinds for bad files
         raise MeshError(f"{path}: could not read the mesh ({type(exc).__name__}: {exc})") from exc
     if isinstance(loaded, trimesh.Scene):
         geometries = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
         if not geometries:
-            raise MeshError(f"{path}: the file holds no triangle mesh")
+            raise MeshError(
+                f"{path}: the mesh is empty (the file holds no triangles); export the object "
+                "with its vertices and faces"
+            )
         loaded = trimesh.util.concatenate(geometries)
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(
             f"{path}: holds a {type(loaded).__name__}, not a triangle mesh; export faces"
         )
-    if len(loaded.faces) == 0:
-        raise MeshError(f"{path}: the mesh has no faces")
-    # split vertices (per-face normals or uvs) would otherwise look like open edges
-    loaded.merge_vertices(merge_tex=True, merge_norm=True)
     return loaded
+
+
+def _check_raw(path: Path, mesh: trimesh.Trimesh) -> None:
+    """Refuse an empty mesh or one with NaN or infinite vertex coordinates."""
+    if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
+        raise MeshError(
+            f"{path}: the mesh is empty ({len(mesh.vertices)} vertices, {len(mesh.faces)} "
+            "faces); export the object with its vertices and faces"
+        )
+    bad = int(np.sum(~np.isfinite(np.asarray(mesh.vertices)).all(axis=1)))
+    if bad:
+        raise MeshError(
+            f"{path}: {bad} of {len(mesh.vertices)} vertices have NaN or infinite coordinates; "
+            "fix or remove them in the file"
+        )
+
+
+def _check_area(path: Path, mesh: trimesh.Trimesh) -> None:
+    """Refuse a mesh whose surface has (next to) zero area for its size: nothing to sample."""
+    size = float(np.max(mesh.extents))
+    if not mesh.area > 1e-12 * size**2:
+        raise MeshError(
+            f"{path}: the mesh is degenerate (surface area {mesh.area:.3g}, bounding box "
+            f"{size:.3g}): its faces have no area; export the real surface"
+        )
+
+
+def _clean(path: Path) -> trimesh.Trimesh:
+    """Read, check and process the file's mesh (merged vertices, degenerate parts checked)."""
+    mesh = _read(path)
+    _check_raw(path, mesh)
+    mesh.process()
+    # split vertices (per-face normals or uvs) would otherwise look like open edges
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
+    _check_area(path, mesh)
+    return mesh
 
 
 def load_mesh(
@@ -68,12 +106,13 @@ def load_mesh(
     Raises
     ------
     MeshError
-        When the file is missing or unreadable, or the mesh is not watertight (after repair).
+        When the file is missing or unreadable, the mesh is empty, has NaN or infinite vertex
+        coordinates or no surface area, or is not watertight (after repair).
     """
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file; check the path")
-    mesh = _read(path)
+    mesh = _clean(path)
     if not mesh.is_watertight and repair:
         trimesh.repair.fill_holes(mesh)
         trimesh.repair.fix_normals(mesh)

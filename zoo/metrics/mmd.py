@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 from scipy.spatial.distance import pdist
-from torchmetrics import Metric
-from torchmetrics.utilities import dim_zero_cat
 
+from zoo.metrics.vector_sets import VectorSetMetric
 from zoo.registry import METRICS
 
 
@@ -19,19 +18,13 @@ def _features(x: torch.Tensor, name: str) -> torch.Tensor:
     return x.detach()
 
 
-def _gathered(state: list[torch.Tensor] | torch.Tensor) -> torch.Tensor:
-    if isinstance(state, torch.Tensor):  # already concatenated by a sync across processes
-        return state.double()
-    return dim_zero_cat(state).double() if state else torch.zeros(0, 0, dtype=torch.float64)
-
-
 def median_pairwise_distance(x: torch.Tensor) -> float:
     """The median Euclidean distance over the pairs ``i < j`` of the rows of ``x``."""
     return float(np.median(pdist(x.detach().to("cpu", torch.float64).numpy())))
 
 
 @METRICS.register("mmd2")
-class MMD2(Metric):
+class MMD2(VectorSetMetric):
     """Unbiased estimate of the squared maximum mean discrepancy with a Gaussian kernel.
 
     Gretton et al. 2012, "A Kernel Two-Sample Test" (the unbiased ``MMD^2_u``), as in the seed's
@@ -57,8 +50,6 @@ class MMD2(Metric):
     """
 
     higher_is_better = False
-    is_differentiable = False
-    full_state_update = False
 
     def __init__(self, bandwidth: float | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -67,15 +58,15 @@ class MMD2(Metric):
                 f"MMD2: bandwidth must be positive (or None for the median), got {bandwidth}"
             )
         self.bandwidth = bandwidth
-        self.add_state("preds", default=[], dist_reduce_fx="cat")
-        self.add_state("target", default=[], dist_reduce_fx="cat")
+        self.add_set_state("preds")
+        self.add_set_state("target")
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        self.preds.append(_features(preds, "preds"))
-        self.target.append(_features(target, "target"))
+        self.append_set("preds", _features(preds, "preds"))
+        self.append_set("target", _features(target, "target"))
 
     def compute(self) -> torch.Tensor:
-        x, y = _gathered(self.preds), _gathered(self.target)
+        x, y = self.gathered_set("preds"), self.gathered_set("target")
         if len(x) < 2 or len(y) < 2:
             raise ValueError(
                 f"MMD2 needs at least 2 samples in each set, got {len(x)} preds and {len(y)} "

@@ -4,14 +4,13 @@
 from __future__ import annotations
 
 import torch
-from torchmetrics import Metric
-from torchmetrics.utilities import dim_zero_cat
 
+from zoo.metrics.vector_sets import VectorSetMetric
 from zoo.registry import METRICS
 
 
 @METRICS.register("posterior_sigma_spread")
-class PosteriorSigmaSpread(Metric):
+class PosteriorSigmaSpread(VectorSetMetric):
     """Standard deviation over latent dimensions of the mean posterior ``σ`` of each dimension.
 
     For posteriors ``q(z | x) = N(mu, diag(σ²))`` of a set of shapes, ``σ̄_d`` is the mean of
@@ -34,15 +33,17 @@ class PosteriorSigmaSpread(Metric):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.add_state("sigmas", default=[], dist_reduce_fx="cat")
+        self.add_set_state("sigmas")
 
     def update(self, logvar: torch.Tensor) -> None:
         if logvar.ndim != 2:
             raise ValueError(f"logvar must be (B, D), got shape {tuple(logvar.shape)}")
-        self.sigmas.append((0.5 * logvar.detach().double()).exp())
+        self.append_set("sigmas", (0.5 * logvar.detach().double()).exp())
 
     def compute(self) -> torch.Tensor:
-        if not isinstance(self.sigmas, torch.Tensor) and not self.sigmas:
-            raise ValueError("PosteriorSigmaSpread: no posteriors were added")
-        sigmas = dim_zero_cat(self.sigmas)
+        sigmas = self.gathered_set("sigmas")
+        if len(sigmas) == 0:
+            raise ValueError(
+                "PosteriorSigmaSpread: no posteriors were added; update before compute"
+            )
         return sigmas.mean(dim=0).std(unbiased=False).float()

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
-from torchmetrics import Metric
-from torchmetrics.utilities import dim_zero_cat
 
+from zoo.metrics.vector_sets import VectorSetMetric
 from zoo.registry import METRICS
 
 # Relative margin around each radius inside which a KD-tree count is rechecked exactly.
@@ -16,14 +15,6 @@ _MARGIN = 1e-9
 
 def _norm(diff: np.ndarray) -> np.ndarray:
     return np.sqrt(np.square(diff).sum(axis=-1))
-
-
-def _gathered(state: list[torch.Tensor] | torch.Tensor) -> np.ndarray:
-    if isinstance(state, torch.Tensor):  # already concatenated by a sync across processes
-        x = state
-    else:
-        x = dim_zero_cat(state) if state else torch.zeros(0, 0)
-    return x.detach().to("cpu", torch.float64).numpy()
 
 
 def knn_radii(real: np.ndarray, k: int) -> np.ndarray:
@@ -52,19 +43,16 @@ def fakes_inside(real: np.ndarray, fake: np.ndarray, radii: np.ndarray) -> np.nd
     return counts
 
 
-class _RealFakeNeighbours(Metric):
+class _RealFakeNeighbours(VectorSetMetric):
     """Accumulates fake (preds) and real (target) feature sets; counts fakes in real k-NN balls."""
-
-    is_differentiable = False
-    full_state_update = False
 
     def __init__(self, k: int = 5, **kwargs) -> None:
         super().__init__(**kwargs)
         if k < 1:
             raise ValueError(f"{type(self).__name__}: k must be at least 1, got {k}")
         self.k = k
-        self.add_state("preds", default=[], dist_reduce_fx="cat")
-        self.add_state("target", default=[], dist_reduce_fx="cat")
+        self.add_set_state("preds")
+        self.add_set_state("target")
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
         for name, x in (("preds", preds), ("target", target)):
@@ -73,12 +61,12 @@ class _RealFakeNeighbours(Metric):
                     f"{type(self).__name__}: {name} must be a set of vectors (N, D), got shape "
                     f"{tuple(x.shape)}"
                 )
-        self.preds.append(preds.detach())
-        self.target.append(target.detach())
+        self.append_set("preds", preds)
+        self.append_set("target", target)
 
     def _counts(self) -> tuple[np.ndarray, int]:
         """Per real sample the number of fakes strictly inside its k-NN ball, and the fake count."""
-        fake, real = _gathered(self.preds), _gathered(self.target)
+        fake, real = (self.gathered_set(n).cpu().numpy() for n in ("preds", "target"))
         name = type(self).__name__
         if len(real) <= self.k:
             raise ValueError(

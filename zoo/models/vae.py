@@ -65,6 +65,8 @@ class OccupancyVAE(nn.Module):
             raise ValueError(f"pool must be 'max' or 'mean', got {pool!r}")
         if layers < 1:
             raise ValueError(f"layers must be >= 1, got {layers}")
+        if latent_dim < 1 or hidden < 1:
+            raise ValueError(f"latent_dim and hidden must be >= 1, got {latent_dim}, {hidden}")
         self.latent_dim = latent_dim
         self.pool = pool
         self.encoding = encoding if encoding is not None else IdentityEncoding()
@@ -119,11 +121,26 @@ class OccupancyVAE(nn.Module):
         return 0.5 * (mu.square() + logvar.exp() - 1 - logvar).sum(dim=-1)
 
 
+def _voxel_centres(axis: torch.Tensor, start: int, stop: int) -> torch.Tensor:
+    """Voxel centres ``start:stop`` of the flattened grid with ``axis (R,)`` on every side, in
+    ``[x, y, z]`` order (``z`` fastest, as ``torch.meshgrid(..., indexing="ij")``): ``(stop -
+    start, 3)``. A chunk of the grid costs its own points only, never the ``R^3`` grid's."""
+    R = len(axis)
+    index = torch.arange(start, stop, device=axis.device)
+    return torch.stack([axis[index // (R * R)], axis[index // R % R], axis[index % R]], dim=-1)
+
+
 @torch.no_grad()
 def decode_grid(
-    vae: OccupancyVAE, z: torch.Tensor, resolution: int, points_per_call: int = 262144
+    vae: OccupancyVAE, z: torch.Tensor, resolution: int, points_per_call: int = 65536
 ) -> torch.Tensor:
     """Occupancy probabilities on the ``resolution^3`` voxel centres of the cube [-0.5, 0.5]^3.
+
+    Memory is bounded by the output and ``points_per_call``: the query points are built chunk
+    by chunk (``_voxel_centres``), never all ``R^3`` at once, and a decoder call holds about
+    five ``(points_per_call, hidden)`` float tensors (320 MiB at the defaults and ``hidden``
+    256). A 256^3 grid of the paper-size decoder peaks under 1 GiB of resident memory
+    (``benchmarks/memory.py``).
 
     Args:
         vae: the decoder to query.
@@ -135,13 +152,15 @@ def decode_grid(
     Returns:
         ``(B, R, R, R)`` probabilities indexed ``[b, x, y, z]``.
     """
+    if points_per_call < 1:
+        raise ValueError(f"points_per_call must be >= 1, got {points_per_call}")
     axis = (torch.arange(resolution, device=z.device, dtype=z.dtype) + 0.5) / resolution - 0.5
-    grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij"), dim=-1).reshape(-1, 3)
-    chunk = min(len(grid), points_per_call)
+    n = resolution**3
+    chunk = min(n, points_per_call)
     shapes = max(1, points_per_call // chunk)
-    out = torch.empty(len(z), len(grid), device=z.device, dtype=z.dtype)
-    for i in range(0, len(grid), chunk):
-        features = vae.point_features(grid[i : i + chunk][None])
+    out = torch.empty(len(z), n, device=z.device, dtype=z.dtype)
+    for i in range(0, n, chunk):
+        features = vae.point_features(_voxel_centres(axis, i, min(i + chunk, n))[None])
         for b in range(0, len(z), shapes):
             logits = vae.decode_features(features, z[b : b + shapes])
             out[b : b + shapes, i : i + chunk] = torch.sigmoid(logits)
@@ -150,13 +169,27 @@ def decode_grid(
 
 @torch.no_grad()
 def encode_shapes(
-    vae: OccupancyVAE, points: np.ndarray, occ: np.ndarray, device: torch.device, chunk: int = 256
+    vae: OccupancyVAE,
+    points: np.ndarray,
+    occ: np.ndarray,
+    device: torch.device,
+    points_per_call: int = 65536,
 ) -> torch.Tensor:
     """Posterior means ``(S, D)`` of shapes from their query points ``(S, P, 3)`` and occupancy
-    ``(S, P)`` (numpy arrays, as a prepared split holds them), ``chunk`` shapes at a time."""
+    ``(S, P)`` (numpy arrays, as a prepared split holds them), a bounded number of points a
+    call.
+
+    Args:
+        points_per_call: query points per encoder call, all shapes of the call together
+            (``points_per_call // P`` shapes, at least one); bounds the activations' memory
+            (``points_per_call * hidden`` floats a layer), whatever the number of shapes.
+    """
+    if points_per_call < 1:
+        raise ValueError(f"points_per_call must be >= 1, got {points_per_call}")
+    shapes = max(1, points_per_call // max(1, points.shape[1]))
     out = []
-    for i in range(0, len(points), chunk):
-        p = torch.from_numpy(points[i : i + chunk]).to(device)
-        o = torch.from_numpy(occ[i : i + chunk]).to(device)
+    for i in range(0, len(points), shapes):
+        p = torch.from_numpy(points[i : i + shapes]).to(device)
+        o = torch.from_numpy(occ[i : i + shapes]).to(device)
         out.append(vae.encode(p, o)[0])
     return torch.cat(out)

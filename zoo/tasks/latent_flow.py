@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
+from torchmetrics import MeanMetric
 
 from zoo.errors import RecipeError
 from zoo.models.conditioners import Conditioner
@@ -117,6 +118,8 @@ class LatentFlowTask(Task):
         self.warm_sigma = warm_sigma
         self.lr = lr
         self.weight_decay = weight_decay
+        if sample_steps < 1:
+            raise RecipeError(f"task.sample_steps must be at least 1, got {sample_steps}")
         self.sample_steps = sample_steps
         self.iou_shapes = iou_shapes
         self.chamfer_points = chamfer_points
@@ -138,6 +141,7 @@ class LatentFlowTask(Task):
         self.compared: dict[str, LatentFlowTask] = {}
         self._latents: dict[str, torch.Tensor] = {}
         self._cond_latents: dict[str, torch.Tensor] = {}
+        self._val_loss = MeanMetric()
 
     @property
     def row_name(self) -> str:
@@ -287,7 +291,8 @@ class LatentFlowTask(Task):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         B = len(batch["index"])
-        self.log("val/loss", self._loss(batch, "val"), on_epoch=True, batch_size=B)
+        self._val_loss.update(self._loss(batch, "val"), B)  # reduced over processes by its state
+        self.log("val/loss", self._val_loss, on_epoch=True, batch_size=B)
         n = min(B, self.iou_shapes - self._val_seen) if self.conditional else 0
         if n > 0:
             sub = {k: v[:n] for k, v in batch.items()}

@@ -7,7 +7,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torchmetrics import Metric
+from torchmetrics import MeanMetric, Metric
 
 from zoo.errors import RecipeError
 from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
@@ -187,8 +187,10 @@ class VAETask(Task):
 
     # -- evaluation -------------------------------------------------------------------------------
 
-    def _log_metric(self, key: str, metric_type: type[Metric], *args: torch.Tensor) -> None:
-        """Update the metric logged as ``key`` (a ``metric_type`` made on first use)."""
+    def _log_metric(self, key: str, metric_type: type[Metric], *args: torch.Tensor | float) -> None:
+        """Update the metric logged as ``key`` (a ``metric_type`` made on first use). Every
+        evaluation value is a torchmetrics Metric, so that several processes reduce its state
+        (sums and counts), not a mean of their means."""
         name = key.replace("/", "_")
         if name not in self.eval_metrics:
             self.eval_metrics[name] = metric_type().to(self.device)
@@ -197,7 +199,6 @@ class VAETask(Task):
             key,
             self.eval_metrics[name],
             on_epoch=True,
-            batch_size=len(args[0]),
             add_dataloader_idx=False,
             metric_attribute=f"eval_metrics.{name}",
         )
@@ -224,12 +225,9 @@ class VAETask(Task):
         points, occ = batch["points"], batch["occ"]
         B = len(points)
         bce, kl, mu, logvar = self.losses(points, occ, points, occ, sample=False)
-        self.log_dict(
-            {f"{split}/bce": bce, f"{split}/kl": kl, f"{split}/loss": bce + self.kl_weight * kl},
-            on_epoch=True,
-            batch_size=B,
-            add_dataloader_idx=False,
-        )
+        losses = {"bce": bce, "kl": kl, "loss": bce + self.kl_weight * kl}
+        for name, value in losses.items():  # means over shapes, weighted by batch size
+            self._log_metric(f"{split}/{name}", MeanMetric, value, B)
         self._log_metric(f"{split}/sigma_spread", PosteriorSigmaSpread, logvar)
         n = B if limit is None else max(0, min(B, limit - self._iou_seen))
         if n == 0 or "grid" not in batch:

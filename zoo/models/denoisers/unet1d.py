@@ -94,6 +94,11 @@ class UNet1D(Denoiser):
         super().__init__(dim, cond_dim)
         if levels < 0 or blocks < 1:
             raise ValueError(f"UNet1D needs levels >= 0 and blocks >= 1, got {levels}, {blocks}")
+        most = max(0, (dim - 1).bit_length())  # halvings until one position is left
+        if levels > most:
+            raise ValueError(
+                f"UNet1D levels={levels} halves {dim} positions below one; use levels <= {most}"
+            )
         if groups < 1 or channels % groups:
             raise ValueError(
                 f"UNet1D groups={groups} must divide channels={channels}; "

@@ -36,6 +36,9 @@ class Regression(Objective):
     row_label = "regressor"
     deterministic = True
 
+    def __init__(self) -> None:  # no settings: unknown keys get the registry's error
+        super().__init__()
+
     def loss(
         self,
         denoiser: nn.Module,

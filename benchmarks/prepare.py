@@ -1,0 +1,171 @@
+"""Dataset preparation throughput (shapes/s) with 1 and with 2 worker processes, same shapes.
+
+What runs: ``zoo.datamodules.grasp_data.prepare_dataset`` on the main job's procedural specs
+(three training families, the ``composite`` family held out, one shape in 20) at the
+datamodule's default settings (512 + 512 query points, a 32^3 grid, 2048 surface samples,
+4 grasps per shape), once per worker count, each into a fresh folder, in the order given by
+``--workers`` and alternating order over ``--rounds``. The time is the whole call: the spawned
+pool's start (each worker imports `zoo.datamodules.grasp_data`: numpy, trimesh, open3d; not
+torch), every shape, the ``.npz`` writes, their
+sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64) ``prepare_dataset`` does not start a
+pool at all, so ``--shapes`` must be at least that.
+
+Checked: every split's arrays are identical between the worker counts (each shape draws its
+random numbers from its own seed). Also reported: the cost of ``load_prepared`` (the sha256 of
+every file, then the arrays) on the result, the check that ``GraspDataModule.setup`` pays, and
+the seconds a spawned pool takes to start (included in its run's time).
+
+"cores used" is CPU seconds (this process and the pool's workers) over wall seconds: below the
+worker count, the machine did not give the workers their cores (other jobs held them), and the
+ratio then measures the machine, not the pool. ``os.getloadavg()`` is printed before and after.
+
+Usage: ``python benchmarks/prepare.py [--shapes 256] [--workers 1,2] [--rounds 1] [--seed 0]``.
+About 75 ms per shape on one idle core, so the defaults take about a minute on two cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import statistics
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from zoo.datamodules.grasp_data import (
+    POOL_MIN_JOBS,
+    PreparedSplit,
+    ShapeSpec,
+    load_prepared,
+    prepare_dataset,
+    procedural_specs,
+)
+from zoo.geometry.shapes import FAMILIES
+
+
+def main_job_specs(n_shapes: int, seed: int) -> dict[str, list[ShapeSpec]]:
+    """The main job's splits at ``n_shapes`` training-family shapes (+ 1 in 20 held out)."""
+    return procedural_specs(n_shapes, FAMILIES, "composite", max(1, n_shapes // 20), 0.1, seed)
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and of its reaped children (the pool's workers), user + sys."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def prepare_once(
+    root: Path, specs: dict[str, list[ShapeSpec]], workers: int, tag: str
+) -> tuple[float, float, Path]:
+    """Prepare ``specs`` into a fresh folder under ``root``; returns (wall seconds, CPU
+    seconds of this process and the workers, folder)."""
+    from zoo.datamodules import GraspDataModule  # here: spawned workers re-import this script
+
+    settings = GraspDataModule().settings
+    target = root / f"{tag}-w{workers}"
+    start, cpu = time.perf_counter(), cpu_seconds()
+    prepare_dataset(
+        target, specs, settings, False, {"settings": vars(settings)}, False, workers=workers
+    )
+    return time.perf_counter() - start, cpu_seconds() - cpu, target
+
+
+def pool_start_seconds(workers: int) -> float:
+    """Seconds for a spawned pool of ``workers`` to start and import what preparing needs."""
+    start = time.perf_counter()
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        list(pool.map(_import_grasp_data, range(workers)))
+    return time.perf_counter() - start
+
+
+def _import_grasp_data(_: int) -> int:
+    import zoo.datamodules.grasp_data  # noqa: F401  (open3d, trimesh, torch with it)
+
+    return os.getpid()
+
+
+def differing_arrays(a: dict[str, PreparedSplit], b: dict[str, PreparedSplit]) -> list[str]:
+    """``split/key`` of every array that differs between two prepared datasets."""
+    if set(a) != set(b):
+        return [f"splits {sorted(a)} vs {sorted(b)}"]
+    return [
+        f"{split}/{key}"
+        for split in a
+        for key in a[split].arrays.keys() | b[split].arrays.keys()
+        if not np.array_equal(a[split].arrays.get(key), b[split].arrays.get(key))
+    ]
+
+
+def timed_load(folder: Path) -> tuple[float, dict[str, PreparedSplit]]:
+    start = time.perf_counter()
+    splits, _ = load_prepared(folder)
+    return time.perf_counter() - start, splits
+
+
+def folder_megabytes(folder: Path) -> float:
+    return sum(p.stat().st_size for p in folder.glob("*.npz")) / 2**20
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shapes", type=int, default=256, help="training-family shapes")
+    parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    parser.add_argument("--rounds", type=int, default=1, help="runs per worker count")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    workers = [int(w) for w in args.workers.split(",")]
+    if args.shapes < POOL_MIN_JOBS:
+        parser.error(f"--shapes must be at least {POOL_MIN_JOBS}: fewer never start a pool")
+    specs = main_job_specs(args.shapes, args.seed)
+    total = sum(len(s) for s in specs.values())
+    print(
+        f"{total} shapes ({args.shapes} + {len(specs['heldout'])} held out), cores {os.cpu_count()}"
+    )
+    print(f"load average before: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+
+    seconds: dict[int, list[float]] = {w: [] for w in workers}
+    cpu: dict[int, list[float]] = {w: [] for w in workers}
+    with tempfile.TemporaryDirectory(prefix="zoo-prepare-bench-") as tmp:
+        root = Path(tmp)
+        prepare_once(root, main_job_specs(2, args.seed + 1), 1, "warmup")  # imports, first calls
+        folders: dict[int, Path] = {}
+        for r in range(args.rounds):
+            for w in workers if r % 2 == 0 else workers[::-1]:
+                elapsed, used, folders[w] = prepare_once(root, specs, w, f"r{r}")
+                seconds[w].append(elapsed)
+                cpu[w].append(used)
+                print(f"round {r}: {w} worker(s) {elapsed:.1f} s, CPU {used:.1f} s")
+        loads = {w: timed_load(folders[w]) for w in workers}
+        base = loads[workers[0]][1]
+        for w in workers[1:]:
+            diff = differing_arrays(base, loads[w][1])
+            assert not diff, f"{workers[0]} vs {w} workers: arrays differ: {', '.join(diff)}"
+        size = folder_megabytes(folders[workers[0]])
+        starts = {w: pool_start_seconds(w) for w in workers if w > 1}
+    print(f"load average after: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+
+    print()
+    print("| workers | seconds (median) | shapes/s | ratio to 1st | CPU s | cores used |")
+    print("|---|---|---|---|---|---|")
+    first = statistics.median(seconds[workers[0]])
+    for w in workers:
+        median, used = statistics.median(seconds[w]), statistics.median(cpu[w])
+        print(
+            f"| {w} | {median:.1f} | {total / median:.2f} | {first / median:.2f}x "
+            f"| {used:.1f} | {used / median:.2f} |"
+        )
+    for w, start in starts.items():
+        print(f"a spawned pool of {w} starts and imports zoo in {start:.1f} s (within its time)")
+    print()
+    print(f"arrays identical across workers {args.workers}: yes")
+    load_s = loads[workers[0]][0]
+    print(f"load_prepared (sha256 check + arrays) of {size:.1f} MiB: {load_s * 1000:.0f} ms")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,57 @@
+"""Two processes on the CPU (DDP over gloo): training runs, and the synchronised test metrics
+equal a single-process evaluation of the same checkpoint on the same data."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+
+import pytest
+from conftest import REPO, ZOO, zoo_env
+
+from zoo.runs import evaluate_checkpoint
+
+# 27 val+train shapes: 3 val and 3 held-out shapes, so each split shards unevenly (2 + 1).
+DDP = [
+    "data.n_shapes=27",
+    "data.n_heldout=3",
+    "data.grid_resolution=8",
+    "data.n_surface_samples=64",
+    "data.grasps_per_shape=2",
+    "data.batch_size=2",
+    "trainer.max_steps=60",
+    "trainer.check_val_every_n_epoch=100",
+    "trainer.enable_progress_bar=false",
+    "trainer.enable_model_summary=false",
+    "trainer.accelerator=cpu",
+    "trainer.devices=2",
+    "trainer.strategy=ddp",
+    "task.lr=0.01",
+    "task.pictures=false",
+    "logger=none",
+]
+
+
+@pytest.mark.slow
+def test_ddp_metrics_equal_single_process_metrics(zoo_home, monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    done = subprocess.run(
+        [ZOO, "fit", "recipes/vae_occupancy.yaml", *DDP],
+        cwd=REPO,
+        env={**zoo_env(zoo_home), "OMP_NUM_THREADS": "1"},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    (metrics_file,) = (zoo_home / "runs" / "vae_occupancy").glob("*/metrics.json")
+    ddp = json.loads(metrics_file.read_text())
+    assert ddp["processes"] == 2 and ddp["steps"] == 60
+    assert done.stdout.count("heldout/iou ") == 1  # only rank 0 prints
+    single = evaluate_checkpoint(ddp["checkpoint"], trainer_settings={"devices": 1})
+    assert single["processes"] == 1
+    assert set(single["metrics"]) == set(ddp["metrics"])
+    assert single["metrics"]["val/iou"] > 0  # a trained model, not a trivial zero
+    for key, value in single["metrics"].items():
+        assert math.isclose(ddp["metrics"][key], value, rel_tol=1e-6, abs_tol=1e-9), key

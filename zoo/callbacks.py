@@ -1,0 +1,138 @@
+"""What zoo adds to every Lightning fit: per-step seeds, a guard against non-finite losses,
+atomic checkpoint files, and the one-line summary after each validation."""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.plugins.io import TorchCheckpointIO
+
+from zoo.errors import ZooError
+
+log = logging.getLogger("zoo")
+
+
+def step_seed(seed: int, epoch: int, batch: int, rank: int) -> int:
+    """The seed of one training step: a function of the recipe's seed and the step's place
+    alone, so that a resumed run draws the numbers an uninterrupted one would have drawn."""
+    return int(np.random.SeedSequence([seed, epoch, batch, rank]).generate_state(1)[0])
+
+
+class StepSeed(Callback):
+    """Seeds torch's generators before every training batch with :func:`step_seed`."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def on_train_batch_start(
+        self, trainer: L.Trainer, pl_module: L.LightningModule, batch: Any, batch_idx: int
+    ) -> None:
+        torch.manual_seed(
+            step_seed(self.seed, trainer.current_epoch, batch_idx, trainer.global_rank)
+        )
+
+
+class NonFiniteLossError(ZooError):
+    """A training loss was NaN or infinite."""
+
+
+class NonFiniteLoss(Callback):
+    """Stops the run at the first NaN or infinite training loss (``mode="stop"``), naming the
+    step and the last good checkpoint, or leaves such batches out of training (``"skip"``: no
+    backward pass, no optimizer step).
+
+    Under several processes the decision is shared, so that all of them stop or skip together.
+    Tasks with manual optimization step inside ``training_step``; for them a bad loss stops the
+    run in either mode.
+    """
+
+    def __init__(self, mode: str, last_checkpoint: Callable[[], Path | None]) -> None:
+        self.mode = mode
+        self.last_checkpoint = last_checkpoint
+        self.skipped = 0
+
+    def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        step = pl_module.training_step
+
+        def guarded(*args: Any, **kwargs: Any) -> Any:
+            out = step(*args, **kwargs)
+            loss = out.get("loss") if isinstance(out, Mapping) else out
+            if not isinstance(loss, torch.Tensor):
+                return out
+            bad = trainer.strategy.reduce_boolean_decision(
+                not bool(torch.isfinite(loss.detach()).all()), all=False
+            )
+            if not bad:
+                return out
+            if self.mode == "skip" and pl_module.automatic_optimization:
+                self.skipped += 1
+                log.warning(
+                    "step %d: non-finite training loss %s, batch skipped (nonfinite_loss: skip)",
+                    trainer.global_step,
+                    float(loss.detach().float().mean()),
+                )
+                return None
+            raise NonFiniteLossError(self._message(trainer, float(loss.detach().float().mean())))
+
+        pl_module.training_step = guarded  # the instance's own, removed when the fit ends
+
+    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        pl_module.__dict__.pop("training_step", None)
+
+    def _message(self, trainer: L.Trainer, value: float) -> str:
+        last = self.last_checkpoint()
+        where = (
+            f"the last good checkpoint is {last} (`zoo fit` resumes from it)"
+            if last is not None
+            else "no checkpoint was written before it"
+        )
+        return (
+            f"training loss is {value} at step {trainer.global_step} (epoch "
+            f"{trainer.current_epoch}); {where}. Lower the learning rate, or set "
+            "`nonfinite_loss: skip` in the recipe to skip such batches"
+        )
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Writes each checkpoint to a temporary name in its folder, then renames it: a kill during
+    a save leaves the previous checkpoint, never a truncated file under the final name."""
+
+    def save_checkpoint(
+        self, checkpoint: dict[str, Any], path: str | os.PathLike, storage_options: Any = None
+    ) -> None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        with open(tmp, "wb") as f:
+            torch.save(checkpoint, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+
+
+class EpochSummary(Callback):
+    """Logs one line of the task's ``summary_keys`` after each epoch with a validation."""
+
+    def __init__(self, keys: tuple[str, ...], echo: Callable[[str], None]) -> None:
+        self.keys = keys
+        self.echo = echo
+        self._validated = False
+
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._validated = not trainer.sanity_checking
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if not self._validated or trainer.global_rank != 0:
+            return
+        self._validated = False
+        metrics = trainer.callback_metrics
+        parts = [f"{k} {float(metrics[k]):.4f}" for k in self.keys if k in metrics]
+        self.echo(f"epoch {trainer.current_epoch} step {trainer.global_step}: " + "  ".join(parts))
