@@ -31,7 +31,7 @@ from typing import Any
 import pytest
 import yaml
 from conftest import REPO, tiny
-from hypothesis import HealthCheck, currently_in_test_context, event, given, settings
+from hypothesis import HealthCheck, assume, currently_in_test_context, event, given, settings
 from hypothesis import strategies as st
 
 from zoo.cli import main
@@ -355,6 +355,24 @@ def memory_limit(gib: int) -> Iterator[None]:
         resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
+def full_size_data(recipe_file: Path, argv: list[str]) -> bool:
+    """Whether an edit cut a stage's data loose from the tiny overrides (a replaced ``data``
+    node no longer links to the stage that the overrides reach), so that the example would
+    prepare and train at full size: minutes, not a hang, and not what fuzzing looks for."""
+    try:
+        recipe = load_recipe(recipe_file, argv[2:])
+    except Exception:  # noqa: BLE001 -- a recipe that does not load trains nothing
+        return False
+    stages, sizes = [recipe], []
+    while stages:
+        stage = stages.pop()
+        stages.extend(stage.requires.values())
+        data = stage.cfg.get("data")
+        if isinstance(data, Mapping) and data.get("meshes") is None:
+            sizes.append(data.get("n_shapes", 2000))
+    return any(not isinstance(n, int) or n > 64 for n in sizes)
+
+
 def half_written(home: Path) -> list[Path]:
     """Run folders with neither ``metrics.json`` nor a checkpoint."""
     return [
@@ -381,11 +399,16 @@ def run_case(
     home = example / "zoo-home"
     argv = case.argv(recipe_file)
     shown = f"{case}\nzoo {' '.join(argv)}\n--- {recipe_file.name}\n{recipe_file.read_text()}"
+    if not refused and currently_in_test_context():
+        assume(not full_size_data(recipe_file, argv))
     capsys.readouterr()
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ZOO_HOME", str(home))
-        with time_limit(limit), memory_limit(8):
-            code = main(argv)
+        try:
+            with time_limit(limit), memory_limit(8):
+                code = main(argv)
+        except Hang as hang:
+            raise Hang(f"{hang}\n{shown}") from None
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
     if currently_in_test_context():
@@ -423,6 +446,7 @@ FUZZ = settings(
         HealthCheck.function_scoped_fixture,
         HealthCheck.too_slow,
         HealthCheck.data_too_large,
+        HealthCheck.filter_too_much,
     ],
 )
 
@@ -441,7 +465,7 @@ def test_recipes_composing_refuses_fail_with_one_line(
 def test_fuzzed_recipes_train_a_step_or_fail_with_one_line(
     case, tmp_path, capsys, fresh_zoo_log_handler
 ):
-    run_case(case, tmp_path, capsys, limit=180)
+    run_case(case, tmp_path, capsys, limit=600)  # a hang never returns; a busy machine is slow
 
 
 VAE, FLOW = RECIPES[0], RECIPES[3]

@@ -53,6 +53,14 @@ def _crash_at(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
     monkeypatch.setattr(zoo.callbacks.StepSeed, "on_train_batch_start", crashing)
 
 
+def _fit_crashing_at(recipe, step: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fit ``recipe`` until it crashes before optimizer step ``step``."""
+    with monkeypatch.context() as m:
+        _crash_at(m, step)
+        with pytest.raises(Crash):
+            fit(recipe)
+
+
 def _weights(run: RunFolder) -> dict[str, torch.Tensor]:
     return torch.load(run.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
 
@@ -63,10 +71,9 @@ def test_a_crashed_run_resumes_mid_epoch_and_ends_as_an_uninterrupted_one(
     recipe = load_recipe("recipes/vae_occupancy.yaml", RESUMABLE)
     straight = fit(recipe)
     monkeypatch.setenv("ZOO_HOME", str(tmp_path / "second-home"))
-    with monkeypatch.context() as m:
-        _crash_at(m, 13)  # epoch 1, batch 4: the last checkpoint is at step 12, mid-epoch
-        with pytest.raises(Crash):
-            fit(recipe)
+    _fit_crashing_at(
+        recipe, 13, monkeypatch
+    )  # epoch 1, batch 4: the last checkpoint is at step 12, mid-epoch
     run = RunFolder.of(recipe)
     assert run.last_checkpoint.is_file() and not run.finished
     messages: list[str] = []
@@ -80,10 +87,7 @@ def test_a_crashed_run_resumes_mid_epoch_and_ends_as_an_uninterrupted_one(
 
 def test_fresh_starts_over_instead_of_resuming(zoo_home, monkeypatch):
     recipe = load_recipe("recipes/vae_occupancy.yaml", RESUMABLE)
-    with monkeypatch.context() as m:
-        _crash_at(m, 5)
-        with pytest.raises(Crash):
-            fit(recipe)
+    _fit_crashing_at(recipe, 5, monkeypatch)
     messages: list[str] = []
     result = fit(recipe, fresh=True, echo=messages.append)
     assert result.metrics["resumed_from_step"] is None
@@ -100,10 +104,7 @@ def test_a_failure_before_the_first_checkpoint_leaves_no_run_folder(zoo_home, mo
 
 def test_a_damaged_last_checkpoint_is_not_resumed(zoo_home, monkeypatch):
     recipe = load_recipe("recipes/vae_occupancy.yaml", RESUMABLE)
-    with monkeypatch.context() as m:
-        _crash_at(m, 6)
-        with pytest.raises(Crash):
-            fit(recipe)
+    _fit_crashing_at(recipe, 6, monkeypatch)
     run = RunFolder.of(recipe)
     run.last_checkpoint.write_bytes(run.last_checkpoint.read_bytes()[:100])  # truncated save
     assert run.resumable_checkpoint() is None
