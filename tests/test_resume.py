@@ -107,7 +107,7 @@ def test_a_damaged_last_checkpoint_is_not_resumed(zoo_home, monkeypatch):
     _fit_crashing_at(recipe, 6, monkeypatch)
     run = RunFolder.of(recipe)
     run.last_checkpoint.write_bytes(run.last_checkpoint.read_bytes()[:100])  # truncated save
-    assert run.resumable_checkpoint() is None
+    assert run.resume_point() is None
     messages: list[str] = []
     assert fit(recipe, echo=messages.append).metrics["resumed_from_step"] is None
     assert any("starting" in m for m in messages)

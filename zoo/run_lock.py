@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 from pathlib import Path
 from types import TracebackType
 
 from zoo.errors import ZooError
+from zoo.processes import process_alive, this_host
 
 
 class RunLockedError(ZooError):
@@ -30,7 +30,7 @@ class RunLock:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self.owner = {"host": socket.gethostname(), "pid": os.getpid()}
+        self.owner = {"host": this_host(), "pid": os.getpid()}
 
     def __enter__(self) -> RunLock:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -39,7 +39,7 @@ class RunLock:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
             except FileExistsError:
                 holder = self._holder()
-                if holder is not None and self._alive(holder):
+                if holder is not None and process_alive(holder.get("host"), int(holder["pid"])):
                     raise RunLockedError(
                         f"{self.path.parent} is being trained by process {holder['pid']} on "
                         f"{holder['host']}; wait for it, or remove {self.path} if that job is gone"
@@ -65,14 +65,3 @@ class RunLock:
             return json.loads(self.path.read_text())
         except (OSError, ValueError):
             return None  # unreadable: half-written by a process that died while taking it
-
-    def _alive(self, holder: dict) -> bool:
-        if holder.get("host") != self.owner["host"]:
-            return True  # cannot tell from here: assume the other host's job still runs
-        try:
-            os.kill(int(holder["pid"]), 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True  # alive, another user's
-        return True

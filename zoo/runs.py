@@ -28,11 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
-import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from zoo.callbacks import AtomicCheckpointIO, EpochSummary, NonFiniteLoss, StepSeed
+from zoo.checkpoint import read_checkpoint
 from zoo.errors import RecipeError, UsageError, ZooError
 from zoo.paths import runs_root
 from zoo.recipe import Recipe
@@ -106,6 +106,14 @@ def stage_datamodule(recipe: Recipe, task: Task, place: str = "") -> L.Lightning
 
 
 @dataclass(frozen=True)
+class ResumePoint:
+    """The checkpoint an unfinished run resumes from, and its training step."""
+
+    checkpoint: Path
+    step: int
+
+
+@dataclass(frozen=True)
 class RunFolder:
     """The folder of one run and what it holds."""
 
@@ -140,20 +148,20 @@ class RunFolder:
     def finished(self) -> bool:
         return self.metrics_file.is_file()
 
-    def resumable_checkpoint(self) -> Path | None:
-        """``last.ckpt`` of an unfinished run when it can be read (``None`` otherwise, with a
-        warning when it exists but is damaged)."""
+    def resume_point(self) -> ResumePoint | None:
+        """Where an unfinished run resumes: its ``last.ckpt`` when that can be read (``None``
+        otherwise, with a warning when it exists but is damaged)."""
         if self.finished or not self.last_checkpoint.is_file():
             return None
         try:
-            ckpt = torch.load(self.last_checkpoint, map_location="cpu", weights_only=True)
-        except Exception as exc:  # noqa: BLE001 -- any unreadable file means: start over
-            log.warning("%s is unreadable (%s); starting the run over", self.last_checkpoint, exc)
+            ckpt = read_checkpoint(self.last_checkpoint)
+        except UsageError as exc:
+            log.warning("%s; starting the run over", exc)
             return None
-        if not isinstance(ckpt, dict) or "state_dict" not in ckpt or "loops" not in ckpt:
+        if "loops" not in ckpt:
             log.warning("%s is not a resumable checkpoint; starting over", self.last_checkpoint)
             return None
-        return self.last_checkpoint
+        return ResumePoint(self.last_checkpoint, int(ckpt.get("global_step", 0)))
 
     def metrics(self) -> dict[str, Any]:
         return json.loads(self.metrics_file.read_text())
@@ -263,18 +271,19 @@ def fit(
             found = fit(sub, echo=echo, composition=comp.requires[stage], group=group).run
         checkpoints[stage] = found.best_checkpoint
     if not is_primary_process():  # rank 0 decided for this run before these processes began
-        return _train(
-            comp, run, checkpoints, echo, group, None if fresh else run.resumable_checkpoint()
-        )
+        return _train(comp, run, checkpoints, echo, group, None if fresh else run.resume_point())
     make_writable_folder(run.path.parent)
     with RunLock(run.lock_file):
         if run.finished and not fresh:  # another process finished it since the check above
             return FitResult(run, run.metrics(), trained=False)
-        resume = None if fresh else run.resumable_checkpoint()
+        resume = None if fresh else run.resume_point()
         for partial in run.checkpoint_dir.glob(".*.tmp-*"):  # saves cut short by a kill
             partial.unlink()
         if resume is not None:
-            echo(f"{recipe.name}: resuming the unfinished run in {run.path} from {resume.name}")
+            echo(
+                f"{recipe.name}: resuming the unfinished run in {run.path} from "
+                f"{resume.checkpoint.name} (step {resume.step})"
+            )
         elif run.path.exists():
             reason = "--fresh" if fresh else "an unfinished run without a checkpoint"
             echo(f"{recipe.name}: starting {run.path} over ({reason})")
@@ -339,7 +348,7 @@ def _train(
     checkpoints: dict[str, Path],
     echo: Callable[[str], None],
     group: str | None = None,
-    resume: Path | None = None,
+    resume: ResumePoint | None = None,
 ) -> FitResult:
     primary = is_primary_process()
     try:
@@ -363,10 +372,9 @@ def _fit_and_test(
     checkpoints: dict[str, Path],
     echo: Callable[[str], None],
     group: str | None,
-    resume: Path | None,
+    resume: ResumePoint | None,
 ) -> FitResult:
     recipe, task, datamodule = comp.recipe, comp.task, comp.datamodule
-    resumed_from = _checkpoint_step(resume)
     echo(f"{recipe.name}: training stage {task.stage} in {run.path}")
     started = time.perf_counter()
     datamodule.prepare_data()
@@ -410,7 +418,12 @@ def _fit_and_test(
     except (ValueError, TypeError, MisconfigurationException) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise RecipeError(f"trainer: {first}") from exc
-    trainer.fit(task, datamodule=datamodule, ckpt_path=resume, weights_only=True)
+    trainer.fit(
+        task,
+        datamodule=datamodule,
+        ckpt_path=resume.checkpoint if resume else None,
+        weights_only=True,
+    )
     fitted = time.perf_counter()
     if not best.best_model_path:  # no validation ran: the final weights are the best
         trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
@@ -430,7 +443,7 @@ def _fit_and_test(
         "group": group or recipe.name,
         "steps": trainer.global_step,
         "seeds": recorded_seeds(recipe),
-        "resumed_from_step": resumed_from,
+        "resumed_from_step": resume.step if resume else None,
         "skipped_batches": guard.skipped,
         "processes": trainer.world_size,
         "wall_time_s": {
@@ -462,12 +475,6 @@ def recorded_seeds(recipe: Recipe) -> dict[str, Any]:
         "training_step": f"step_seed({recipe.seed}, epoch, batch, rank)",
         "evaluation": recipe.seed,
     }
-
-
-def _checkpoint_step(path: Path | None) -> int | None:
-    if path is None:
-        return None
-    return int(torch.load(path, map_location="cpu", weights_only=True).get("global_step", 0))
 
 
 def _flatten(results: list[dict[str, Any]]) -> dict[str, float]:
@@ -506,7 +513,7 @@ def evaluate_checkpoint(
         UsageError: the file is missing, unreadable or not a zoo checkpoint, or a trainer
             setting is not one of :data:`EVAL_TRAINER_KEYS`.
     """
-    from zoo.checkpoint import load, read_checkpoint
+    from zoo.checkpoint import load
 
     unknown = sorted(set(trainer_settings or {}) - set(EVAL_TRAINER_KEYS))
     if unknown:

@@ -55,7 +55,6 @@ import json
 import multiprocessing
 import os
 import shutil
-import socket
 import warnings
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
@@ -78,6 +77,7 @@ from zoo.geometry.occupancy import (
     sample_surface,
 )
 from zoo.geometry.shapes import make_shape
+from zoo.processes import process_alive, this_host
 
 SPLITS = ("train", "val", "heldout")
 FINGERS = 4
@@ -320,7 +320,7 @@ def prepare_dataset(
     """
     families = sorted({s.family for split in specs.values() for s in split})
     remove_dead_temp_folders(target)
-    tmp = target.with_name(f"{target.name}{_TMP}{socket.gethostname()}-{os.getpid()}")
+    tmp = target.with_name(f"{target.name}{_TMP}{this_host()}-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     counts: dict[str, int] = {}
@@ -421,27 +421,15 @@ def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     return file_record(path)
 
 
-def _pid_alive(pid: int) -> bool:
-    if os.name == "nt":  # os.kill(pid, 0) would end the process there: assume alive
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's live process
-        return True
-    return True
-
-
 def remove_dead_temp_folders(target: Path) -> list[Path]:
     """Remove ``target``'s temporary folders left by killed preparations on this host (their
     process is gone); those of other hosts (a shared cache disk) are left alone. Returns the
     folders removed."""
-    host = socket.gethostname()
     removed = []
     for tmp in target.parent.glob(f"{glob.escape(target.name)}{_TMP}*"):
         owner, _, pid = tmp.name[len(target.name) + len(_TMP) :].rpartition("-")
-        if owner not in ("", host) or not pid.isdigit() or _pid_alive(int(pid)):
+        # a folder named <hash>.tmp-<pid> (no host) was written by this host before hosts
+        if not pid.isdigit() or process_alive(owner or this_host(), int(pid)):
             continue
         shutil.rmtree(tmp, ignore_errors=True)
         removed.append(tmp)
@@ -460,7 +448,7 @@ def warn_rebuild(folder: Path, reason: str) -> None:
 def discard_prepared(folder: Path) -> None:
     """Delete a prepared dataset folder: renamed aside first, so that no reader ever sees it
     half deleted; a folder already gone (another process discarded it) is fine."""
-    aside = folder.with_name(f"{folder.name}.broken-{socket.gethostname()}-{os.getpid()}")
+    aside = folder.with_name(f"{folder.name}.broken-{this_host()}-{os.getpid()}")
     try:
         folder.rename(aside)
     except FileNotFoundError:
