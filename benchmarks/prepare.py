@@ -1,13 +1,13 @@
 """Dataset preparation throughput (shapes/s) with 1 and with 2 worker processes, same shapes.
 
-What runs: ``zoo.datamodules.grasp_data.prepare_dataset`` on the main job's procedural specs
+What runs: ``zoo.datamodules.grasp_data.write_dataset`` on the main job's procedural specs
 (three training families, the ``composite`` family held out, one shape in 20) at the
 datamodule's default settings (512 + 512 query points, a 32^3 grid, 2048 surface samples,
 4 grasps per shape), once per worker count, each into a fresh folder, in the order given by
 ``--workers`` and alternating order over ``--rounds``. The time is the whole call: the spawned
 pool's start (each worker imports `zoo.datamodules.grasp_data`: numpy, trimesh, open3d; not
 torch), every shape, the ``.npz`` writes, their
-sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64) ``prepare_dataset`` does not start a
+sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64) ``write_dataset`` does not start a
 pool at all, so ``--shapes`` must be at least that.
 
 Checked: every split's arrays are identical between the worker counts (each shape draws its
@@ -36,13 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
+from zoo.datamodules.cache import POOL_MIN_JOBS, CacheFolder
 from zoo.datamodules.grasp_data import (
-    POOL_MIN_JOBS,
+    FORMAT_VERSION,
     PreparedSplit,
     ShapeSpec,
     load_prepared,
-    prepare_dataset,
     procedural_specs,
+    write_dataset,
 )
 from zoo.geometry.shapes import FAMILIES
 
@@ -68,9 +69,9 @@ def prepare_once(
     settings = GraspDataModule().settings
     target = root / f"{tag}-w{workers}"
     start, cpu = time.perf_counter(), cpu_seconds()
-    prepare_dataset(
-        target, specs, settings, False, {"settings": vars(settings)}, False, workers=workers
-    )
+    with CacheFolder(target, FORMAT_VERSION).writing() as writer:
+        meta = {"settings": vars(settings)}
+        write_dataset(writer, specs, settings, False, meta, False, workers=workers)
     return time.perf_counter() - start, cpu_seconds() - cpu, target
 
 

@@ -292,7 +292,7 @@ def bench_end_to_end(task, vae: OccupancyVAE, grasp, args, bf16: bool) -> dict[s
 
     def run(precision: str, keep: bool) -> None:
         start = time.perf_counter()
-        z = task.estimate(batch, args.steps)  # fp32: autocast only slows the small flow model
+        z = task.generate(batch, args.steps)  # fp32: autocast only slows the small flow model
         t1 = time.perf_counter()
         s = MultiresStats()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
@@ -372,7 +372,7 @@ def main() -> None:
         task = load_flow_task(Path(args.ckpt))
         for i in range(args.val_shapes):
             grasp, truth = val_grasp(task, i)
-            z = task.estimate(grasp_batch(grasp, 1), args.steps)
+            z = task.generate(grasp_batch(grasp, 1), args.steps)
             truth_r = truth if truth.shape[0] == R else None
             cases.append((Case(f"val {i}", task.vae, z, truth_r), task, grasp))
         print(f"checkpoint {args.ckpt}: val grasps 0..{len(cases) - 1}")
@@ -384,7 +384,7 @@ def main() -> None:
             seconds = fit_decoder(task.vae, oracle, mesh, args.fit_steps, args.seed + k)
             truth = oracle.contains(grid_points(R)).reshape(R, R, R)
             grasp = simulated_grasp(mesh, oracle, args.seed + k)
-            z = task.estimate(grasp_batch(grasp, 1), args.steps)
+            z = task.generate(grasp_batch(grasp, 1), args.steps)
             cases.append((Case(family, task.vae, z, truth), task, grasp))
             print(
                 f"{family}: decoder fitted in {seconds:.0f} s ({args.fit_steps} steps), "

@@ -5,7 +5,7 @@ Both loops run the main job's flow stage (``task/latent_flow`` from
 encoder) on the same pre-built batches, one after the other in this process, alternating
 rounds so that neither gets a warmer machine:
 
-- plain: ``loss = task._loss(batch); loss.backward(); opt.step()`` in a Python loop (the
+- plain: ``loss = task.loss(batch, "train"); loss.backward(); opt.step()`` in a Python loop (the
   grasps' VAE encodings precomputed, as the task does when it trains);
 - zoo: ``lightning.Trainer.fit`` of the same task with zoo's callbacks (best checkpoint,
   epoch summary), as ``zoo fit`` builds it, without a logger or a progress bar.
@@ -28,9 +28,9 @@ import lightning as L
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 
+from zoo.callbacks import EpochSummary
 from zoo.recipe import load_recipe
 from zoo.registry import TASKS
-from zoo.runs import EpochSummary
 
 
 def build_task():
@@ -67,7 +67,7 @@ def plain(task, batches) -> float:
     for i, batch in enumerate(batches):
         if i == 1:  # as for zoo: timed from the second step
             start = time.perf_counter()
-        loss = task._loss(batch, "train")
+        loss = task.loss(batch, "train")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

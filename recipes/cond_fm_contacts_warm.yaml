@@ -11,8 +11,6 @@ task:
   vae: ${requires.vae.task.vae}
   denoiser:
     name: resmlp
-    dim: ${requires.vae.task.vae.latent_dim}
-    cond_dim: ${task.conditioner.cond_dim}
     hidden: 512
     blocks: 4
     time_dim: 32
@@ -20,7 +18,6 @@ task:
   objective: {name: flow_matching, sampler: euler}
   conditioner:
     name: vae_contacts
-    latent_dim: ${requires.vae.task.vae.latent_dim}
     cond_dim: 128
     normals: true
     normal_offset: 0.05

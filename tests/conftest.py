@@ -84,3 +84,16 @@ def zoo_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shared_cache: Path
 def zoo_env(home: Path) -> dict[str, str]:
     """The environment for a `zoo` subprocess that uses this test's ZOO_HOME."""
     return {**os.environ, "ZOO_HOME": str(home)}
+
+
+def make_distribution(site: Path, name: str, entry_points: str, code: str | None) -> None:
+    """An installed distribution ``name`` 0.1.0 in the folder ``site`` (put it on ``sys.path``)
+    with ``entry_points`` in the ``zoo.plugins`` group and, unless ``code`` is ``None``, a
+    package ``name`` holding ``code``."""
+    if code is not None:
+        (site / name).mkdir(parents=True)
+        (site / name / "__init__.py").write_text(code)
+    info = site / f"{name}-0.1.0.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
+    (info / "entry_points.txt").write_text(f"[zoo.plugins]\n{entry_points}\n")

@@ -188,3 +188,36 @@ def test_a_killed_preparation_leaves_no_cache_and_the_next_one_rebuilds(tmp_path
     assert len(dm.splits["train"]) + len(dm.splits["val"]) == 120
     assert len(dm.splits["heldout"]) == 4
     load_prepared(dm.cache_dir)
+
+
+def test_the_cache_module_serves_any_datamodule(tmp_path):
+    """What a new datamodule gets from zoo.datamodules.cache: an atomic write, a checked read,
+    and a broken entry rebuilt with a warning."""
+    from zoo.datamodules.cache import CacheFolder
+
+    frames = {"frames": np.arange(24, dtype=np.uint8).reshape(2, 3, 4)}
+    calls = []
+
+    def fill(writer) -> None:
+        calls.append(writer.folder)
+        assert not (tmp_path / "abc").exists()  # nothing looks complete while it is written
+        writer.write_arrays("train.npz", frames)
+        writer.meta = {"count": 2}
+
+    def read(cache: CacheFolder) -> dict[str, np.ndarray]:
+        cache.verify(cache.read_meta())
+        return cache.read_arrays("train.npz")
+
+    cache = CacheFolder(tmp_path / "abc", format_version=1)
+    got = cache.load(fill, read)
+    assert np.array_equal(got["frames"], frames["frames"]) and len(calls) == 1
+    assert calls[0].name.startswith("abc.tmp-") and not calls[0].exists()
+    meta = cache.read_meta()
+    assert meta["count"] == 2 and meta["format"] == 1 and set(meta["files"]) == {"train.npz"}
+    assert np.array_equal(cache.load(fill, read)["frames"], frames["frames"]) and len(calls) == 1
+    reason = flip_a_byte(cache.folder)
+    with pytest.warns(UserWarning, match=re.escape(f"abc is broken ({reason}")):
+        assert np.array_equal(cache.load(fill, read)["frames"], frames["frames"])
+    assert len(calls) == 2 and sorted(p.name for p in tmp_path.iterdir()) == ["abc"]
+    with pytest.raises(BrokenCacheError, match="has format 1, this zoo reads format 2"):
+        CacheFolder(cache.folder, format_version=2).read_meta()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -132,3 +133,25 @@ def test_eval_of_a_finished_run_reproduces_its_metrics(zoo_home):
     for key in ("val/iou", "heldout/iou", "val/bce"):
         line = next(ln for ln in out.stdout.splitlines() if ln.split()[0] == key)
         assert abs(float(line.split()[1]) - saved[key]) < 1e-4
+
+
+@pytest.mark.parametrize("args", [["--help"], ["list"], ["list", "--kinds"], ["runs"]])
+def test_listing_commands_answer_without_importing_torch(zoo_home, args):
+    """`zoo --help`, `zoo list` and `zoo runs` read files only: importing torch alone takes
+    1.5 s here (benchmarks/cli_startup.py times them)."""
+    run = zoo_home / "runs" / "vae_occupancy" / "0123456789ab"
+    run.mkdir(parents=True)
+    (run / "recipe.yaml").write_text("name: vae_occupancy\n")
+    (run / "metrics.json").write_text('{"metrics": {"val/iou": 0.5}}')
+    code = (
+        "import sys\nfrom zoo.cli import main\ntry:\n    main(sys.argv[1:])\n"
+        "except SystemExit:\n    pass\n"
+        "print('heavy:', sorted(m for m in ('torch', 'lightning', 'numpy') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, env=zoo_env(zoo_home)
+    )
+    assert out.returncode == 0, out.stderr
+    assert "heavy: []" in out.stdout, out.stdout
+    if args == ["runs"]:
+        assert "0123456789ab  finished" in out.stdout and "val/iou 0.5000" in out.stdout

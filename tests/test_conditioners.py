@@ -11,8 +11,11 @@ import torch
 import zoo.models  # noqa: F401  (registers the conditioners)
 from zoo.models import OccupancyVAE
 from zoo.models.conditioners import (
+    Condition,
     Conditioner,
+    ConditionSizes,
     HandConfigMLP,
+    LatentConditioner,
     LinearFingertipEncoder,
     PointNetEncoder,
     VAEFingertipEncoder,
@@ -80,11 +83,11 @@ def pointnet(**kw) -> PointNetEncoder:
 
 def test_pointnet_shape_order_invariance_and_padding():
     enc, batch = pointnet(normals=True), fake_batch()
-    out = enc(batch)
+    out = enc(batch).pooled
     assert out.shape == (B, 8)
     perm = torch.randperm(K)
     shuffled = {**batch, **{k: batch[k][:, perm] for k in ("contacts", "normals", "contact_mask")}}
-    assert torch.allclose(enc(shuffled), out, atol=1e-6)
+    assert torch.allclose(enc(shuffled).pooled, out, atol=1e-6)
     pad = ~batch["contact_mask"]
     far = torch.full_like(batch["contacts"], 7.0)
     moved = {
@@ -92,7 +95,7 @@ def test_pointnet_shape_order_invariance_and_padding():
         "contacts": torch.where(pad[..., None], far, batch["contacts"]),
         "normals": torch.where(pad[..., None], -batch["normals"], batch["normals"]),
     }
-    assert torch.allclose(enc(moved), out, atol=1e-6)
+    assert torch.allclose(enc(moved).pooled, out, atol=1e-6)
 
 
 def test_pointnet_all_masked_grasp_is_finite():
@@ -100,7 +103,7 @@ def test_pointnet_all_masked_grasp_is_finite():
     batch["contact_mask"] = batch["contact_mask"].clone()
     batch["contact_mask"][1] = False
     enc = pointnet()
-    out = enc(batch)
+    out = enc(batch).pooled
     assert torch.isfinite(out).all()
     out.sum().backward()
     assert all(torch.isfinite(p.grad).all() for p in enc.parameters())
@@ -114,10 +117,10 @@ def test_pointnet_normals_feed_six_numbers_per_point(points):
     flipped["base_pose"][:, :3, 2] *= -1
     with_dirs = pointnet(points=points, normals=True)
     assert with_dirs.point_mlp[0].in_features == 6
-    assert not torch.allclose(with_dirs(batch), with_dirs(flipped))
+    assert not torch.allclose(with_dirs(batch).pooled, with_dirs(flipped).pooled)
     without = pointnet(points=points, normals=False)
     assert without.point_mlp[0].in_features == 3
-    assert torch.equal(without(batch), without(flipped))
+    assert torch.equal(without(batch).pooled, without(flipped).pooled)
 
 
 @pytest.mark.parametrize("normals", [False, True])
@@ -126,7 +129,7 @@ def test_linear_fingertips_is_w_flat_plus_b(normals):
     enc = LinearFingertipEncoder(normals=normals, cond_dim=8)
     W, b = enc.linear.weight.detach().numpy(), enc.linear.bias.detach().numpy()
     tips, rot, pose = (batch[k].numpy() for k in ("fingertips", "fingertip_rot", "base_pose"))
-    out = enc(batch).detach().numpy()
+    out = enc(batch).pooled.detach().numpy()
     for i in range(B):
         flat = [tips[i].ravel(), pose[i, :3, 3]]
         if normals:
@@ -137,9 +140,9 @@ def test_linear_fingertips_is_w_flat_plus_b(normals):
 def test_hand_config_mlp_shape_and_dependence():
     batch = fake_batch()
     enc = HandConfigMLP(cond_dim=8, hidden=16, layers=2)
-    out = enc(batch)
+    out = enc(batch).pooled
     assert out.shape == (B, 8)
-    assert not torch.allclose(enc({"hand_config": batch["hand_config"] + 1.0}), out)
+    assert not torch.allclose(enc({"hand_config": batch["hand_config"] + 1.0}).pooled, out)
     with pytest.raises(ValueError, match="expects 18"):
         enc({"hand_config": torch.zeros(B, 17)})
 
@@ -199,16 +202,18 @@ def test_every_zoo_conditioner_of_table_iii_is_registered():
 def test_registered_conditioner_builds_runs_and_names_its_keys(name, choices):
     torch.manual_seed(0)
     enc = CONDITIONERS.build(small_node(name, **choices))
-    assert isinstance(enc, Conditioner) and enc.out_features == 8
-    enc.bind_vae(OccupancyVAE(latent_dim=8, hidden=16, layers=1))
+    assert isinstance(enc, Conditioner) and enc.sizes == ConditionSizes(pooled=8)
+    if isinstance(enc, LatentConditioner):
+        enc.bind_vae(OccupancyVAE(latent_dim=8, hidden=16, layers=1))
     batch = fake_batch()
     assert enc.batch_keys and set(enc.batch_keys) <= set(batch)
     only = {k: batch[k] for k in enc.batch_keys}
     torch.manual_seed(1)
     out = enc(only)
-    assert out.shape == (B, 8) and torch.isfinite(out).all()
+    assert isinstance(out, Condition) and out.sizes == enc.sizes  # what it said it gives
+    assert out.pooled.shape == (B, 8) and torch.isfinite(out.pooled).all()
     torch.manual_seed(1)
-    assert torch.allclose(enc(batch), out)  # the other keys play no part
-    if enc.has_latent:  # the precomputed-latent path gives the same condition
+    assert torch.allclose(enc(batch).pooled, out.pooled)  # the other keys play no part
+    if isinstance(enc, LatentConditioner):  # the precomputed-latent path: the same condition
         torch.manual_seed(1)
-        assert torch.allclose(enc.project(enc.latent(only)), out)
+        assert torch.allclose(enc.project(enc.latent(only)).pooled, out.pooled)

@@ -50,7 +50,7 @@ def test_builds_from_a_node_at_its_defaults_and_keeps_the_contract(name, cond_di
     assert out.shape == (3, 32)
     assert torch.equal(out, torch.zeros_like(out))  # zero-init output: training starts from 0
     if cond_dim:
-        with pytest.raises(ValueError, match="pass cond"):
+        with pytest.raises(ValueError, match="pass a condition"):
             net(x, t, None)
 
 

@@ -38,7 +38,7 @@ def test_time_embedding_matches_formula():
 def test_resmlp_shapes_and_needs_its_condition():
     net = ResMLP(dim=6, cond_dim=3, hidden=16, blocks=2)
     assert net(torch.randn(4, 6), torch.rand(4), torch.randn(4, 3)).shape == (4, 6)
-    with pytest.raises(ValueError, match="pass cond"):
+    with pytest.raises(ValueError, match="pass a condition"):
         net(torch.randn(4, 6), torch.rand(4), None)
     concat = ResMLP(dim=6, hidden=16, blocks=1, time_mode="concat")
     assert concat(torch.randn(2, 6), torch.rand(2)).shape == (2, 6)
@@ -92,7 +92,8 @@ def test_contact_point_set_labels_contacts_offsets_and_fill():
     assert torch.allclose(points[0, 4], torch.tensor([0.05, 0.0, 0.4]))
     assert occ[0, 2:].sum() == 0  # the padded contact slot and the fill are empty
     assert points.abs().max() <= 0.5  # the padded slot got a random position, not (9, 9, 9)
-    assert enc({"contacts": contacts, "normals": normals, "contact_mask": mask}).shape == (1, 8)
+    cond = enc({"contacts": contacts, "normals": normals, "contact_mask": mask})
+    assert cond.pooled.shape == (1, 8)
 
 
 def test_contact_encoder_refuses_a_vae_of_another_size():

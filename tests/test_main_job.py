@@ -108,21 +108,22 @@ def test_sample_refuses_bad_grasps_and_other_checkpoints_writing_nothing(main_ru
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_a_denoiser_that_does_not_fit_the_vae_is_refused_when_composed(tmp_path):
-    out = subprocess.run(
-        [ZOO, "show", "recipes/cond_fm_contacts.yaml", "task.denoiser.dim=7"],
-        capture_output=True,
-        text=True,
-    )
-    assert out.returncode == 0  # the link carries the override to the VAE: still consistent
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(
-        f"base: [{Path('recipes/cond_fm_contacts_warm.yaml').resolve()}]\n"
-        f"requires: {{vae: {Path('recipes/vae_occupancy.yaml').resolve()}}}\n"
-        "task: {denoiser: {dim: 7}}\n"
-    )
-    out = subprocess.run([ZOO, "show", str(bad)], capture_output=True, text=True)
-    assert out.returncode == 2 and "task.denoiser.dim=7 but the VAE's latent_dim=32" in out.stderr
+def test_a_denoiser_size_in_the_recipe_must_agree_with_what_the_task_supplies(tmp_path):
+    def show(*overrides: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [ZOO, "show", "recipes/cond_fm_contacts.yaml", *overrides],
+            capture_output=True,
+            text=True,
+        )
+
+    # the sizes a recipe wrote before the task supplied them still work where they agree
+    assert show("task.denoiser.dim=32", "task.denoiser.cond_dim=128").returncode == 0
+    out = show("task.denoiser.dim=7")
+    assert out.returncode == 2
+    assert "task.denoiser.dim: the recipe says 7 but the task supplies 32" in out.stderr
+    out = show("task.conditioner.latent_dim=16")
+    assert out.returncode == 2
+    assert "task.conditioner.latent_dim: the recipe says 16 but the task supplies 32" in out.stderr
 
 
 def test_eval_of_the_flow_checkpoint_prints_the_table(main_run):

@@ -11,7 +11,7 @@ from zoo.geometry.grasp_file import GraspFileError, read_grasp_file, write_grasp
 from zoo.geometry.grasps import Grasp
 from zoo.geometry.meshing import grid_to_mesh, sample_mesh_surface
 from zoo.geometry.occupancy import grid_points
-from zoo.tasks.latent_flow import ContactRetrieval
+from zoo.tasks.grasps import ContactRetrieval
 
 
 def test_grid_to_mesh_of_a_sphere_has_its_volume_and_place():

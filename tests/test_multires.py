@@ -175,7 +175,7 @@ def test_zoo_sample_estimate_is_multires_by_default_and_dense_on_request():
 
     vae = AnalyticVAE()
     samples = torch.tensor([[0.25, 1.0], [0.3, 1.0]])
-    task = SimpleNamespace(vae=vae, estimate=lambda batch, steps: samples)
+    task = SimpleNamespace(vae=vae, generate=lambda batch, steps: samples)
     grasp = {"contacts": np.zeros((2, 3), np.float32), "normals": np.zeros((2, 3), np.float32)}
     multi = estimate_shape(task, grasp, samples=2, resolution=64)
     points = vae.points_decoded

@@ -247,3 +247,28 @@ def test_registry_refuses_a_bad_objective_option():
         OBJECTIVES.build({"name": "ddpm", "prediction": "x0"}, "task.objective")
     with pytest.raises(RegistryError, match="timesteps must be >= 1"):
         OBJECTIVES.build({"name": "ddpm", "timesteps": 0}, "task.objective")
+
+
+def test_flow_matching_refuses_a_sampler_it_does_not_have():
+    with pytest.raises(ValueError, match="sampler must be 'euler' or 'heun', got 'rk4'"):
+        FlowMatching(sampler="rk4")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("objective", [FlowMatching(), DDPM(timesteps=20), EDM(), Regression()])
+def test_every_objective_trains_and_samples_latents_of_any_shape(objective):
+    """A (B, C, H, W) latent goes through loss and sampling as a vector does; the condition
+    reaches the denoiser as it was given."""
+    seen = []
+
+    class Half(torch.nn.Module):
+        def forward(self, x, t, cond):
+            seen.append(cond)
+            return x * 0.5
+
+    net = Half()
+    x1 = torch.randn(3, 2, 4, 5)
+    cond = object()
+    assert objective.loss(net, x1, cond).shape == ()
+    samples = objective.sample(net, cond, steps=4, shape=(3, 2, 4, 5))
+    assert samples.shape == (3, 2, 4, 5) and torch.isfinite(samples).all()
+    assert seen and all(c is cond for c in seen)

@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import TINY, ZOO, zoo_env
+from conftest import TINY, ZOO, make_distribution, tiny, zoo_env
 
 from zoo.errors import RegistryError
 from zoo.recipe import load_recipe
-from zoo.registry import ENCODINGS, list_entries, reset_discovery
+from zoo.registry import ENCODINGS, kinds, list_entries, registry, reset_discovery
 from zoo.runs import fit
 
 PLUGIN_CODE = '''
@@ -33,13 +33,39 @@ class PlugFourier(PositionalEncoding):
 '''
 
 
-def make_distribution(site: Path, name: str, entry_points: str, code: str) -> None:
-    (site / name).mkdir(parents=True)
-    (site / name / "__init__.py").write_text(code)
-    info = site / f"{name}-0.1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
-    (info / "entry_points.txt").write_text(f"[zoo.plugins]\n{entry_points}\n")
+# A denoiser as docs/PLUGINS.md has a new user write it: it names the sizes it needs and the
+# task supplies them; the recipe node names only the architecture.
+DENOISER_CODE = """
+import torch
+from torch import nn
+from zoo.models.denoisers import Denoiser
+
+
+class PlugNet(Denoiser):
+    def __init__(self, dim: int, cond_dim: int, hidden: int = 32) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Linear(dim + cond_dim + 1, hidden), nn.SiLU(), nn.Linear(hidden, dim)
+        )
+
+    def forward(self, x, t, cond):
+        return self.net(torch.cat([x, cond.pooled, t[:, None]], dim=-1))
+"""
+
+# A plugin that declares a kind of its own and one component of it.
+KIND_CODE = """
+from torch import nn
+
+
+class Generator(nn.Module):
+    zoo_kind = "generator"
+
+
+class TinyGenerator(Generator):
+    def __init__(self, width: int = 4) -> None:
+        super().__init__()
+        self.layer = nn.Linear(width, width)
+"""
 
 
 @pytest.fixture
@@ -47,6 +73,13 @@ def site(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     site = tmp_path / "site"
     make_distribution(
         site, "plugfourier", "encoding/plug_fourier = plugfourier:PlugFourier", PLUGIN_CODE
+    )
+    make_distribution(site, "plugnet", "denoiser/plug_net = plugnet:PlugNet", DENOISER_CODE)
+    make_distribution(
+        site,
+        "gankind",
+        "kind/generator = gankind:Generator\ngenerator/tiny = gankind:TinyGenerator",
+        KIND_CODE,
     )
     make_distribution(
         site,
@@ -57,7 +90,8 @@ def site(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     monkeypatch.syspath_prepend(str(site))
     reset_discovery()
     yield site
-    sys.modules.pop("plugfourier", None)
+    for name in ("plugfourier", "plugnet", "gankind"):
+        sys.modules.pop(name, None)
     monkeypatch.undo()
     reset_discovery()
 
@@ -122,3 +156,44 @@ def test_zoo_list_shows_a_plugin_target_without_importing_it(tmp_path, monkeypat
         monkeypatch.undo()
         reset_discovery()
     assert not marker.exists() and "loudplug" not in sys.modules
+
+
+def test_a_plugin_denoiser_without_sizes_trains_in_the_main_jobs_flow_stage(site):
+    """The recipe node names the plugin and its own settings only: the task supplies the
+    latent size (dim) and the condition's width (cond_dim)."""
+    import zoo
+
+    path = "recipes/cond_fm_contacts_warm.yaml"
+    node = "task.denoiser={name: plug_net, hidden: 16}"
+    result = fit(load_recipe(path, [*tiny(path, pictures=False), node]))
+    assert "plugnet" in sys.modules and result.metrics["steps"] == 3
+    assert result.metrics["metrics"]["val/flow_warm/iou"] >= 0
+    task = zoo.load(result.run.best_checkpoint)
+    assert type(task.denoiser).__name__ == "PlugNet"
+    assert task.denoiser.net[0].in_features == 32 + 128 + 1  # the VAE's latent, the condition
+
+
+def test_a_plugin_declares_a_kind_and_a_component_of_it(site, capsys):
+    from zoo.cli import main
+
+    assert "generator" in kinds() and registry("generator").source == "plugin gankind 0.1.0"
+    entry = next(e for e in list_entries("generator") if e.name == "tiny")
+    assert entry.target == "gankind:TinyGenerator" and "gankind" not in sys.modules
+    generator = registry("generator").build({"name": "tiny", "width": 3})
+    assert generator.layer.in_features == 3
+    assert main(["list", "--kinds"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("generator"))
+    assert "plugin gankind 0.1.0" in line and line.endswith("gankind:Generator")
+
+
+def test_an_entry_point_of_an_undeclared_kind_says_how_to_declare_it(tmp_path, monkeypatch):
+    make_distribution(tmp_path / "site", "oddplug", "critic/patch = oddplug:Patch", "")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    reset_discovery()
+    try:
+        with pytest.raises(RegistryError, match="with an entry point named kind/critic"):
+            list_entries()
+    finally:
+        monkeypatch.undo()
+        reset_discovery()
+    assert "critic" not in kinds()

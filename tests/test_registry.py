@@ -7,7 +7,7 @@ from typing import Literal
 import pytest
 
 from zoo.errors import RegistryError
-from zoo.registry import ENCODINGS, Registry, list_entries, natural_key, registry
+from zoo.registry import ENCODINGS, Factory, Registry, list_entries, natural_key, registry
 
 
 class Part:
@@ -137,8 +137,7 @@ def test_builtin_entry_points_at_its_object():
 
 
 def test_accepts_key_follows_component_nodes_and_stages():
-    from zoo.recipe import load_recipe
-    from zoo.registry import accepts_key
+    from zoo.recipe import accepts_key, load_recipe
 
     cfg = load_recipe("recipes/cond_fm_contacts_warm.yaml").cfg
     assert accepts_key(cfg, "data.n_surface_samples")  # a default the recipe does not write
@@ -148,3 +147,77 @@ def test_accepts_key_follows_component_nodes_and_stages():
     assert not accepts_key(cfg, "task.denoiser.dropuot")
     assert not accepts_key(cfg, "task.objective.sigma_max")  # flow matching has none
     assert not accepts_key(cfg, "nothing.at_all")
+
+
+class Sized:
+    """A component whose sizes its owner supplies."""
+
+    zoo_kind = "test_part"
+
+    def __init__(self, dim: int, cond_dim: int = 0, hidden: int = 4) -> None:
+        self.dim, self.cond_dim, self.hidden = dim, cond_dim, hidden
+
+
+class Owner:
+    def __init__(self, part: Factory[Part], width: int = 1) -> None:
+        self.part, self.width = part, width
+
+
+@pytest.fixture(scope="module")
+def sized(regs):
+    parts, wholes = regs
+    parts.register("sized")(Sized)
+    wholes.register("owner")(Owner)
+    return parts, wholes
+
+
+def test_a_factory_node_is_checked_now_and_built_with_what_its_owner_supplies(sized):
+    _, wholes = sized
+    owner = wholes.build({"name": "owner", "part": {"name": "sized", "hidden": 8}}, "task")
+    assert isinstance(owner.part, Factory)  # not built yet: its sizes are still unknown
+    part = owner.part(dim=32, cond_dim=16, token_dim=5)  # token_dim: not one of its parameters
+    assert (part.dim, part.cond_dim, part.hidden) == (32, 16, 8)
+    with pytest.raises(
+        RegistryError, match=r"task\.part\.hidn: unknown key .*did you mean 'hidden'"
+    ):
+        wholes.build({"name": "owner", "part": {"name": "sized", "hidn": 8}}, "task")
+    with pytest.raises(
+        RegistryError, match=r"task\.part: missing required key dim for test_part/sized"
+    ):
+        owner.part(cond_dim=16)
+
+
+def test_a_supplied_argument_the_recipe_also_gives_must_agree(sized):
+    _, wholes = sized
+    owner = wholes.build({"name": "owner", "part": {"name": "sized", "dim": 32}}, "task")
+    assert owner.part(dim=32).dim == 32  # a recipe written before the owner supplied it
+    with pytest.raises(
+        RegistryError, match=r"task\.part\.dim: the recipe says 32 but the task supplies 7"
+    ):
+        owner.part(dim=7)
+
+
+def test_a_factory_made_in_python_filters_and_builds():
+    make = Factory(Sized, hidden=2)
+    assert make.takes("cond_dim") and not make.takes("shape")
+    assert make(dim=3, shape=(3,)).hidden == 2
+
+
+def test_the_component_index_lists_every_component_zoo_registers():
+    """zoo lists its components from zoo/component_index.py without importing them; the
+    index must name exactly what zoo's modules register (regenerate it when this fails)."""
+    from zoo.component_index import COMPONENTS
+    from zoo.registry import INDEX_COMMAND, scan_builtin_components
+
+    assert scan_builtin_components() == COMPONENTS, f"stale index: run `{INDEX_COMMAND}`"
+
+
+def test_every_kind_names_a_base_class_of_its_own_kind():
+    import importlib
+
+    from zoo.registry import kind_registries
+
+    for reg in (r for r in kind_registries() if r.base):  # this module's test kinds have none
+        module, _, name = reg.base.partition(":")
+        base = getattr(importlib.import_module(module), name)
+        assert getattr(base, "zoo_kind", reg.kind) == reg.kind, reg.kind

@@ -1,5 +1,6 @@
-"""What zoo adds to every Lightning fit: per-step seeds, a guard against non-finite losses,
-atomic checkpoint files, and the one-line summary after each validation."""
+"""What zoo adds to every Lightning fit: per-step seeds, one training step a batch, a guard
+against non-finite losses, atomic checkpoint files, and the one-line summary after each
+validation."""
 
 from __future__ import annotations
 
@@ -38,6 +39,47 @@ class StepSeed(Callback):
         torch.manual_seed(
             step_seed(self.seed, trainer.current_epoch, batch_idx, trainer.global_rank)
         )
+
+
+class OneStepPerBatch(Callback):
+    """Makes ``trainer.global_step`` count batches under manual optimization too.
+
+    zoo's training step is one batch, whatever the number of optimizer steps taken on it (a
+    GAN's critic and generator, a critic stepped ``n_critic`` times): ``trainer.max_steps``,
+    ``checkpoint_every`` and ``metrics.json``'s ``steps`` count batches. Lightning counts every
+    optimizer step of a manually optimized module in ``global_step``; after each batch this
+    sets that count back to one more than before the batch. Automatic optimization takes one
+    step a batch already and is left alone.
+    """
+
+    def __init__(self) -> None:
+        self._before = 0
+
+    @staticmethod
+    def _progress(trainer: L.Trainer) -> Any:
+        return trainer.fit_loop.epoch_loop.manual_optimization.optim_step_progress
+
+    def on_train_batch_start(
+        self, trainer: L.Trainer, pl_module: L.LightningModule, batch: Any, batch_idx: int
+    ) -> None:
+        if not pl_module.automatic_optimization:
+            self._before = self._progress(trainer).total.completed
+
+    def on_train_batch_end(
+        self,
+        trainer: L.Trainer,
+        pl_module: L.LightningModule,
+        outputs: Any,
+        batch: Any,
+        batch_idx: int,
+    ) -> None:
+        if pl_module.automatic_optimization:
+            return
+        progress = self._progress(trainer)
+        taken = progress.total.completed - self._before
+        for tracker in (progress.total, progress.current):
+            tracker.ready -= taken - 1
+            tracker.completed -= taken - 1
 
 
 class NonFiniteLossError(ZooError):

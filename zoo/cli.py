@@ -99,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list registered components and plugins")
     p.add_argument("pattern", nargs="?", default="*", help='fnmatch pattern, e.g. "denoiser/*"')
+    p.add_argument(
+        "--kinds", action="store_true", help="list the kinds instead: zoo's and the plugins'"
+    )
 
     sub.add_parser("runs", help="list runs under $ZOO_HOME")
     return parser
@@ -315,8 +318,15 @@ def cmd_show_data(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from zoo.registry import list_entries
+    from zoo.registry import kind_registries, list_entries
 
+    if args.kinds:
+        rows = [(r.kind, r.source, r.base) for r in kind_registries()]
+        width = max(len(k) for k, _, _ in rows)
+        source_width = max(len(s) for _, s, _ in rows)
+        for kind, source, base in rows:
+            print(f"{kind:<{width}}  {source:<{source_width}}  {base}".rstrip())
+        return 0
     entries = list_entries(args.pattern)
     if not entries:
         print(f"no component matches {args.pattern!r}")
@@ -330,7 +340,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_runs(args: argparse.Namespace) -> int:
     from zoo.paths import runs_root
-    from zoo.runs import list_runs
+    from zoo.run_folder import list_runs
 
     runs = list_runs()
     if not runs:
@@ -348,9 +358,9 @@ def cmd_runs(args: argparse.Namespace) -> int:
 
 def format_metrics(result: dict) -> str:
     """A run's metrics: a table per split for ``split/row/metric`` keys (the seed's Table III),
-    else aligned ``key value`` lines."""
-    from zoo.tasks.shape_metrics import HIGHER_IS_BETTER
-
+    else aligned ``key value`` lines; columns are marked ↑ or ↓ by the run's
+    ``higher_is_better``."""
+    higher_is_better = result.get("higher_is_better") or {}
     metrics = result.get("metrics", {})
     lines = [f"{result.get('recipe')} ({result.get('stage')}, {result.get('hash')})"]
     tables: dict[str, dict[str, dict[str, float | None]]] = {}
@@ -365,7 +375,7 @@ def format_metrics(result: dict) -> str:
     lines += [f"  {k:<{width}}  {_number(v)}" for k, v in sorted(flat.items())]
     for split, rows in tables.items():
         columns = list(dict.fromkeys(m for row in rows.values() for m in row))
-        head = [f"{c} {'↑' if HIGHER_IS_BETTER.get(c, True) else '↓'}" for c in columns]
+        head = [f"{c} {'↑' if higher_is_better.get(c, True) else '↓'}" for c in columns]
         name_width = max(len(r) for r in rows)
         lines.append(f"\n{split}:")
         lines.append("  " + " " * name_width + "".join(f"{h:>12}" for h in head))

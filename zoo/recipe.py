@@ -15,7 +15,7 @@ A recipe is read by OmegaConf. Its top-level sections are::
 
 Dotted overrides from the command line (``task.vae.hidden=64``, ``requires.vae.seed=1``) are
 applied after ``base`` and ``requires`` are expanded, so they reach required stages too. Values
-that must agree are linked by interpolation (``latent_dim: ${requires.vae.task.vae.latent_dim}``)
+that must agree are linked by interpolation (``vae: ${requires.vae.task.vae}``)
 and resolved before anything is built. Nothing in a recipe runs code: components are registered
 names, and interpolations are links (``${path}``) or one of :data:`ALLOWED_RESOLVERS`; any other
 resolver (``oc.env``, ``oc.decode``, one another library registered) is refused before anything
@@ -60,6 +60,8 @@ SECTIONS = (
     "checkpoint_every",
     "nonfinite_loss",
 )
+#: the top-level sections that hold a component node, and the kind of that node
+COMPONENT_SECTIONS = {"data": "datamodule", "task": "task"}
 LOGGERS = ("wandb", "csv", "none")
 #: the OmegaConf resolvers a recipe may call; plain links ``${path.to.key}`` are always allowed
 ALLOWED_RESOLVERS = ("oc.select", "oc.dict.keys", "oc.dict.values")
@@ -279,7 +281,7 @@ def _check_sections(cfg: Mapping[str, Any], path: Path | None) -> None:
                 f"{where}: unknown section {key!r}; {hint}sections: {', '.join(SECTIONS)}"
             )
     _check_name(cfg.get("name"), where)
-    for section in ("data", "task"):
+    for section in COMPONENT_SECTIONS:
         if not isinstance(cfg.get(section), Mapping):
             raise RecipeError(f"{where}: needs a `{section}:` node with a `name:`")
     logger = cfg.get("logger", "csv")
@@ -500,6 +502,30 @@ def _omegaconf_message(exc: OmegaConfBaseException) -> str:
     msg = str(exc).splitlines()[0]
     key = getattr(exc, "full_key", None)
     return f"{key}: {msg}" if key else msg
+
+
+# -- keys ----------------------------------------------------------------------------------------
+
+
+def accepts_key(cfg: Mapping[str, Any], key: str) -> bool:
+    """Whether the dotted ``key`` names an argument of the component whose node holds it.
+
+    ``data.n_surface_samples`` is accepted when the ``data`` node's datamodule takes
+    ``n_surface_samples``, whether or not the recipe writes it; nested component nodes
+    (``task.vae.encoding.n_freqs``) are followed through their constructors' type hints, and
+    ``requires.<stage>.`` into the stage's own recipe.
+    """
+    from zoo.registry import node_accepts
+
+    parts = key.split(".")
+    while parts[:1] == ["requires"] and len(parts) > 2:
+        cfg = (cfg.get("requires") or {}).get(parts[1])
+        if not isinstance(cfg, Mapping):
+            return False
+        parts = parts[2:]
+    if len(parts) < 2 or parts[0] not in COMPONENT_SECTIONS:
+        return False
+    return node_accepts(COMPONENT_SECTIONS[parts[0]], cfg.get(parts[0]), parts[1:])
 
 
 # -- hashes ---------------------------------------------------------------------------------------

@@ -1,14 +1,6 @@
 """Composing a recipe into a task, a datamodule and a Trainer, and fitting its stages.
 
-A run lives in ``$ZOO_HOME/runs/<recipe-name>/<hash>/``::
-
-    recipe.yaml        the resolved recipe (required stages included)
-    checkpoints/       best.ckpt (lowest ``task.monitor``) and last.ckpt (every
-                       ``checkpoint_every`` steps: what a killed run resumes from)
-    metrics.json       written last: its presence marks the run finished
-    csv/ or wandb/     the logger's own files
-
-and ``<hash>.lock`` beside it while a process trains it. Required stages (``requires:``) are
+A run lives in a run folder (:mod:`zoo.run_folder`). Required stages (``requires:``) are
 fitted first, or reused when a finished run with their hash exists anywhere under
 ``$ZOO_HOME/runs``. An unfinished run with a readable ``last.ckpt`` is resumed; one that fails
 before its first checkpoint is removed.
@@ -16,7 +8,6 @@ before its first checkpoint is removed.
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import shutil
@@ -31,14 +22,38 @@ import lightning as L
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
-from zoo.callbacks import AtomicCheckpointIO, EpochSummary, NonFiniteLoss, StepSeed
+from zoo.callbacks import (
+    AtomicCheckpointIO,
+    EpochSummary,
+    NonFiniteLoss,
+    OneStepPerBatch,
+    StepSeed,
+)
 from zoo.checkpoint import read_checkpoint
 from zoo.errors import RecipeError, UsageError, ZooError
-from zoo.paths import runs_root
 from zoo.recipe import Recipe
 from zoo.registry import DATAMODULES, TASKS, check_arguments
+from zoo.run_folder import (
+    ResumePoint,
+    RunFolder,
+    find_finished_run,
+    list_runs,
+    write_json_atomic,
+)
 from zoo.run_lock import RunLock
 from zoo.tasks.base import Task
+
+__all__ = [
+    "Composition",
+    "ResumePoint",
+    "RunFolder",
+    "compose",
+    "evaluate_checkpoint",
+    "find_finished_run",
+    "fit",
+    "list_runs",
+    "write_json_atomic",
+]
 
 log = logging.getLogger("zoo")
 
@@ -75,6 +90,11 @@ def compose(recipe: Recipe, place: str = "") -> Composition:
     task = TASKS.build(recipe.cfg["task"], f"{place}task")
     if not isinstance(task, Task):
         raise RecipeError(f"task/{recipe.task_name} is not a zoo.tasks.Task")
+    if task.monitor_mode not in ("min", "max"):
+        raise RecipeError(
+            f"task/{recipe.task_name} declares monitor_mode {task.monitor_mode!r}; "
+            "a task's monitor_mode is 'min' or 'max'"
+        )
     datamodule = stage_datamodule(recipe, task, place)
     task.check_compatible(datamodule)
     task.check_requirements(set(recipe.requires))
@@ -100,100 +120,6 @@ def stage_datamodule(recipe: Recipe, task: Task, place: str = "") -> L.Lightning
     if hasattr(datamodule, "train_seed"):
         datamodule.train_seed = recipe.seed
     return datamodule
-
-
-# -- run folders ----------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ResumePoint:
-    """The checkpoint an unfinished run resumes from, and its training step."""
-
-    checkpoint: Path
-    step: int
-
-
-@dataclass(frozen=True)
-class RunFolder:
-    """The folder of one run and what it holds."""
-
-    path: Path
-
-    @classmethod
-    def of(cls, recipe: Recipe) -> RunFolder:
-        return cls(runs_root() / recipe.name / recipe.hash)
-
-    @property
-    def metrics_file(self) -> Path:
-        return self.path / "metrics.json"
-
-    @property
-    def checkpoint_dir(self) -> Path:
-        return self.path / "checkpoints"
-
-    @property
-    def best_checkpoint(self) -> Path:
-        return self.checkpoint_dir / "best.ckpt"
-
-    @property
-    def lock_file(self) -> Path:
-        """``<hash>.lock`` beside the folder, held while a process trains the run."""
-        return self.path.with_name(f"{self.path.name}.lock")
-
-    @property
-    def last_checkpoint(self) -> Path:
-        return self.checkpoint_dir / "last.ckpt"
-
-    @property
-    def finished(self) -> bool:
-        return self.metrics_file.is_file()
-
-    def resume_point(self) -> ResumePoint | None:
-        """Where an unfinished run resumes: its ``last.ckpt`` when that can be read (``None``
-        otherwise, with a warning when it exists but is damaged)."""
-        if self.finished or not self.last_checkpoint.is_file():
-            return None
-        try:
-            ckpt = read_checkpoint(self.last_checkpoint)
-        except UsageError as exc:
-            log.warning("%s; starting the run over", exc)
-            return None
-        if "loops" not in ckpt:
-            log.warning("%s is not a resumable checkpoint; starting over", self.last_checkpoint)
-            return None
-        return ResumePoint(self.last_checkpoint, int(ckpt.get("global_step", 0)))
-
-    def metrics(self) -> dict[str, Any]:
-        return json.loads(self.metrics_file.read_text())
-
-
-def find_finished_run(run_hash: str) -> RunFolder | None:
-    """A finished run with this hash under any recipe name, or ``None``."""
-    for path in sorted(runs_root().glob(f"*/{run_hash}")):
-        if RunFolder(path).finished:
-            return RunFolder(path)
-    return None
-
-
-def list_runs() -> list[RunFolder]:
-    """Every run folder, newest first."""
-    folders = [RunFolder(p) for p in runs_root().glob("*/*") if (p / "recipe.yaml").is_file()]
-    return sorted(folders, key=lambda f: (f.path / "recipe.yaml").stat().st_mtime, reverse=True)
-
-
-def write_json_atomic(path: Path, obj: Any) -> None:
-    """Write JSON to a temporary name, then rename; NaN (an undefined metric) becomes null."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(_nan_to_none(obj), indent=2, default=float, allow_nan=False))
-    tmp.replace(path)
-
-
-def _nan_to_none(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _nan_to_none(v) for k, v in obj.items()}
-    if isinstance(obj, float) and obj != obj:
-        return None
-    return obj
 
 
 # -- fitting --------------------------------------------------------------------------------------
@@ -382,42 +308,9 @@ def _fit_and_test(
     task.use_requirements(checkpoints)
     # training draws its own random numbers from the recipe's seed, whatever ran before it
     L.seed_everything(recipe.seed, workers=True, verbose=False)
-    best = ModelCheckpoint(
-        dirpath=run.checkpoint_dir, filename="best", monitor=task.monitor, mode="min"
-    )
-    every = int(recipe.cfg.get("checkpoint_every", 100))
-    last = ModelCheckpoint(
-        dirpath=run.checkpoint_dir,
-        filename="last",
-        save_top_k=1,
-        enable_version_counter=False,
-        every_n_train_steps=every or None,
-        save_on_train_epoch_end=True,
-    )
-    guard = NonFiniteLoss(
-        str(recipe.cfg.get("nonfinite_loss", "stop")),
-        last_checkpoint=lambda: run.last_checkpoint if run.last_checkpoint.is_file() else None,
-    )
+    callbacks = FitCallbacks.of(recipe, task, run, echo)
     logger = make_logger(recipe, task.stage, run.path, group, resume=resume is not None)
-    trainer_kwargs = dict(comp.trainer_kwargs)
-    plugins = list(trainer_kwargs.pop("plugins", None) or [])
-    try:
-        trainer = L.Trainer(
-            default_root_dir=run.path,
-            logger=logger,
-            callbacks=[
-                best,
-                last,
-                StepSeed(recipe.seed),
-                guard,
-                EpochSummary(task.summary_keys, echo),
-            ],
-            plugins=[AtomicCheckpointIO(), *plugins],
-            **trainer_kwargs,
-        )
-    except (ValueError, TypeError, MisconfigurationException) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RecipeError(f"trainer: {first}") from exc
+    trainer = _make_trainer(comp, run, callbacks, logger)
     trainer.fit(
         task,
         datamodule=datamodule,
@@ -425,7 +318,7 @@ def _fit_and_test(
         weights_only=True,
     )
     fitted = time.perf_counter()
-    if not best.best_model_path:  # no validation ran: the final weights are the best
+    if not callbacks.best.best_model_path:  # no validation ran: the final weights are the best
         trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
     trainer.strategy.barrier("best checkpoint")
     L.seed_everything(recipe.seed, workers=True, verbose=False)  # as `zoo eval` does
@@ -444,7 +337,7 @@ def _fit_and_test(
         "steps": trainer.global_step,
         "seeds": recorded_seeds(recipe),
         "resumed_from_step": resume.step if resume else None,
-        "skipped_batches": guard.skipped,
+        "skipped_batches": callbacks.guard.skipped,
         "processes": trainer.world_size,
         "wall_time_s": {
             "prepare": round(prepared - started, 2),
@@ -453,17 +346,92 @@ def _fit_and_test(
         },
         "metrics": values,
     }
-    if trainer.logger:
-        trainer.logger.log_metrics(
-            {f"final/{k}": v for k, v in values.items()}, step=trainer.global_step
-        )
-        trainer.logger.finalize("success")
-        if recipe.logger == "wandb" and trainer.is_global_zero:
-            trainer.logger.experiment.finish()
+    _finish_logging(trainer, recipe, values)
     if trainer.is_global_zero:
         write_json_atomic(run.metrics_file, metrics)
         echo(f"{recipe.name}: finished in {run.path}")
     return FitResult(run, metrics, trained=True)
+
+
+@dataclass
+class FitCallbacks:
+    """The callbacks zoo adds to every fit (Lightning moves the checkpoint callbacks last)."""
+
+    best: ModelCheckpoint
+    last: ModelCheckpoint
+    guard: NonFiniteLoss
+    summary: EpochSummary
+    seed: int
+
+    @classmethod
+    def of(
+        cls, recipe: Recipe, task: Task, run: RunFolder, echo: Callable[[str], None]
+    ) -> FitCallbacks:
+        """``best.ckpt`` by the task's monitor and mode, ``last.ckpt`` every
+        ``checkpoint_every`` steps, the step seeds, one step a batch, the non-finite loss guard
+        and the summary line."""
+        best = ModelCheckpoint(
+            dirpath=run.checkpoint_dir,
+            filename="best",
+            monitor=task.monitor,
+            mode=task.monitor_mode,
+        )
+        every = int(recipe.cfg.get("checkpoint_every", 100))
+        last = ModelCheckpoint(
+            dirpath=run.checkpoint_dir,
+            filename="last",
+            save_top_k=1,
+            enable_version_counter=False,
+            every_n_train_steps=every or None,
+            save_on_train_epoch_end=True,
+        )
+        guard = NonFiniteLoss(
+            str(recipe.cfg.get("nonfinite_loss", "stop")),
+            last_checkpoint=lambda: run.last_checkpoint if run.last_checkpoint.is_file() else None,
+        )
+        return cls(best, last, guard, EpochSummary(task.summary_keys, echo), recipe.seed)
+
+    def all(self) -> list[L.Callback]:
+        return [
+            self.best,
+            self.last,
+            StepSeed(self.seed),
+            OneStepPerBatch(),
+            self.guard,
+            self.summary,
+        ]
+
+
+def _make_trainer(
+    comp: Composition, run: RunFolder, callbacks: FitCallbacks, logger: Any
+) -> L.Trainer:
+    """The Trainer of a fit: the recipe's ``trainer:`` arguments and zoo's callbacks, logger and
+    atomic checkpoint files; a refused argument is a :class:`~zoo.errors.RecipeError`."""
+    trainer_kwargs = dict(comp.trainer_kwargs)
+    plugins = list(trainer_kwargs.pop("plugins", None) or [])
+    try:
+        return L.Trainer(
+            default_root_dir=run.path,
+            logger=logger,
+            callbacks=callbacks.all(),
+            plugins=[AtomicCheckpointIO(), *plugins],
+            **trainer_kwargs,
+        )
+    except (ValueError, TypeError, MisconfigurationException) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RecipeError(f"trainer: {first}") from exc
+
+
+def _finish_logging(trainer: L.Trainer, recipe: Recipe, values: dict[str, float]) -> None:
+    """Log the final metrics as ``final/<key>`` and close the logger."""
+    if not trainer.logger:
+        return
+    trainer.logger.log_metrics(
+        {f"final/{k}": v for k, v in values.items()}, step=trainer.global_step
+    )
+    trainer.logger.finalize("success")
+    if recipe.logger == "wandb" and trainer.is_global_zero:
+        trainer.logger.experiment.finish()
 
 
 def recorded_seeds(recipe: Recipe) -> dict[str, Any]:

@@ -13,7 +13,7 @@ from zoo.geometry.grasp_file import GraspFileError, read_grasp_file
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid
-from zoo.tasks.latent_flow import LatentFlowTask
+from zoo.tasks.grasps import LatentFlowTask
 
 MESH_FORMATS = ("ply", "obj")
 
@@ -56,7 +56,7 @@ def estimate_shape(
     the base nearest 16^3, refined near the mean's 0.5 level set, where the mesh is); ``dense``
     decodes every voxel of every sample instead (:func:`decode_grid`).
     """
-    z = task.estimate(grasp_batch(grasp, samples), steps)
+    z = task.generate(grasp_batch(grasp, samples), steps)
     if dense:
         probs = torch.stack([decode_grid(task.vae, zi[None], resolution)[0] for zi in z]).mean(0)
     else:
@@ -133,9 +133,13 @@ def sample_to_files(
     else:
         grasp, truth = val_grasp(task, val_index)
         stem = f"val_{val_index:04d}"
-    limit = task.conditioner.n_points // (2 if task.conditioner.normals else 1)
-    if len(grasp["contacts"]) > limit:
-        raise UsageError(f"{len(grasp['contacts'])} contacts; this model encodes at most {limit}")
+    n_points = getattr(task.conditioner, "n_points", None)  # the VAE encoders' point set
+    if n_points is not None:
+        limit = n_points // (2 if task.conditioner.normals else 1)
+        if len(grasp["contacts"]) > limit:
+            raise UsageError(
+                f"{len(grasp['contacts'])} contacts; this model encodes at most {limit}"
+            )
     estimate = estimate_shape(task, grasp, samples, resolution, steps, dense)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -40,9 +40,9 @@ from omegaconf import OmegaConf
 
 from zoo.errors import RecipeError
 from zoo.paths import zoo_home
-from zoo.recipe import SECTIONS, Recipe, find_recipe_file, load_recipe, read_yaml
-from zoo.registry import accepts_key
-from zoo.runs import RunFolder, evaluate_checkpoint, fit, write_json_atomic
+from zoo.recipe import SECTIONS, Recipe, accepts_key, find_recipe_file, load_recipe, read_yaml
+from zoo.run_folder import RunFolder, write_json_atomic
+from zoo.runs import evaluate_checkpoint, fit
 
 log = logging.getLogger("zoo")
 

@@ -1,17 +1,12 @@
 """Preparing the grasp dataset: shapes, labelled query points, grids, surface samples, grasps.
 
 The prepared dataset stands in for the seed's ShapeNet + DLR-Hand-II simulation (Sec. III-A).
-It is written once per data section, content-addressed under
-``$ZOO_HOME/cache/data/<data-hash>/``: one ``<split>.npz`` per split (plain arrays, no pickles)
-and ``meta.json``. Files are written to a temporary folder ``<data-hash>.tmp-<host>-<pid>`` that
-is renamed when complete, so a killed preparation never leaves a cache that looks whole; the
-next preparation removes the temporary folders of this host's dead processes.
-
-Integrity: ``meta.json``'s ``files`` holds each ``.npz``'s size and sha256, checked by
-:func:`load_prepared` (hashed in 1 MiB chunks: about half a second for the main job's 260 MiB). A
-folder that fails the check (a changed, truncated or missing file, an unreadable ``meta.json``,
-an older format without checksums) raises :class:`BrokenCacheError`, on which
-``GraspDataModule.setup`` discards the folder and prepares it again.
+It is written once per data section into zoo's cache (:mod:`zoo.datamodules.cache`:
+content-addressed, checksummed, atomic) under ``$ZOO_CACHE/data/<data-hash>/``: one
+``<split>.npz`` per split (plain arrays, no pickles) and ``meta.json``, which adds to the cache's
+own keys the ``counts`` of each split, the ``families`` and the ``settings``. A folder that fails
+:func:`load_prepared`'s checks raises :class:`~zoo.datamodules.cache.BrokenCacheError`, on which
+``GraspDataModule.setup`` discards it and prepares it again.
 
 Every shape's arrays are checked before they are stored: non-finite values or no surface
 samples raise an error naming the shape (its family and seed, or its mesh file).
@@ -50,15 +45,8 @@ face_offsets        (S + 1,) int64           likewise for faces
 from __future__ import annotations
 
 import glob
-import hashlib
-import json
-import multiprocessing
 import os
-import shutil
-import warnings
-import zipfile
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,6 +55,7 @@ import numpy as np
 import trimesh
 from tqdm.auto import tqdm
 
+from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
 from zoo.errors import UsageError, ZooError
 from zoo.geometry.grasps import Grasp, simulate_grasps
 from zoo.geometry.mesh_io import MeshError, load_mesh
@@ -77,30 +66,12 @@ from zoo.geometry.occupancy import (
     sample_surface,
 )
 from zoo.geometry.shapes import make_shape
-from zoo.processes import process_alive, this_host
 
 SPLITS = ("train", "val", "heldout")
 FINGERS = 4
 FORMAT_VERSION = 2  # 2: meta.json's "files" holds each file's size and sha256
-_CHUNK = 1 << 20  # bytes hashed at a time
-POOL_MIN_JOBS = 64  # fewer shapes are prepared in this process: a spawned pool costs seconds
 
-
-class BrokenCacheError(ZooError):
-    """A prepared dataset folder that does not match its ``meta.json``: prepare it again.
-
-    Attributes:
-        folder: the prepared dataset folder.
-        reason: what is wrong, in a few words.
-    """
-
-    def __init__(self, folder: Path, reason: str) -> None:
-        super().__init__(f"prepared dataset {folder} is broken ({reason}); delete it to rebuild")
-        self.folder = folder
-        self.reason = reason
-
-    def __reduce__(self) -> tuple[type, tuple[Path, str]]:
-        return type(self), (self.folder, self.reason)
+__all__ = ["BrokenCacheError", "load_prepared", "read_prepared", "write_dataset"]
 
 
 @dataclass(frozen=True)
@@ -296,22 +267,23 @@ def stack_records(
     return out
 
 
-def prepare_dataset(
-    target: Path,
+def write_dataset(
+    writer: CacheWriter,
     specs: dict[str, list[ShapeSpec]],
     settings: PrepareSettings,
     repair: bool,
     meta: dict[str, Any],
     progress: bool = True,
     workers: int = 1,
-) -> Path:
-    """Prepare every split into ``target`` (a folder), atomically; returns ``target``.
+) -> None:
+    """Prepare every split's shapes and write them, one ``<split>.npz`` each, with ``writer``
+    (``with CacheFolder(folder, FORMAT_VERSION).writing() as writer: ...`` writes a folder
+    atomically).
 
     ``workers`` processes share the shapes (from ``POOL_MIN_JOBS`` shapes on); each shape's
     random numbers derive from its own seed, so the arrays are the same for any number of
     workers. Each shape's arrays are checked (:func:`check_shape`) before they are stored;
-    ``meta.json`` gets each file's size and sha256. The temporary folders that killed
-    preparations of ``target`` left on this host are removed first.
+    ``meta.json`` gets ``meta`` with the ``families`` and each split's ``counts``.
 
     Raises:
         UsageError: a user's mesh cannot be used, or a shape has no surface samples (the
@@ -319,50 +291,25 @@ def prepare_dataset(
         ZooError: a procedural shape has NaN or infinite arrays (named by family and seed).
     """
     families = sorted({s.family for split in specs.values() for s in split})
-    remove_dead_temp_folders(target)
-    tmp = target.with_name(f"{target.name}{_TMP}{this_host()}-{os.getpid()}")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
     counts: dict[str, int] = {}
-    files: dict[str, dict[str, Any]] = {}
-    try:
-        jobs = [(spec, settings, repair) for split in specs.values() for spec in split]
-        bar = tqdm(
-            _map(_prepare_job, jobs, workers),
-            total=len(jobs),
-            desc="preparing shapes",
-            unit="shape",
-            disable=not progress,
-        )
-        with bar:
-            records = iter(bar)
-            for split, split_specs in specs.items():
-                if not split_specs:
-                    continue
-                split_records = [next(records) for _ in split_specs]
-                arrays = stack_records(
-                    split_records, [families.index(s.family) for s in split_specs]
-                )
-                files[f"{split}.npz"] = _write_npz(tmp / f"{split}.npz", arrays)
-                counts[split] = len(split_records)
-        meta = {
-            **meta,
-            "families": families,
-            "counts": counts,
-            "files": files,
-            "format": FORMAT_VERSION,
-        }
-        _write_synced(tmp / "meta.json", json.dumps(meta, indent=2).encode())
-        try:
-            tmp.rename(target)
-        except OSError:  # another process finished the same dataset first
-            if not (target / "meta.json").exists():
-                raise
-            shutil.rmtree(tmp, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return target
+    jobs = [(spec, settings, repair) for split in specs.values() for spec in split]
+    bar = tqdm(
+        parallel_map(_prepare_job, jobs, workers),
+        total=len(jobs),
+        desc="preparing shapes",
+        unit="shape",
+        disable=not progress,
+    )
+    with bar:
+        records = iter(bar)
+        for split, split_specs in specs.items():
+            if not split_specs:
+                continue
+            split_records = [next(records) for _ in split_specs]
+            arrays = stack_records(split_records, [families.index(s.family) for s in split_specs])
+            writer.write_arrays(f"{split}.npz", arrays)
+            counts[split] = len(split_records)
+    writer.meta = {**meta, "families": families, "counts": counts}
 
 
 def _prepare_job(job: tuple[ShapeSpec, PrepareSettings, bool]) -> dict[str, Any]:
@@ -374,86 +321,6 @@ def _prepare_job(job: tuple[ShapeSpec, PrepareSettings, bool]) -> dict[str, Any]
     record = prepare_shape(mesh, np.random.default_rng((*spec.seed, 7)), settings)
     check_shape(record, spec)
     return record
-
-
-def _map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int) -> Iterator[Any]:
-    """``map(fn, jobs)`` in order, in ``workers`` spawned processes when worth it."""
-    if workers <= 1 or len(jobs) < POOL_MIN_JOBS:
-        yield from map(fn, jobs)
-        return
-    context = multiprocessing.get_context("spawn")  # open3d and torch threads do not survive fork
-    with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        yield from pool.map(fn, jobs, chunksize=max(1, min(16, len(jobs) // (8 * workers))))
-
-
-# -- cache files ------------------------------------------------------------------------------
-
-_TMP = ".tmp-"  # <hash>.tmp-<host>-<pid>: a preparation in progress (or killed)
-
-
-def file_digest(path: Path) -> str:
-    """The sha256 of a file, as hex, read in 1 MiB chunks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(_CHUNK), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
-def file_record(path: Path) -> dict[str, Any]:
-    """What ``meta.json``'s ``files`` holds of one file: ``{"bytes": ..., "sha256": ...}``."""
-    return {"bytes": path.stat().st_size, "sha256": file_digest(path)}
-
-
-def _write_synced(path: Path, data: bytes) -> None:
-    with open(path, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Write ``arrays`` to ``path`` (flushed to disk); returns its :func:`file_record`."""
-    with open(path, "wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    return file_record(path)
-
-
-def remove_dead_temp_folders(target: Path) -> list[Path]:
-    """Remove ``target``'s temporary folders left by killed preparations on this host (their
-    process is gone); those of other hosts (a shared cache disk) are left alone. Returns the
-    folders removed."""
-    removed = []
-    for tmp in target.parent.glob(f"{glob.escape(target.name)}{_TMP}*"):
-        owner, _, pid = tmp.name[len(target.name) + len(_TMP) :].rpartition("-")
-        # a folder named <hash>.tmp-<pid> (no host) was written by this host before hosts
-        if not pid.isdigit() or process_alive(owner or this_host(), int(pid)):
-            continue
-        shutil.rmtree(tmp, ignore_errors=True)
-        removed.append(tmp)
-    return removed
-
-
-def warn_rebuild(folder: Path, reason: str) -> None:
-    """Warn that the prepared dataset ``folder`` is discarded and prepared again, and why."""
-    warnings.warn(
-        f"data: prepared dataset {folder} is broken ({reason}); deleting it and preparing the "
-        "dataset again",
-        stacklevel=3,
-    )
-
-
-def discard_prepared(folder: Path) -> None:
-    """Delete a prepared dataset folder: renamed aside first, so that no reader ever sees it
-    half deleted; a folder already gone (another process discarded it) is fine."""
-    aside = folder.with_name(f"{folder.name}.broken-{this_host()}-{os.getpid()}")
-    try:
-        folder.rename(aside)
-    except FileNotFoundError:
-        return
-    shutil.rmtree(aside, ignore_errors=True)
 
 
 class PreparedSplit:
@@ -505,74 +372,52 @@ class PreparedSplit:
         )
 
 
-def read_meta(folder: Path) -> dict[str, Any]:
+def read_meta(cache: CacheFolder) -> dict[str, Any]:
     """A prepared dataset's ``meta.json``, checked for the keys that loading needs.
 
     Raises:
         BrokenCacheError: missing or unparseable, of another format, or lacking keys.
     """
-    try:
-        meta = json.loads((folder / "meta.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise BrokenCacheError(folder, f"meta.json is unreadable: {exc}") from exc
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT_VERSION:
-        found = meta.get("format") if isinstance(meta, dict) else None
-        raise BrokenCacheError(
-            folder, f"meta.json has format {found}, this zoo reads format {FORMAT_VERSION}"
-        )
-    missing = [k for k in ("counts", "families", "files", "settings") if k not in meta]
+    meta = cache.read_meta()
+    missing = [k for k in ("counts", "families", "settings") if k not in meta]
     if missing:
-        raise BrokenCacheError(folder, f"meta.json lacks {', '.join(missing)}")
-    if not all(isinstance(meta[k], dict) for k in ("counts", "files", "settings")):
-        raise BrokenCacheError(folder, "meta.json's counts, files or settings is not an object")
+        raise BrokenCacheError(cache.folder, f"meta.json lacks {', '.join(missing)}")
+    if not all(isinstance(meta[k], dict) for k in ("counts", "settings")):
+        raise BrokenCacheError(cache.folder, "meta.json's counts or settings is not an object")
+    for split in meta["counts"]:
+        if f"{split}.npz" not in meta["files"]:
+            raise BrokenCacheError(cache.folder, f"meta.json has no checksum of {split}.npz")
     return meta
 
 
-def verify_files(folder: Path, meta: dict[str, Any]) -> None:
-    """Check every split's file against ``meta["files"]``: present, same size, same sha256.
-
-    Raises:
-        BrokenCacheError: naming the first file that does not match.
-    """
-    files = meta["files"]
-    for split in meta["counts"]:
-        name = f"{split}.npz"
-        expected = files.get(name)
-        if not isinstance(expected, dict) or not {"bytes", "sha256"} <= expected.keys():
-            raise BrokenCacheError(folder, f"meta.json has no checksum of {name}")
-        path = folder / name
-        if not path.is_file():
-            raise BrokenCacheError(folder, f"{name} is missing")
-        size = path.stat().st_size
-        if size != expected["bytes"]:
-            raise BrokenCacheError(folder, f"{name} has {size} bytes, expected {expected['bytes']}")
-        if file_digest(path) != expected["sha256"]:
-            raise BrokenCacheError(folder, f"{name} does not match its sha256")
-
-
-def _read_split(folder: Path, split: str, meta: dict[str, Any]) -> PreparedSplit:
+def _read_split(cache: CacheFolder, split: str, meta: dict[str, Any]) -> PreparedSplit:
+    arrays = cache.read_arrays(f"{split}.npz")
     try:
-        with np.load(folder / f"{split}.npz", allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
         split_data = PreparedSplit(arrays, meta["families"], meta["settings"]["grid_resolution"])
         count = len(split_data)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise BrokenCacheError(folder, f"{split}.npz is unreadable: {exc}") from exc
+    except KeyError as exc:
+        raise BrokenCacheError(cache.folder, f"{split}.npz is unreadable: {exc}") from exc
     if count != meta["counts"][split]:
         raise BrokenCacheError(
-            folder, f"{split}.npz holds {count} shapes, meta.json says {meta['counts'][split]}"
+            cache.folder,
+            f"{split}.npz holds {count} shapes, meta.json says {meta['counts'][split]}",
         )
     return split_data
 
 
-def load_prepared(folder: Path) -> tuple[dict[str, PreparedSplit], dict[str, Any]]:
-    """Read a prepared dataset folder, checked against its checksums: splits by name (empty
-    splits left out) and its meta.
+def read_prepared(cache: CacheFolder) -> tuple[dict[str, PreparedSplit], dict[str, Any]]:
+    """Read a prepared dataset, checked against its checksums: splits by name (empty splits
+    left out) and its meta.
 
     Raises:
         BrokenCacheError: the folder does not match its ``meta.json`` (see :func:`read_meta`,
-            :func:`verify_files`); prepare it again.
+            :meth:`~zoo.datamodules.cache.CacheFolder.verify`); prepare it again.
     """
-    meta = read_meta(folder)
-    verify_files(folder, meta)
-    return {split: _read_split(folder, split, meta) for split in meta["counts"]}, meta
+    meta = read_meta(cache)
+    cache.verify(meta)
+    return {split: _read_split(cache, split, meta) for split in meta["counts"]}, meta
+
+
+def load_prepared(folder: Path) -> tuple[dict[str, PreparedSplit], dict[str, Any]]:
+    """:func:`read_prepared` of the prepared dataset folder ``folder``."""
+    return read_prepared(CacheFolder(folder, FORMAT_VERSION))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 import logging
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,16 +14,15 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from zoo.datamodules.cache import CacheFolder, CacheWriter
 from zoo.datamodules.grasp_data import (
-    BrokenCacheError,
+    FORMAT_VERSION,
     PreparedSplit,
     PrepareSettings,
-    discard_prepared,
-    load_prepared,
     mesh_file_specs,
-    prepare_dataset,
     procedural_specs,
-    warn_rebuild,
+    read_prepared,
+    write_dataset,
 )
 from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
 from zoo.geometry.shapes import FAMILIES
@@ -209,8 +209,13 @@ class GraspDataModule(L.LightningDataModule):
 
     @property
     def cache_dir(self) -> Path:
-        """``$ZOO_HOME/cache/data/<hash of this data node>``."""
+        """``$ZOO_CACHE/data/<hash of this data node>``."""
         return cache_root("data") / data_hash({"name": "grasps", **self.config})
+
+    @property
+    def cache(self) -> CacheFolder:
+        """The prepared dataset's entry in zoo's cache (:mod:`zoo.datamodules.cache`)."""
+        return CacheFolder(self.cache_dir, FORMAT_VERSION)
 
     @property
     def points_per_shape(self) -> int:
@@ -222,13 +227,12 @@ class GraspDataModule(L.LightningDataModule):
         A cache folder without ``meta.json`` (not written by a preparation) is discarded with
         a warning; :meth:`setup` checks the files of a cache that looks whole.
         """
-        target = self.cache_dir
-        if (target / "meta.json").exists():
-            log.info("data: using prepared dataset %s", target)
-            return target
-        if target.exists():
-            warn_rebuild(target, "it has no meta.json")
-            discard_prepared(target)
+        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
+            log.info("data: using prepared dataset %s", self.cache_dir)
+        return self.cache_dir
+
+    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
+        """Prepare every shape of the data node into ``writer``'s folder."""
         c = self.config
         if c["meshes"] is not None:
             specs = mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
@@ -241,10 +245,10 @@ class GraspDataModule(L.LightningDataModule):
                 c["val_fraction"],
                 c["seed"],
             )
-        log.info("data: preparing %s", target)
+        log.info("data: preparing %s", self.cache_dir)
         meta = {"config": c, "settings": vars(self.settings)}
         workers = c["prepare_workers"] or os.cpu_count() or 1
-        return prepare_dataset(target, specs, self.settings, c["repair"], meta, progress, workers)
+        write_dataset(writer, specs, self.settings, c["repair"], meta, progress, workers)
 
     def setup(self, stage: str | None = None) -> None:
         """Prepare (unless cached) and load the splits, once; a cache whose files do not match
@@ -252,24 +256,44 @@ class GraspDataModule(L.LightningDataModule):
         if self.splits:
             return
         self.prepare_data()
-        try:
-            self.splits, self.meta = load_prepared(self.cache_dir)
-        except BrokenCacheError as exc:
-            warn_rebuild(exc.folder, exc.reason)
-            discard_prepared(exc.folder)
-            self.prepare_data()
-            self.splits, self.meta = load_prepared(self.cache_dir)
+        self.splits, self.meta = self.cache.load(self._write, read_prepared)
+
+    # -- what the shape tasks read (zoo.tasks.shape_data.ShapeData) -------------------------------
+
+    def _split(self, split: str) -> PreparedSplit:
+        self.setup()
+        if split not in self.splits:
+            raise KeyError(f"split {split!r} is empty or unknown; splits: {', '.join(self.splits)}")
+        return self.splits[split]
+
+    def split_arrays(self, split: str, keys: Sequence[str]) -> dict[str, np.ndarray]:
+        """The arrays ``keys`` of every shape of ``split`` (the module docstring of
+        :mod:`zoo.datamodules.grasp_data` lists them), not copied."""
+        arrays = self._split(split).arrays
+        missing = [k for k in keys if k not in arrays]
+        if missing:
+            raise KeyError(f"split {split!r} has no arrays {missing}; it has {sorted(arrays)}")
+        return {k: arrays[k] for k in keys}
+
+    def shape_grids(self, split: str, indices: Sequence[int]) -> np.ndarray:
+        """Occupancy grids ``(n, R, R, R)`` bool of the shapes ``indices`` of ``split``."""
+        data = self._split(split)
+        if len(indices) == 0:
+            return np.zeros((0, *(data.grid_resolution,) * 3), dtype=bool)
+        return np.stack([data.grid(int(i)) for i in indices])
+
+    def family_names(self, split: str) -> list[str]:
+        """Each shape's family name, in the order of ``split``."""
+        data = self._split(split)
+        return [data.families[f] for f in data.arrays["family"]]
 
     # -- loaders ----------------------------------------------------------------------------------
 
     def dataset(self, split: str, random_grasp: bool | None = None) -> ShapeGraspDataset:
         """The items of ``split`` (``train``, ``val`` or ``heldout``)."""
-        self.setup()
-        if split not in self.splits:
-            raise KeyError(f"split {split!r} is empty or unknown; splits: {', '.join(self.splits)}")
         train = split == "train"
         return ShapeGraspDataset(
-            self.splits[split],
+            self._split(split),
             random_grasp=train if random_grasp is None else random_grasp,
             with_grid=not train,
             seed=self.train_seed,

@@ -1,17 +1,19 @@
-"""Plain ``torch.nn.Module`` components: encodings, VAEs, denoisers, objectives, conditioners.
+"""Plain ``torch.nn.Module`` components: encodings, VAEs, denoisers, objectives, conditioners,
+and the condition contract between the last two (:mod:`zoo.models.condition`).
 
 Importing this package registers zoo's own models.
 """
 
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.conditioners import (
-    Conditioner,
     HandConfigMLP,
+    LatentConditioner,
     LinearFingertipEncoder,
     PointNetEncoder,
     VAEContactEncoder,
     VAEFingertipEncoder,
 )
-from zoo.models.denoisers import MLP, Denoiser, DiT, ResMLP, UNet1D
+from zoo.models.denoisers import MLP, Denoiser, DiT, ResMLP, UNet1D, VectorDenoiser
 from zoo.models.encodings import (
     FourierFeatureEncoding,
     IdentityEncoding,
@@ -28,6 +30,8 @@ __all__ = [
     "DDPM",
     "EDM",
     "MLP",
+    "Condition",
+    "ConditionSizes",
     "Conditioner",
     "Denoiser",
     "DiT",
@@ -35,6 +39,7 @@ __all__ = [
     "FourierFeatureEncoding",
     "HandConfigMLP",
     "IdentityEncoding",
+    "LatentConditioner",
     "LearnableEncoding",
     "LinearFingertipEncoder",
     "Objective",
@@ -48,6 +53,7 @@ __all__ = [
     "UNet1D",
     "VAEContactEncoder",
     "VAEFingertipEncoder",
+    "VectorDenoiser",
     "decode_grid",
     "decode_grid_multires",
     "encode_shapes",

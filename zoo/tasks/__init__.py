@@ -1,10 +1,12 @@
 """LightningModules that wire models, objectives and metrics into a trainable stage.
 
-Importing this package registers zoo's own tasks.
+:class:`Task` is the base of every stage; :class:`LatentGenerativeTask` the generic core of the
+latent generative models, of which ``task/latent_flow`` (:mod:`zoo.tasks.grasps`) is one.
 """
 
 from zoo.tasks.base import Task
-from zoo.tasks.latent_flow import LatentFlowTask
+from zoo.tasks.grasps import LatentFlowTask
+from zoo.tasks.latent_generative import LatentGenerativeTask
 from zoo.tasks.vae import VAETask
 
-__all__ = ["LatentFlowTask", "Task", "VAETask"]
+__all__ = ["LatentFlowTask", "LatentGenerativeTask", "Task", "VAETask"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import lightning as L
 
@@ -15,8 +15,8 @@ class Task(L.LightningModule):
     A task is an ordinary LightningModule; zoo adds three things:
 
     - ``stage`` names the stage (wandb's ``job_type``, the key in another recipe's
-      ``requires``); ``monitor`` is the logged value that selects the best checkpoint (lower is
-      better).
+      ``requires``); ``monitor`` is the logged value that selects the best checkpoint and
+      ``monitor_mode`` whether its lowest (``"min"``) or highest (``"max"``) value is best.
     - The resolved recipe and its hash are saved inside every checkpoint
       (``on_save_checkpoint``), so that :func:`zoo.load` rebuilds the task from the file alone.
     - :meth:`use_requirements` receives the checkpoints of required stages before training and
@@ -25,11 +25,19 @@ class Task(L.LightningModule):
 
     Several optimizers (a GAN) or several networks (a cascade) need nothing from zoo: use
     Lightning's manual optimization or several submodules, as in any LightningModule.
+
+    One training step is one batch, whatever the number of optimizer steps taken on it: a
+    recipe's ``trainer.max_steps`` and ``checkpoint_every`` count batches, and so does
+    ``trainer.global_step`` under zoo (Lightning's own count, which adds up every optimizer's
+    steps under manual optimization, is set back to one a batch by
+    :class:`zoo.callbacks.OneStepPerBatch`).
     """
 
     zoo_kind = "task"
     stage = "task"
     monitor = "val/loss"
+    #: the best checkpoint has the lowest (``min``) or the highest (``max``) ``monitor``
+    monitor_mode: Literal["min", "max"] = "min"
     #: logged values printed in the one-line summary after each validation
     summary_keys: tuple[str, ...] = ("train/loss", "val/loss")
 

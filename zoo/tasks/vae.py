@@ -14,6 +14,7 @@ from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
+from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
 def pick_points(
@@ -122,7 +123,12 @@ class VAETask(Task):
         self._random_latents: torch.Tensor | None = None
         self._iou_seen = 0
 
+    @property
+    def shape_data(self) -> ShapeData:
+        return self.trainer.datamodule
+
     def check_compatible(self, datamodule) -> None:
+        check_shape_data(datamodule, "vae")
         total = getattr(datamodule, "points_per_shape", None)
         if total is None:
             return
@@ -206,7 +212,7 @@ class VAETask(Task):
     @torch.no_grad()
     def _encode_random_training_shapes(self, n: int) -> torch.Tensor:
         """Posterior means ``(n, D)`` of ``n`` training shapes chosen with a fixed seed."""
-        arrays = self.trainer.datamodule.splits["train"].arrays
+        arrays = self.shape_data.split_arrays("train", ("points", "occ"))
         pick = torch.randperm(len(arrays["points"]), generator=torch.Generator().manual_seed(0))[:n]
         pick = pick.numpy()
         return encode_shapes(self.vae, arrays["points"][pick], arrays["occ"][pick], self.device)
@@ -252,7 +258,7 @@ class VAETask(Task):
     def test_step(
         self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
     ) -> None:
-        self._evaluate(batch, self.trainer.datamodule.eval_splits[dataloader_idx], limit=None)
+        self._evaluate(batch, self.shape_data.eval_splits[dataloader_idx], limit=None)
 
     def on_test_epoch_end(self) -> None:
         if self.pictures and self.trainer.default_root_dir and self.trainer.is_global_zero:
@@ -264,20 +270,19 @@ class VAETask(Task):
         the val and held-out posterior means coloured by family."""
         from zoo.viz.latent_space import plot_interpolation, plot_tsne, tsne_2d
 
-        splits = self.trainer.datamodule.splits
+        data = self.shape_data
         latents, labels = [], []
-        for name in self.trainer.datamodule.eval_splits:
-            a = splits[name].arrays
-            z = encode_shapes(self.vae, a["points"], a["occ"], self.device)
-            latents.append(z)
-            labels += [f"{name}: {splits[name].families[f]}" for f in a["family"]]
+        for name in data.eval_splits:
+            a = data.split_arrays(name, ("points", "occ"))
+            latents.append(encode_shapes(self.vae, a["points"], a["occ"], self.device))
+            labels += [f"{name}: {family}" for family in data.family_names(name)]
         paths = []
         every = torch.cat(latents)
         if len(every) >= 2:  # the first two val shapes (a held-out one if val has only one)
             ends = every[:2]
             alphas = torch.linspace(0, 1, steps, device=self.device)
             path_z = (1 - alphas[:, None]) * ends[0] + alphas[:, None] * ends[1]
-            resolution = splits[self.trainer.datamodule.eval_splits[0]].grid(0).shape[0]
+            resolution = data.shape_grids(data.eval_splits[0], [0]).shape[-1]
             grids = decode_grid(self.vae, path_z, resolution).cpu().numpy()
             paths.append(
                 plot_interpolation(

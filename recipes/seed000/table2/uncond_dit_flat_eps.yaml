@@ -2,5 +2,5 @@
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: DiT - per latent tokenization"
 task:
-  denoiser: {name: dit, dim: '${requires.vae.task.vae.latent_dim}', cond_dim: 0, width: 128, depth: 4, heads: 4, tokens: flat}
+  denoiser: {name: dit, width: 128, depth: 4, heads: 4, tokens: flat}
   objective: {name: ddpm, prediction: eps, sampler: ddim}

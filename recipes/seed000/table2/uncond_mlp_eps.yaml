@@ -2,5 +2,5 @@
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: MLP Baseline - eps-pred"
 task:
-  denoiser: {name: mlp, dim: '${requires.vae.task.vae.latent_dim}', cond_dim: 0, hidden: 512, layers: 4, time_mode: concat}
+  denoiser: {name: mlp, hidden: 512, layers: 4, time_mode: concat}
   objective: {name: ddpm, prediction: eps, sampler: ddim}

@@ -12,8 +12,6 @@ task:
   vae: ${requires.vae.task.vae}
   denoiser:
     name: resmlp
-    dim: ${requires.vae.task.vae.latent_dim}
-    cond_dim: 0
     hidden: 256
     blocks: 4
     time_dim: 32

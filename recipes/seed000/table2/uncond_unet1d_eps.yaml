@@ -2,5 +2,5 @@
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: 1D UNet - eps-pred"
 task:
-  denoiser: {name: unet1d, dim: '${requires.vae.task.vae.latent_dim}', cond_dim: 0, channels: 64, levels: 2}
+  denoiser: {name: unet1d, channels: 64, levels: 2}
   objective: {name: ddpm, prediction: eps, sampler: ddim}

@@ -2,4 +2,4 @@
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, cond: fingertips (VAE)"
 task:
-  conditioner: {name: vae_fingertips, latent_dim: '${requires.vae.task.vae.latent_dim}', cond_dim: 128, normals: false}
+  conditioner: {name: vae_fingertips, cond_dim: 128, normals: false}

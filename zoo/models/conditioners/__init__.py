@@ -1,8 +1,9 @@
 """Condition encoders of grasp measurements (seed Table III), registered as
 ``conditioner/<name>``; importing this package registers them all.
 
-A conditioner maps a grasp batch (see :mod:`zoo.models.conditioners.base`) to a condition
-``(B, out_features)``, ``out_features == cond_dim``:
+A conditioner maps a grasp batch (see :mod:`zoo.models.conditioners.grasp_points`) to a
+:class:`~zoo.models.condition.Condition`; each of these returns its ``pooled (B, cond_dim)``
+vector:
 
 =========================  ==========================================  =====================
 name                       Table III rows                              module
@@ -15,19 +16,24 @@ name                       Table III rows                              module
 =========================  ==========================================  =====================
 """
 
-from zoo.models.conditioners.base import Conditioner, grasp_points, point_keys
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.conditioners.hand_config import HandConfigMLP
 from zoo.models.conditioners.linear import LinearFingertipEncoder
 from zoo.models.conditioners.pointnet import PointNetEncoder
 from zoo.models.conditioners.vae_points import (
+    LatentConditioner,
     VAEContactEncoder,
     VAEFingertipEncoder,
     VAEPointEncoder,
 )
 
 __all__ = [
+    "Condition",
+    "ConditionSizes",
     "Conditioner",
     "HandConfigMLP",
+    "LatentConditioner",
     "LinearFingertipEncoder",
     "PointNetEncoder",
     "VAEContactEncoder",

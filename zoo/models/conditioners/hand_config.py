@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from zoo.models.conditioners.base import Conditioner
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.vae import mlp
 from zoo.registry import CONDITIONERS
 
@@ -32,11 +32,11 @@ class HandConfigMLP(Conditioner):
         layers: number of hidden layers (0: a single linear map).
 
     Shapes:
-        ``forward(batch) -> (B, cond_dim)`` from ``batch["hand_config"] (B, 18)``.
+        ``forward(batch) -> Condition(pooled (B, cond_dim))`` from ``batch["hand_config"] (B, 18)``.
 
     Example:
         >>> enc = HandConfigMLP(cond_dim=16, hidden=32, layers=2)
-        >>> enc({"hand_config": torch.zeros(2, 18)}).shape
+        >>> enc({"hand_config": torch.zeros(2, 18)}).pooled.shape
         torch.Size([2, 16])
     """
 
@@ -47,17 +47,17 @@ class HandConfigMLP(Conditioner):
         if layers < 0:
             raise ValueError(f"layers must be >= 0, got {layers}")
         self.cond_dim = cond_dim
-        self.out_features = cond_dim
+        self.sizes = ConditionSizes(pooled=cond_dim)
         self.net = nn.Sequential(
             mlp(HAND_CONFIG_DIM, hidden, layers),
             nn.Linear(hidden if layers else HAND_CONFIG_DIM, cond_dim),
         )
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def forward(self, batch: dict[str, torch.Tensor]) -> Condition:
         config = batch["hand_config"]
         if config.shape[-1] != HAND_CONFIG_DIM:
             raise ValueError(
                 f"hand_config has {config.shape[-1]} numbers per grasp; this conditioner "
                 f"expects {HAND_CONFIG_DIM} (position, rotation vector, 12 joint angles)"
             )
-        return self.net(config)
+        return Condition(pooled=self.net(config))

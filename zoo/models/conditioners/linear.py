@@ -10,12 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from zoo.models.conditioners.base import (
-    N_FINGERTIP_POINTS,
-    Conditioner,
-    grasp_points,
-    point_keys,
-)
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.grasp_points import N_FINGERTIP_POINTS, grasp_points, point_keys
 from zoo.registry import CONDITIONERS
 
 
@@ -31,12 +27,12 @@ class LinearFingertipEncoder(Conditioner):
         cond_dim: size of the condition.
 
     Shapes:
-        ``forward(batch) -> (B, cond_dim)``; ``linear.weight (cond_dim, 15 or 30)``.
+        ``forward(batch) -> Condition(pooled (B, cond_dim))``; ``linear.weight (cond_dim, 15 or 30)``.
 
     Example:
         >>> enc = LinearFingertipEncoder(normals=False, cond_dim=16)
         >>> enc({"fingertips": torch.rand(2, 4, 3) - 0.5,
-        ...      "base_pose": torch.eye(4).repeat(2, 1, 1)}).shape
+        ...      "base_pose": torch.eye(4).repeat(2, 1, 1)}).pooled.shape
         torch.Size([2, 16])
     """
 
@@ -45,10 +41,10 @@ class LinearFingertipEncoder(Conditioner):
         self.batch_keys = point_keys("fingertips", normals)
         self.normals = normals
         self.cond_dim = cond_dim
-        self.out_features = cond_dim
+        self.sizes = ConditionSizes(pooled=cond_dim)
         self.linear = nn.Linear(N_FINGERTIP_POINTS * 3 * (2 if normals else 1), cond_dim)
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def forward(self, batch: dict[str, torch.Tensor]) -> Condition:
         xyz, directions, _ = grasp_points(batch, "fingertips", self.normals)
         parts = [xyz.flatten(1)] if directions is None else [xyz.flatten(1), directions.flatten(1)]
-        return self.linear(torch.cat(parts, dim=-1))
+        return Condition(pooled=self.linear(torch.cat(parts, dim=-1)))

@@ -12,7 +12,8 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.conditioners.base import Conditioner, grasp_points, point_keys
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.vae import mlp
 from zoo.registry import CONDITIONERS
 
@@ -35,12 +36,12 @@ class PointNetEncoder(Conditioner):
         layers: hidden layers of the per-point MLP (>= 1).
 
     Shapes:
-        ``forward(batch) -> (B, cond_dim)``.
+        ``forward(batch) -> Condition(pooled (B, cond_dim))``.
 
     Example:
         >>> enc = PointNetEncoder("contacts", cond_dim=16, hidden=32, layers=2)
         >>> enc({"contacts": torch.rand(2, 6, 3) - 0.5,
-        ...      "contact_mask": torch.ones(2, 6, dtype=torch.bool)}).shape
+        ...      "contact_mask": torch.ones(2, 6, dtype=torch.bool)}).pooled.shape
         torch.Size([2, 16])
     """
 
@@ -59,15 +60,15 @@ class PointNetEncoder(Conditioner):
         self.points = points
         self.normals = normals
         self.cond_dim = cond_dim
-        self.out_features = cond_dim
+        self.sizes = ConditionSizes(pooled=cond_dim)
         self.point_mlp = mlp(6 if normals else 3, hidden, layers)
         self.out = nn.Linear(hidden, cond_dim)
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def forward(self, batch: dict[str, torch.Tensor]) -> Condition:
         xyz, directions, mask = grasp_points(batch, self.points, self.normals)
         x = xyz if directions is None else torch.cat([xyz, directions], dim=-1)
         features = self.point_mlp(x)  # (B, P, hidden)
         features = features.masked_fill(~mask[..., None], float("-inf"))
         pooled = features.amax(dim=1)
         pooled = torch.where(mask.any(dim=1, keepdim=True), pooled, torch.zeros_like(pooled))
-        return self.out(pooled)
+        return Condition(pooled=self.out(pooled))

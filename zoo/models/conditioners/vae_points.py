@@ -13,12 +13,37 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.conditioners.base import Conditioner, grasp_points, point_keys
+from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.vae import OccupancyVAE
 from zoo.registry import CONDITIONERS
 
 
-class VAEPointEncoder(Conditioner):
+class LatentConditioner(Conditioner):
+    """A conditioner that encodes a batch to a fixed latent, then maps it to the condition:
+    ``forward(batch) == project(latent(batch))``.
+
+    :meth:`latent` does not depend on the trained weights, so a task may compute it once per
+    item and train on :meth:`project` of it; the seed's warm init centres its source on it.
+    The task hands over its frozen VAE with :meth:`bind_vae` before anything is encoded.
+    """
+
+    def bind_vae(self, vae: OccupancyVAE) -> None:
+        raise NotImplementedError
+
+    def latent(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The batch's latent ``(B, D)`` in the VAE's units."""
+        raise NotImplementedError
+
+    def project(self, latent: torch.Tensor) -> Condition:
+        """The condition from a latent ``(B, D)`` of :meth:`latent`."""
+        raise NotImplementedError
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> Condition:
+        return self.project(self.latent(batch))
+
+
+class VAEPointEncoder(LatentConditioner):
     """Grasp points encoded by the frozen VAE encoder, then a learned linear map.
 
     As in the seed (Sec. III-D): every measured point is labelled occupied; with ``normals``, a
@@ -39,7 +64,7 @@ class VAEPointEncoder(Conditioner):
 
     Args:
         points: ``"contacts"`` (the K contacts) or ``"fingertips"`` (4 fingertips + hand base).
-        latent_dim: the VAE's latent size (link it to the VAE's).
+        latent_dim: the VAE's latent size (supplied by the task).
         cond_dim: size of the condition.
         normals: add the empty offset points: along the contact normals, or for fingertips
             along the orientations (pad directions and palm normal).
@@ -48,7 +73,7 @@ class VAEPointEncoder(Conditioner):
             at least the number of points (doubled with ``normals``).
 
     Shapes:
-        ``forward(batch) -> (B, cond_dim)``; ``latent(batch) -> (B, latent_dim)``;
+        ``forward(batch) -> Condition(pooled (B, cond_dim))``; ``latent(batch) -> (B, latent_dim)``;
         ``point_set(batch) -> (points (B, n_points, 3), occ (B, n_points))``.
 
     ``latent`` does not depend on the trained weights, so a task may compute it once per grasp
@@ -61,11 +86,9 @@ class VAEPointEncoder(Conditioner):
         >>> batch = {"fingertips": torch.rand(2, 4, 3) - 0.5,
         ...          "fingertip_rot": torch.eye(3).repeat(2, 4, 1, 1),
         ...          "base_pose": torch.eye(4).repeat(2, 1, 1)}
-        >>> enc(batch).shape
+        >>> enc(batch).pooled.shape
         torch.Size([2, 16])
     """
-
-    has_latent = True
 
     def __init__(
         self,
@@ -84,7 +107,7 @@ class VAEPointEncoder(Conditioner):
         self.normal_offset = normal_offset
         self.n_points = n_points
         self.cond_dim = cond_dim
-        self.out_features = cond_dim
+        self.sizes = ConditionSizes(pooled=cond_dim)
         self._vae: list[OccupancyVAE] = []  # a list keeps the module out of this one's children
         self.proj = nn.Linear(latent_dim, cond_dim)
 
@@ -92,7 +115,7 @@ class VAEPointEncoder(Conditioner):
         if vae.latent_dim != self.latent_dim:
             raise ValueError(
                 f"conditioner latent_dim={self.latent_dim} but the VAE's is {vae.latent_dim}; "
-                "link it: latent_dim: ${requires.vae.task.vae.latent_dim}"
+                "remove latent_dim from the conditioner node (the task supplies it)"
             )
         self._vae[:] = [vae]
 
@@ -128,11 +151,8 @@ class VAEPointEncoder(Conditioner):
         points, occ = self.point_set(batch)
         return self._vae[0].encode(points, occ)[0]
 
-    def project(self, latent: torch.Tensor) -> torch.Tensor:
-        return self.proj(latent)
-
-    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-        return self.proj(self.latent(batch))
+    def project(self, latent: torch.Tensor) -> Condition:
+        return Condition(pooled=self.proj(latent))
 
 
 @CONDITIONERS.register("vae_contacts")
@@ -141,7 +161,7 @@ class VAEContactEncoder(VAEPointEncoder):
     ``points="contacts"``.
 
     Args:
-        latent_dim: the VAE's latent size (link it to the VAE's).
+        latent_dim: the VAE's latent size (supplied by the task).
         cond_dim: size of the condition.
         normals: add an empty point ``normal_offset`` outside each contact along its normal.
         normal_offset: distance of those points from the surface (cube side 1).
@@ -152,7 +172,7 @@ class VAEContactEncoder(VAEPointEncoder):
         >>> enc.bind_vae(OccupancyVAE(latent_dim=8, hidden=16, layers=1))
         >>> batch = {"contacts": torch.rand(2, 6, 3) - 0.5, "normals": torch.eye(3)[[2] * 6].repeat(2, 1, 1),
         ...          "contact_mask": torch.ones(2, 6, dtype=torch.bool)}
-        >>> enc(batch).shape, enc.latent(batch).shape
+        >>> enc(batch).pooled.shape, enc.latent(batch).shape
         (torch.Size([2, 16]), torch.Size([2, 8]))
     """
 
@@ -173,7 +193,7 @@ class VAEFingertipEncoder(VAEPointEncoder):
     :class:`VAEPointEncoder` with ``points="fingertips"``.
 
     Args:
-        latent_dim: the VAE's latent size (link it to the VAE's).
+        latent_dim: the VAE's latent size (supplied by the task).
         cond_dim: size of the condition.
         normals: the orientations: add an empty point ``normal_offset`` behind each fingertip
             (against its pad direction) and behind the palm (against the palm normal). Off by
@@ -184,7 +204,7 @@ class VAEFingertipEncoder(VAEPointEncoder):
     Example:
         >>> enc = VAEFingertipEncoder(latent_dim=8, cond_dim=16, n_points=32)
         >>> enc.bind_vae(OccupancyVAE(latent_dim=8, hidden=16, layers=1))
-        >>> enc({"fingertips": torch.rand(2, 4, 3) - 0.5, "base_pose": torch.eye(4).repeat(2, 1, 1)}).shape
+        >>> enc({"fingertips": torch.rand(2, 4, 3) - 0.5, "base_pose": torch.eye(4).repeat(2, 1, 1)}).pooled.shape
         torch.Size([2, 16])
     """
 

@@ -1,7 +1,10 @@
-"""Denoisers of latent vectors, registered as ``denoiser/<name>`` (the seed paper's Table II).
+"""Denoisers, registered as ``denoiser/<name>``; the MLP family of the seed paper's Table II.
 
-Every denoiser has the signature ``forward(x (B, D), t (B,), cond (B, C) | None) -> (B, D)``
-with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any objective.
+Every denoiser has the signature ``forward(x (B, *shape), t (B,), cond: Condition | None) ->
+(B, *shape)`` with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any
+objective; the task supplies the latent's and the condition's sizes to its constructor
+(:mod:`zoo.models.denoisers.base`). The MLP family below flattens the latent and reads the
+condition's pooled vector (:class:`~zoo.models.denoisers.base.VectorDenoiser`).
 
 =========  ==================================  =============================================
 name       class                               architecture
@@ -15,10 +18,10 @@ dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim o
 Importing this package registers all of them.
 """
 
-from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding
+from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, VectorDenoiser
 from zoo.models.denoisers.dit import DiT
 from zoo.models.denoisers.mlp import MLP
 from zoo.models.denoisers.resmlp import ResMLP
 from zoo.models.denoisers.unet1d import UNet1D
 
-__all__ = ["MLP", "Denoiser", "DiT", "ResMLP", "TimeCondEmbedding", "UNet1D"]
+__all__ = ["MLP", "Denoiser", "DiT", "ResMLP", "TimeCondEmbedding", "UNet1D", "VectorDenoiser"]

@@ -13,7 +13,7 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, zero_init
+from zoo.models.denoisers.base import TimeCondEmbedding, VectorDenoiser, zero_init
 from zoo.registry import DENOISERS
 
 
@@ -64,7 +64,7 @@ class DiTBlock(nn.Module):
 
 
 @DENOISERS.register("dit")
-class DiT(Denoiser):
+class DiT(VectorDenoiser):
     """Diffusion Transformer over the latent, with adaLN-Zero blocks.
 
     Tokenisation (``tokens``):
@@ -83,8 +83,8 @@ class DiT(Denoiser):
     transformer sees.
 
     Args:
-        dim: size of the latent ``x``.
-        cond_dim: size of the condition (0: unconditional).
+        dim: the latent's number of elements (supplied by the task).
+        cond_dim: width of the condition's pooled vector (supplied by the task; 0: none).
         width: token width.
         depth: transformer blocks.
         heads: attention heads; must divide ``width``.
@@ -92,8 +92,10 @@ class DiT(Denoiser):
         time_dim: size of the sinusoidal time embedding.
         mlp_ratio: hidden size of the blocks' MLP relative to ``width``.
 
-    Shapes: ``x (B, dim)``, ``t (B,)``, ``cond (B, cond_dim)`` -> ``(B, dim)``; the tokens are
-    ``(B, num_tokens, width)`` with ``num_tokens`` = ``dim`` (``per_dim``) or 1 (``flat``).
+    Shapes: ``x (B, *shape)`` with ``dim`` elements (flattened), ``t (B,)``, ``cond`` a
+    :class:`~zoo.models.condition.Condition` with ``pooled (B, cond_dim)`` -> ``x``'s shape; the
+    transformer's tokens are ``(B, num_tokens, width)`` with ``num_tokens`` = ``dim``
+    (``per_dim``) or 1 (``flat``).
 
     Example:
         >>> net = DiT(dim=8, cond_dim=4, width=32, depth=2, heads=2)
@@ -134,10 +136,10 @@ class DiT(Denoiser):
         self.ada = nn.Sequential(nn.SiLU(), zero_init(nn.Linear(width, 2 * width)))
         self.out = zero_init(nn.Linear(width, token_in))
 
-    def forward(
-        self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
+    def denoise(
+        self, x: torch.Tensor, t: torch.Tensor, pooled: torch.Tensor | None
     ) -> torch.Tensor:
-        emb = self.embed(t, cond)
+        emb = self.embed(t, pooled)
         # per_dim: (B, D, 1) -> (B, D, W); flat: (B, D) -> (B, 1, W)
         h = self.inp(x[:, :, None]) + self.pos if self.pos is not None else self.inp(x)[:, None]
         for block in self.blocks:

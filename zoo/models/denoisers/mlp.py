@@ -7,12 +7,12 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, zero_init
+from zoo.models.denoisers.base import TimeCondEmbedding, VectorDenoiser, zero_init
 from zoo.registry import DENOISERS
 
 
 @DENOISERS.register("mlp")
-class MLP(Denoiser):
+class MLP(VectorDenoiser):
     """Plain MLP denoiser: ``layers`` hidden ``Linear -> SiLU`` layers, no residuals, no norms.
 
     The time (+ condition) embedding (:class:`~zoo.models.denoisers.base.TimeCondEmbedding`,
@@ -22,14 +22,15 @@ class MLP(Denoiser):
     initial output is 0.
 
     Args:
-        dim: size of the latent ``x``.
-        cond_dim: size of the condition (0: unconditional).
+        dim: the latent's number of elements (supplied by the task).
+        cond_dim: width of the condition's pooled vector (supplied by the task; 0: none).
         hidden: width of the hidden layers.
         layers: hidden layers (at least 1).
         time_dim: size of the sinusoidal time embedding.
         time_mode: ``concat`` or ``film``.
 
-    Shapes: ``x (B, dim)``, ``t (B,)``, ``cond (B, cond_dim)`` -> ``(B, dim)``.
+    Shapes: ``x (B, *shape)`` with ``dim`` elements (flattened), ``t (B,)``, ``cond`` a
+    :class:`~zoo.models.condition.Condition` with ``pooled (B, cond_dim)`` -> ``x``'s shape.
 
     Example:
         >>> net = MLP(dim=8, cond_dim=4, hidden=32, layers=2, time_mode="film")
@@ -64,10 +65,10 @@ class MLP(Denoiser):
         )
         self.out = zero_init(nn.Linear(hidden, dim))
 
-    def forward(
-        self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
+    def denoise(
+        self, x: torch.Tensor, t: torch.Tensor, pooled: torch.Tensor | None
     ) -> torch.Tensor:
-        emb = self.embed(t, cond)
+        emb = self.embed(t, pooled)
         if self.film is None:
             h = torch.cat([x, emb], dim=-1)
             for layer in self.layers:

@@ -7,7 +7,7 @@ from typing import Literal
 import torch
 from torch import nn
 
-from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, zero_init
+from zoo.models.denoisers.base import TimeCondEmbedding, VectorDenoiser, zero_init
 from zoo.registry import DENOISERS
 
 
@@ -31,7 +31,7 @@ class FiLMResBlock(nn.Module):
 
 
 @DENOISERS.register("resmlp")
-class ResMLP(Denoiser):
+class ResMLP(VectorDenoiser):
     """Residual MLP denoiser (the seed's best: hidden 512, FiLM on a 32-d time embedding).
 
     The time embedding goes through a small MLP; the condition's linear projection is added to
@@ -41,15 +41,16 @@ class ResMLP(Denoiser):
     zero-initialised, so the initial output is 0.
 
     Args:
-        dim: size of the latent ``x``.
-        cond_dim: size of the condition (0: unconditional).
+        dim: the latent's number of elements (supplied by the task).
+        cond_dim: width of the condition's pooled vector (supplied by the task; 0: none).
         hidden: width of the residual stream.
         blocks: residual blocks.
         time_dim: size of the sinusoidal time embedding.
         time_mode: ``film`` or ``concat``.
         dropout: dropout inside the blocks.
 
-    Shapes: ``x (B, dim)``, ``t (B,)``, ``cond (B, cond_dim)`` -> ``(B, dim)``.
+    Shapes: ``x (B, *shape)`` with ``dim`` elements (flattened), ``t (B,)``, ``cond`` a
+    :class:`~zoo.models.condition.Condition` with ``pooled (B, cond_dim)`` -> ``x``'s shape.
 
     Example:
         >>> net = ResMLP(dim=8, cond_dim=4, hidden=32, blocks=2)
@@ -78,10 +79,10 @@ class ResMLP(Denoiser):
         self.blocks = nn.ModuleList(FiLMResBlock(hidden, film_dim, dropout) for _ in range(blocks))
         self.out = nn.Sequential(nn.LayerNorm(hidden), nn.SiLU(), zero_init(nn.Linear(hidden, dim)))
 
-    def forward(
-        self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
+    def denoise(
+        self, x: torch.Tensor, t: torch.Tensor, pooled: torch.Tensor | None
     ) -> torch.Tensor:
-        emb = self.embed(t, cond)
+        emb = self.embed(t, pooled)
         if self.time_mode == "film":
             h, film = self.inp(x), nn.functional.silu(emb)
         else:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, zero_init
+from zoo.models.denoisers.base import TimeCondEmbedding, VectorDenoiser, zero_init
 from zoo.registry import DENOISERS
 
 
@@ -41,7 +41,7 @@ class FiLMConvBlock(nn.Module):
 
 
 @DENOISERS.register("unet1d")
-class UNet1D(Denoiser):
+class UNet1D(VectorDenoiser):
     """Convolutional UNet over the latent dimensions, FiLM-conditioned on time (+ condition).
 
     ``x (B, D)`` becomes a sequence ``(B, 1, D)``; a stem convolution lifts it to ``channels``,
@@ -59,8 +59,9 @@ class UNet1D(Denoiser):
     works.
 
     Args:
-        dim: size of the latent ``x`` (the sequence length ``D``).
-        cond_dim: size of the condition (0: unconditional).
+        dim: the latent's number of elements, the sequence length ``D`` (supplied by the
+            task).
+        cond_dim: width of the condition's pooled vector (supplied by the task; 0: none).
         channels: channels at the first level; level ``i`` has ``channels * 2**i``.
         levels: downsamplings by 2 (0: no down/upsampling).
         time_dim: size of the sinusoidal time embedding.
@@ -69,7 +70,8 @@ class UNet1D(Denoiser):
         position: add a learned position embedding after the stem.
         dropout: dropout inside the blocks.
 
-    Shapes: ``x (B, dim)``, ``t (B,)``, ``cond (B, cond_dim)`` -> ``(B, dim)``.
+    Shapes: ``x (B, *shape)`` with ``dim`` elements (flattened), ``t (B,)``, ``cond`` a
+    :class:`~zoo.models.condition.Condition` with ``pooled (B, cond_dim)`` -> ``x``'s shape.
 
     Example:
         >>> net = UNet1D(dim=7, cond_dim=4, channels=8, levels=2, groups=4)
@@ -144,10 +146,10 @@ class UNet1D(Denoiser):
             zero_init(nn.Conv1d(channels, 1, 3, padding=1)),
         )
 
-    def forward(
-        self, x: torch.Tensor, t: torch.Tensor, cond: torch.Tensor | None = None
+    def denoise(
+        self, x: torch.Tensor, t: torch.Tensor, pooled: torch.Tensor | None
     ) -> torch.Tensor:
-        emb = nn.functional.silu(self.embed(t, cond))
+        emb = nn.functional.silu(self.embed(t, pooled))
         h = nn.functional.pad(x, (0, self.padded_dim - self.dim))[:, None, :]
         h = self.stem(h)
         if self.pos is not None:

@@ -4,10 +4,16 @@ An objective is a small, framework-free object: it draws a training pair and tar
 the loss from a denoiser's output, and samples with a chosen number of steps from a chosen
 source: Gaussian noise, or a warm start ``x0 = mu_c + sigma * eps`` passed by the caller.
 Every objective feeds the denoiser a time ``t`` in [0, 1], so any denoiser trains under any
-objective.
+objective. Latents may have any shape ``(B, ...)``: vectors ``(B, D)``, voxel latents
+``(B, C, R, R, R)``, images ``(B, C, H, W)``; the condition goes to the denoiser unchanged.
+
+Which end of ``t`` is the source differs, and each objective's docstring says it: flow
+matching starts from the source at ``t = 0``; DDPM and EDM at ``t = 1``.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import torch
 from torch import nn
@@ -17,8 +23,10 @@ class Objective(nn.Module):
     """Base class of objectives.
 
     ``loss(denoiser, x1, cond, x0=None) -> ()`` and
-    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1`` is data, ``x0``
-    the source sample (``None``: standard Gaussian noise). The denoiser sees ``t`` in [0, 1].
+    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1 (B, ...)`` is data
+    of any shape, ``x0`` the source sample of the same shape (``None``: standard Gaussian
+    noise), ``cond`` whatever the denoiser takes (a :class:`~zoo.models.condition.Condition`,
+    or ``None``), handed to it unchanged. The denoiser sees ``t`` in [0, 1].
 
     A parameter annotated with this class takes an ``objective`` node in a recipe
     (``objective: {name: ddpm, prediction: v}``).
@@ -34,7 +42,7 @@ class Objective(nn.Module):
         self,
         denoiser: nn.Module,
         x1: torch.Tensor,
-        cond: torch.Tensor | None,
+        cond: Any,
         x0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         raise NotImplementedError
@@ -42,7 +50,7 @@ class Objective(nn.Module):
     def sample(
         self,
         denoiser: nn.Module,
-        cond: torch.Tensor | None,
+        cond: Any,
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,

@@ -10,7 +10,7 @@ Fast Sampling of Diffusion Models", ICLR 2022 (the ``v`` prediction).
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F
@@ -67,7 +67,11 @@ class DDPM(Objective):
         cosine_s: the offset ``s`` of the cosine schedule.
         max_beta: the largest ``beta_k`` (below 1, so that ``ab_T > 0``).
 
-    Shapes: ``x1 (B, D)``, ``cond (B, C)`` or ``None``, ``x0 (B, D)``; samples ``(B, D)``.
+    The source is at ``t = 1``: the chain starts from it at the largest respaced ``k`` and ends
+    at the data, ``k = 0`` (``t = 0``).
+
+    Shapes: ``x1 (B, ...)`` of any shape, ``x0`` the same, ``cond`` handed to the denoiser;
+    samples ``x1``'s shape.
     ``alphas_cumprod`` is a ``(T + 1,)`` buffer with ``alphas_cumprod[k] = ab_k`` and
     ``alphas_cumprod[0] = 1``.
 
@@ -134,7 +138,7 @@ class DDPM(Objective):
         self,
         denoiser: nn.Module,
         x1: torch.Tensor,
-        cond: torch.Tensor | None,
+        cond: Any,
         x0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         eps = torch.randn_like(x1) if x0 is None else x0
@@ -143,7 +147,7 @@ class DDPM(Objective):
         return F.mse_loss(denoiser(xk, t, cond), target)
 
     def predict(
-        self, denoiser: nn.Module, x: torch.Tensor, k: torch.Tensor, cond: torch.Tensor | None
+        self, denoiser: nn.Module, x: torch.Tensor, k: torch.Tensor, cond: Any
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """The denoiser's estimates ``(x1_hat, eps_hat)`` of the data and noise in ``x_k``."""
         a = self._alpha_bar(k, x)
@@ -165,7 +169,7 @@ class DDPM(Objective):
     def sample(
         self,
         denoiser: nn.Module,
-        cond: torch.Tensor | None,
+        cond: Any,
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,

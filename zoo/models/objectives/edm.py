@@ -9,6 +9,7 @@ distribution and loss weight, and the deterministic Heun sampler (Algorithm 1) o
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import torch
 from torch import nn
@@ -51,7 +52,11 @@ class EDM(Objective):
         p_std: standard deviation of ``ln sigma`` in training.
         rho: the exponent of the sampling schedule (larger: more steps at small ``sigma``).
 
-    Shapes: ``x1 (B, D)``, ``cond (B, C)`` or ``None``, ``x0 (B, D)``; samples ``(B, D)``.
+    The source is at ``t = 1`` (``sigma_max``) and the data at ``t = 0`` (``sigma_min``, then
+    ``sigma = 0``).
+
+    Shapes: ``x1 (B, ...)`` of any shape, ``x0`` the same, ``cond`` handed to the denoiser;
+    samples ``x1``'s shape.
 
     Example:
         >>> edm = EDM()
@@ -108,7 +113,7 @@ class EDM(Objective):
         return (sigma.log() - lo) / (hi - lo)
 
     def denoise(
-        self, denoiser: nn.Module, x: torch.Tensor, sigma: torch.Tensor, cond: torch.Tensor | None
+        self, denoiser: nn.Module, x: torch.Tensor, sigma: torch.Tensor, cond: Any
     ) -> torch.Tensor:
         """The denoised estimate ``D(x; sigma) = c_skip x + c_out F(c_in x, t(sigma))``."""
         c_skip, c_out, c_in, _ = (
@@ -120,7 +125,7 @@ class EDM(Objective):
         self,
         denoiser: nn.Module,
         x1: torch.Tensor,
-        cond: torch.Tensor | None,
+        cond: Any,
         x0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         eps = torch.randn_like(x1) if x0 is None else x0
@@ -145,7 +150,7 @@ class EDM(Objective):
     def sample(
         self,
         denoiser: nn.Module,
-        cond: torch.Tensor | None,
+        cond: Any,
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,

@@ -7,7 +7,7 @@ data, and sampling integrates that velocity field.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F
@@ -23,11 +23,15 @@ class FlowMatching(Objective):
 
     ``x_t = (1 - (1 - sigma_min) t) x0 + t x1`` and the network regresses the velocity
     ``u = x1 - (1 - sigma_min) x0`` (mean squared error), ``t ~ U(0, 1)``. Sampling integrates
-    ``dx/dt = v(x, t, cond)`` from ``t = 0`` (the source) to ``t = 1`` with Euler or Heun steps.
+    ``dx/dt = v(x, t, cond)`` from ``t = 0`` (the source) to ``t = 1`` (the data) with Euler or
+    Heun steps.
 
     Args:
         sigma_min: width of the path at ``t = 1`` (0: straight lines between the pair).
         sampler: ``euler`` (one network call a step) or ``heun`` (two).
+
+    Shapes: ``x1 (B, ...)`` of any shape, ``x0`` the same, ``cond`` handed to the denoiser;
+    samples ``x1``'s shape.
 
     Example:
         >>> fm = FlowMatching()
@@ -41,6 +45,10 @@ class FlowMatching(Objective):
 
     def __init__(self, sigma_min: float = 0.0, sampler: Literal["euler", "heun"] = "euler") -> None:
         super().__init__()
+        if sampler not in ("euler", "heun"):
+            raise ValueError(f"sampler must be 'euler' or 'heun', got {sampler!r}")
+        if not 0 <= sigma_min < 1:
+            raise ValueError(f"sigma_min must be in [0, 1), got {sigma_min}")
         self.sigma_min = sigma_min
         self.sampler = sampler
 
@@ -56,7 +64,7 @@ class FlowMatching(Objective):
         self,
         denoiser: nn.Module,
         x1: torch.Tensor,
-        cond: torch.Tensor | None,
+        cond: Any,
         x0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         x0 = torch.randn_like(x1) if x0 is None else x0
@@ -68,7 +76,7 @@ class FlowMatching(Objective):
     def sample(
         self,
         denoiser: nn.Module,
-        cond: torch.Tensor | None,
+        cond: Any,
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,

@@ -8,6 +8,8 @@ compared with.
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -24,7 +26,10 @@ class Regression(Objective):
     ``denoiser(zeros, 0, cond)`` whatever ``steps`` and ``x0`` (``x0`` only gives the shape, as
     ``shape`` does when ``x0`` is ``None``). Without a condition it learns the data mean.
 
-    Shapes: ``x1 (B, D)``, ``cond (B, C)`` or ``None``; samples ``(B, D)``.
+    There is no source: the denoiser always sees ``t = 0``.
+
+    Shapes: ``x1 (B, ...)`` of any shape, ``cond`` handed to the denoiser; samples ``x1``'s
+    shape (given by ``x0`` or ``shape``).
 
     Example:
         >>> reg = Regression()
@@ -43,7 +48,7 @@ class Regression(Objective):
         self,
         denoiser: nn.Module,
         x1: torch.Tensor,
-        cond: torch.Tensor | None,
+        cond: Any,
         x0: torch.Tensor | None = None,
     ) -> torch.Tensor:
         x = torch.zeros_like(x1)
@@ -53,7 +58,7 @@ class Regression(Objective):
     def sample(
         self,
         denoiser: nn.Module,
-        cond: torch.Tensor | None,
+        cond: Any,
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,

@@ -1,6 +1,5 @@
-"""The :class:`Conditioner` base and :func:`grasp_points`, the grasp measurements as points.
-
-Shared by every condition encoder of the seed's Table III (Sec. III-D); no row of its own.
+"""A grasp's measurements as points: :func:`grasp_points`, shared by the grasp encoders of the
+seed's Table III (Sec. III-D); no row of its own.
 
 A grasp batch (DESIGN.md) is a dict of tensors: ``contacts (B, K, 3)``, ``normals (B, K, 3)``
 (outward surface normals), ``contact_mask (B, K)`` (padded slots ``False``), ``fingertips
@@ -15,40 +14,11 @@ from __future__ import annotations
 from typing import Literal
 
 import torch
-from torch import nn
 
 Points = Literal["contacts", "fingertips"]
 
 #: number of fingertip points: the 4 fingertips and the hand base
 N_FINGERTIP_POINTS = 5
-
-
-class Conditioner(nn.Module):
-    """Base class: ``forward(batch) -> (B, out_features)``.
-
-    Attributes:
-        out_features: size of the condition (every zoo conditioner: its ``cond_dim``).
-        batch_keys: the batch keys :meth:`forward` (and :meth:`latent`) read; a batch of just
-            these keys suffices, so a task may precompute from stored arrays of exactly these.
-        has_latent: True when :meth:`latent` and :meth:`project` exist, so a task may
-            precompute latents (and use them as the warm-init source mean).
-    """
-
-    zoo_kind = "conditioner"
-    out_features: int
-    batch_keys: tuple[str, ...] = ()
-    has_latent = False
-
-    def bind_vae(self, vae: nn.Module) -> None:
-        """Called by the task with its frozen VAE; conditioners that do not use it ignore it."""
-
-    def latent(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
-        """The condition's VAE posterior mean ``(B, D)``, or ``None`` if it has none."""
-        return None
-
-    def project(self, latent: torch.Tensor) -> torch.Tensor:
-        """The condition from a precomputed :meth:`latent` (for conditioners that have one)."""
-        raise NotImplementedError(f"{type(self).__name__} has no latent to project")
 
 
 def point_keys(points: str, orientations: bool) -> tuple[str, ...]:

@@ -1,0 +1,298 @@
+"""Conditional latent flow matching (``task/latent_flow``): shapes from grasps, the seed's Sec. III-D.
+
+A frozen occupancy VAE (from the required ``vae`` stage) maps shapes to latents; a denoiser
+learns, under an objective, to generate those latents from a grasp's condition; decoding a
+generated latent on a grid gives the shape estimate. The evaluation puts the model beside the
+VAE's own reconstruction (the ceiling), a random training latent (knows nothing of the grasp)
+and the training shape whose surface lies closest to the grasp's contacts (retrieval).
+
+The generic parts (denoiser, objective, standardisation, sampling, optimiser, evaluation rows)
+are :class:`~zoo.tasks.latent_generative.LatentGenerativeTask`'s; this module adds the VAE, the
+grasp condition with its warm-init source, and the shape evaluation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Literal
+
+import torch
+from torch import nn
+
+from zoo.errors import RecipeError
+from zoo.models.condition import Condition, Conditioner
+from zoo.models.conditioners import LatentConditioner
+from zoo.models.denoisers import Denoiser
+from zoo.models.objectives import Objective
+from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
+from zoo.registry import TASKS, Factory
+from zoo.tasks.grasps.figures import ShapeEstimateFigures
+from zoo.tasks.grasps.retrieval import ContactRetrieval
+from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, ShapeRowMetrics
+from zoo.tasks.latent_generative import LatentGenerativeTask, batch_size
+from zoo.tasks.shape_data import ShapeData, check_shape_data
+
+
+@TASKS.register("latent_flow")
+class LatentFlowTask(LatentGenerativeTask):
+    """Generate VAE latents from grasp conditions; estimate shapes by decoding them.
+
+    Args:
+        vae: the VAE's architecture (link it: ``${requires.vae.task.vae}``); its weights come
+            from the required ``vae`` stage and stay frozen.
+        denoiser: the denoiser node; the task supplies its sizes (the VAE's latent size as
+            ``dim``, the conditioner's width as ``cond_dim``).
+        objective: the objective node (``flow_matching``, ``ddpm``, ``edm`` or ``regression``).
+        conditioner: the grasp encoder node (``null``: unconditional generation, the seed's
+            Table II; evaluation then reports the generative metrics only); the task supplies
+            the VAE's ``latent_dim`` to the encoders that take one.
+        source: ``gaussian`` (standard normal source) or ``warm`` (source mean = the
+            conditioner's VAE encoding of the contacts, the seed's warm init).
+        warm_sigma: standard deviation around the warm-init mean (in normalised latent units).
+        lr: AdamW learning rate.
+        weight_decay: AdamW weight decay.
+        sample_steps: sampler steps at validation and evaluation.
+        iou_shapes: val shapes whose estimates are decoded at each validation.
+        chamfer_points: surface samples per estimated mesh for the Chamfer distance.
+        compare_with: required flow stages evaluated beside this one, on the same grasps
+            (e.g. the warm-init variant).
+        pictures: val shapes pictured after the evaluation.
+        eval_shapes: shapes of each split evaluated (``null``: all).
+        batch_size: this stage's batch size (``null``: the data node's, which it shares with
+            the VAE stage through the link).
+        baselines: evaluate the baseline rows (VAE reconstruction, random training latent,
+            nearest training shape) beside the model.
+        probability_samples: latents sampled for each pictured val shape; their mean decoded
+            occupancy is pictured beside the estimates (the seed's Fig. 5; 0: none).
+
+    Latents are standardised per dimension with the training set's mean and standard
+    deviation (saved with the model), so that one source scale suits every VAE.
+    """
+
+    stage = "flow"
+    summary_keys = ("train/loss", "val/loss", "val/iou")
+    higher_is_better = HIGHER_IS_BETTER
+
+    def __init__(
+        self,
+        vae: OccupancyVAE,
+        denoiser: Factory[Denoiser],
+        objective: Objective,
+        conditioner: Factory[Conditioner] | None,
+        source: Literal["gaussian", "warm"] = "gaussian",
+        warm_sigma: float = 1.0,
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        sample_steps: int = 10,
+        iou_shapes: int = 32,
+        chamfer_points: int = 2048,
+        compare_with: list[str] | None = None,
+        pictures: int = 4,
+        eval_shapes: int | None = None,
+        batch_size: int | None = None,
+        baselines: bool = True,
+        probability_samples: int = 24,
+    ) -> None:
+        super().__init__(
+            latent_shape=(vae.latent_dim,),
+            denoiser=denoiser,
+            objective=objective,
+            conditioner=conditioner,
+            conditioner_args={"latent_dim": vae.latent_dim},
+            lr=lr,
+            weight_decay=weight_decay,
+            sample_steps=sample_steps,
+            compare_with=compare_with,
+            batch_size=batch_size,
+        )
+        self.vae = vae.requires_grad_(False).eval()
+        self.source = source
+        self.warm_sigma = warm_sigma
+        self.iou_shapes = iou_shapes
+        self.chamfer_points = chamfer_points
+        self.pictures = pictures
+        self.eval_shapes = eval_shapes
+        self.baselines = baselines
+        self.probability_samples = probability_samples
+        if isinstance(self.conditioner, LatentConditioner):
+            self.conditioner.bind_vae(self.vae)
+        if source == "warm" and not self.has_latent_condition:
+            raise ValueError(
+                "source: warm needs a conditioner with a VAE latent (e.g. vae_contacts)"
+            )
+        self._cond_latents: dict[str, torch.Tensor] = {}
+
+    @property
+    def has_latent_condition(self) -> bool:
+        """Whether the conditioner encodes grasps to a VAE latent (the warm-init mean)."""
+        return isinstance(self.conditioner, LatentConditioner)
+
+    @property
+    def source_name(self) -> str:
+        return self.source
+
+    @property
+    def shape_data(self) -> ShapeData:
+        return self.trainer.datamodule
+
+    def check_compatible(self, datamodule: object) -> None:
+        check_shape_data(datamodule, "latent_flow")
+
+    def check_requirements(self, stages: set[str]) -> None:
+        if "vae" not in stages:
+            raise RecipeError("task/latent_flow needs `requires: {vae: <vae recipe>}`")
+        super().check_requirements(stages)
+
+    # -- stages ----------------------------------------------------------------------------------
+
+    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        from zoo.checkpoint import read_checkpoint
+
+        state = read_checkpoint(checkpoints["vae"])["state_dict"]
+        self.vae.load_state_dict(
+            {k[len("vae.") :]: v for k, v in state.items() if k.startswith("vae.")}
+        )
+        super().use_requirements(checkpoints)
+
+    # -- latents and conditions -------------------------------------------------------------------
+
+    def encode_split(self, split: str) -> torch.Tensor:
+        arrays = self.shape_data.split_arrays(split, ("points", "occ"))
+        return encode_shapes(self.vae, arrays["points"], arrays["occ"], self.device)
+
+    @torch.no_grad()
+    def _grasp_latents(self, split: str, chunk: int = 512) -> torch.Tensor:
+        """The conditioner's latent of every grasp of a split, ``(S, G, D)``, computed once."""
+        if split not in self._cond_latents:
+            keys = self.conditioner.batch_keys
+            a = self.shape_data.split_arrays(split, ("grasp_mask", *keys))
+            S, G = a["grasp_mask"].shape
+            flat = {k: torch.from_numpy(a[k].reshape(S * G, *a[k].shape[2:])) for k in keys}
+            parts = [
+                self.conditioner.latent(
+                    {k: v[i : i + chunk].to(self.device) for k, v in flat.items()}
+                )
+                for i in range(0, S * G, chunk)
+            ]
+            self._cond_latents[split] = torch.cat(parts).view(S, G, -1)
+        return self._cond_latents[split]
+
+    def condition_and_source(
+        self, batch: dict[str, torch.Tensor], n: int, split: str | None = None
+    ) -> tuple[Condition | None, torch.Tensor]:
+        """The condition and ``n`` source samples ``(n, D)`` in normalised latent units, from
+        one encoding of the grasp: a conditioner with a VAE latent ``mu_c`` (in training, that
+        of the batch's stored grasps of ``split``, computed once; else computed here) projects
+        it to the condition, and the warm source is centred on it, so condition and source see
+        the same encoding, in training as in sampling."""
+        if not self.has_latent_condition:
+            return super().condition_and_source(batch, n, split)
+        if split is not None and "grasp" in batch:
+            mu_c = self._grasp_latents(split)[batch["index"], batch["grasp"]]
+        else:
+            mu_c = self.conditioner.latent(batch)
+        cond = self.conditioner.project(mu_c)
+        noise = self.noise(n)
+        if self.source == "gaussian":
+            return cond, noise
+        return cond, self.normalize(mu_c) + self.warm_sigma * noise
+
+    # -- validation -------------------------------------------------------------------------------
+
+    def on_validation_epoch_start(self) -> None:
+        self._val_seen = 0
+        self._val_iou = ShapeRowMetrics().shape["iou"].to(self.device)
+
+    def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        super().validation_step(batch, batch_idx)
+        B = batch_size(batch)
+        n = min(B, self.iou_shapes - self._val_seen) if self.conditional else 0
+        if n > 0:
+            sub = {k: v[:n] for k, v in batch.items()}
+            probs = decode_grid(self.vae, self.generate(sub), sub["grid"].shape[-1])
+            self._val_iou.update(probs, sub["grid"])
+            self._val_seen += n
+
+    def on_validation_epoch_end(self) -> None:
+        if self._val_seen:
+            self.log("val/iou", self._val_iou.compute())
+
+    # -- evaluation -------------------------------------------------------------------------------
+
+    def new_metric_row(self) -> nn.Module:
+        return ShapeRowMetrics(self.chamfer_points)
+
+    def on_test_epoch_start(self) -> None:
+        super().on_test_epoch_start()
+        if self.conditional and self.baselines:
+            surfaces = self.shape_data.split_arrays("train", ("surface",))["surface"]
+            self._retrieval = ContactRetrieval(surfaces)
+        self._random = torch.randperm(
+            len(self.split_latents("train")), generator=torch.Generator().manual_seed(0)
+        )
+        self._figures = ShapeEstimateFigures(self.pictures)
+
+    def test_step(
+        self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
+    ) -> None:
+        split = self.eval_split(dataloader_idx)
+        if self.eval_shapes is not None:
+            keep = batch["index"] < self.eval_shapes  # the first eval_shapes shapes of the split
+            if not keep.any():
+                return
+            batch = {k: v[keep] for k, v in batch.items()}
+        real = self.split_latents(split)[batch["index"]]
+        latents = {self.row_name: self.generate(batch)}
+        for other in self.compared.values():
+            latents[other.row_name] = other.generate(batch)
+        train_latents = self.split_latents("train")
+        if self.baselines:
+            latents["vae_recon"] = real
+            latents["random_latent"] = train_latents[
+                self._random[batch["index"] % len(self._random)]
+            ]
+        if not self.conditional:  # generated latents against the real ones: Table II
+            for row, z in latents.items():
+                self.metric_row(split, row).update(None, None, None, z, real)
+            return
+        R = batch["grid"].shape[-1]
+        grids = {row: decode_grid(self.vae, z, R) for row, z in latents.items()}
+        if self.baselines:
+            nearest = self._retrieval.query(
+                batch["contacts"].cpu().numpy(), batch["contact_mask"].cpu().numpy()
+            )
+            grids["nearest_shape"] = torch.from_numpy(
+                self.shape_data.shape_grids("train", nearest)
+            ).to(self.device, torch.float32)
+            latents["nearest_shape"] = train_latents[torch.from_numpy(nearest).to(self.device)]
+        for row, probs in grids.items():
+            self.metric_row(split, row).update(
+                probs, batch["grid"], batch["surface"], latents[row], real
+            )
+        if split == "val" and self._figures.wanted:
+            self._collect_figures(batch, grids)
+
+    def _collect_figures(
+        self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor]
+    ) -> None:
+        R = batch["grid"].shape[-1]
+        for i in range(min(batch_size(batch), self._figures.wanted)):
+            estimates = {k: v[i] for k, v in grids.items()}
+            if self.probability_samples > 0:  # the seed's Fig. 5: mean over sampled shapes
+                one = {
+                    k: v[i : i + 1].expand(self.probability_samples, *v.shape[1:])
+                    for k, v in batch.items()
+                }
+                mean = decode_grid(self.vae, self.generate(one), R).mean(0)
+                estimates[f"mean of {self.probability_samples}"] = mean
+            self._figures.add(batch, i, estimates)
+
+    def on_test_epoch_end(self) -> None:
+        super().on_test_epoch_end()
+        if not self._figures.figures or not self.trainer.default_root_dir:
+            return
+        paths = self._figures.write(Path(self.trainer.default_root_dir) / "pictures")
+        log_image = getattr(self.logger, "log_image", None)
+        if log_image is not None:
+            log_image(key="shape_estimates", images=[str(p) for p in paths])
