@@ -121,3 +121,21 @@ def test_bad_sizes_say_what_to_change():
         MLP(dim=8, layers=0)
     with pytest.raises(ValueError, match="time_mode"):
         ResMLP(dim=8, time_mode="add")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", ZOO_DENOISERS)
+def test_the_mlp_family_denoises_a_latent_of_any_shape_as_its_flat_vector(name):
+    """x (B, 2, 4, 4) is the flat (B, 32) vector to these denoisers, and a Condition's pooled
+    vector is the condition they read."""
+    from zoo.models.condition import Condition
+
+    torch.manual_seed(0)
+    net = build(name, dim=32, cond_dim=8, **TINY[name])
+    for p in net.parameters():  # leave the zero start, so that the output depends on x
+        torch.nn.init.normal_(p, std=0.1)
+    x, t, pooled = torch.randn(3, 2, 4, 4), torch.rand(3), torch.randn(3, 8)
+    out = net(x, t, Condition(pooled=pooled, tokens=torch.randn(3, 5, 7)))
+    assert out.shape == x.shape
+    assert torch.allclose(out.flatten(1), net(x.flatten(1), t, pooled), atol=1e-6)
+    with pytest.raises(ValueError, match="built for 32 latent elements, got x of shape"):
+        net(torch.randn(3, 33), t, pooled)

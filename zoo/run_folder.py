@@ -18,10 +18,13 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from zoo.errors import UsageError
 from zoo.paths import runs_root
+
+if TYPE_CHECKING:
+    from zoo.recipe import Recipe
 
 log = logging.getLogger("zoo")
 
@@ -41,8 +44,8 @@ class RunFolder:
     path: Path
 
     @classmethod
-    def of(cls, recipe: Any) -> RunFolder:
-        """The folder of a :class:`~zoo.recipe.Recipe`: ``runs/<name>/<hash>``."""
+    def of(cls, recipe: Recipe) -> RunFolder:
+        """The folder of a recipe: ``runs/<name>/<hash>``."""
         return cls(runs_root() / recipe.name / recipe.hash)
 
     @property
