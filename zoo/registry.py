@@ -567,9 +567,10 @@ class Factory(Generic[T]):
         return params is None or name in params
 
     def __call__(self, **supplied: Any) -> T:
+        params, _ = _parameters(self.target)
         kwargs = dict(self.kwargs)
         for name, value in supplied.items():
-            if not self.takes(name):
+            if params is not None and name not in params:
                 continue
             if name in kwargs and not _same(kwargs[name], value):
                 raise RegistryError(
@@ -577,7 +578,6 @@ class Factory(Generic[T]):
                     f"{value!r}; remove {name} from the recipe (the task sets it)"
                 )
             kwargs[name] = value
-        params, _ = _parameters(self.target)
         if params is not None:
             _check_required(params, kwargs, self.what, self.path)
         try:
