@@ -76,9 +76,8 @@ class VAEPointEncoder(LatentConditioner):
         ``forward(batch) -> Condition(pooled (B, cond_dim))``; ``latent(batch) -> (B, latent_dim)``;
         ``point_set(batch) -> (points (B, n_points, 3), occ (B, n_points))``.
 
-    ``latent`` does not depend on the trained weights, so a task may compute it once per grasp
-    and train on ``project(latent)``. The task binds its frozen VAE with :meth:`bind_vae`; it is
-    not a submodule, so its weights are saved once, with the task's ``vae``.
+    A :class:`LatentConditioner`: ``latent`` may be computed once per grasp. The VAE bound with
+    :meth:`bind_vae` is not a submodule, so its weights are saved once, with the task's ``vae``.
 
     Example:
         >>> enc = VAEPointEncoder("fingertips", latent_dim=8, cond_dim=16, n_points=32)

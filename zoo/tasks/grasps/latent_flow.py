@@ -115,7 +115,7 @@ class LatentFlowTask(LatentGenerativeTask):
         self.eval_shapes = eval_shapes
         self.baselines = baselines
         self.probability_samples = probability_samples
-        if isinstance(self.conditioner, LatentConditioner):
+        if self.has_latent_condition:
             self.conditioner.bind_vae(self.vae)
         if source == "warm" and not self.has_latent_condition:
             raise ValueError(
@@ -242,7 +242,7 @@ class LatentFlowTask(LatentGenerativeTask):
             if not keep.any():
                 return
             batch = {k: v[keep] for k, v in batch.items()}
-        real = self.split_latents(split)[batch["index"]]
+        real = self.target_latents(batch, split)
         latents = {self.row_name: self.generate(batch)}
         for other in self.compared.values():
             latents[other.row_name] = other.generate(batch)
