@@ -5,36 +5,45 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import ZOO, tiny
+from conftest import REPO, ZOO, tiny
 
 from zoo.recipe import load_recipe
-from zoo.runs import fit
+from zoo.run_folder import RunFolder
 
 ROWS = ("flow_gaussian", "flow_warm", "vae_recon", "random_latent", "nearest_shape")
 SHAPE_METRICS = ("iou", "chamfer", "extdf", "rayv")
 
 
+@dataclass
+class MainRun:
+    run: RunFolder
+    console: str  # what `zoo fit` printed, stdout and stderr
+
+
 @pytest.fixture(scope="module")
 def main_run(tmp_path_factory, shared_cache):
+    """The main job at tiny size, run as a user runs it: `zoo fit` in a process of its own."""
     home = tmp_path_factory.mktemp("main-job")
-    old = {k: os.environ.get(k) for k in ("ZOO_HOME", "ZOO_CACHE")}
-    os.environ.update(ZOO_HOME=str(home), ZOO_CACHE=str(shared_cache))
+    overrides = tiny("recipes/cond_fm_contacts.yaml")
+    done = subprocess.run(
+        [ZOO, "fit", "recipes/cond_fm_contacts.yaml", *overrides],
+        cwd=REPO,
+        env={**os.environ, "ZOO_HOME": str(home), "ZOO_CACHE": str(shared_cache)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    os.environ["ZOO_HOME"], old = str(home), os.environ.get("ZOO_HOME")
     try:
-        messages: list[str] = []
-        result = fit(
-            load_recipe("recipes/cond_fm_contacts.yaml", tiny("recipes/cond_fm_contacts.yaml")),
-            echo=messages.append,
-        )
+        run = RunFolder.of(load_recipe("recipes/cond_fm_contacts.yaml", overrides))
     finally:
-        for key, value in old.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-    return home, result, messages
+        os.environ.pop("ZOO_HOME") if old is None else os.environ.update(ZOO_HOME=old)
+    return home, MainRun(run, done.stdout + done.stderr), done.stderr.splitlines()
 
 
 def test_required_stages_run_once_and_share_the_vae(main_run):
@@ -126,16 +135,60 @@ def test_a_denoiser_size_in_the_recipe_must_agree_with_what_the_task_supplies(tm
     assert "task.conditioner.latent_dim: the recipe says 16 but the task supplies 32" in out.stderr
 
 
-def test_eval_of_the_flow_checkpoint_prints_the_table(main_run):
+def test_the_console_of_a_fit_carries_no_message_a_user_cannot_act_on(main_run):
+    _, result, _ = main_run
+    console = result.console
+    assert "epoch 0 step 1: train/loss" in console  # zoo's own summary line is there
+    for noise in (
+        "is smaller than the logging interval",  # zoo sets it from the epoch length
+        "module(s) in eval mode",  # the frozen VAE, on purpose
+        "Tip: For seamless cloud logging",  # an advertisement
+        "LeafSpec",  # Lightning's own deprecated call
+    ):
+        assert noise not in console, noise
+
+
+def test_eval_of_the_flow_checkpoint_prints_the_table_with_the_compared_rows(main_run, tmp_path):
     home, result, _ = main_run
     out = subprocess.run(
-        [ZOO, "eval", str(result.run.best_checkpoint)],
+        [ZOO, "eval", str(result.run.best_checkpoint), "--json", str(tmp_path / "eval.json")],
         capture_output=True,
         text=True,
         env={**os.environ, "ZOO_HOME": str(home)},
     )
     assert out.returncode == 0, out.stderr
-    assert (
-        "heldout:" in out.stdout and "flow_gaussian" in out.stdout and "nearest_shape" in out.stdout
+    assert "heldout:" in out.stdout and "iou ↑" in out.stdout and "chamfer ↓" in out.stdout
+    for row in ROWS:  # flow_warm, the compared stage, among them
+        assert f"  {row} " in out.stdout, row
+    # the fit's own evaluation and `zoo eval` of its checkpoint draw the same random numbers
+    evaluated = json.loads((tmp_path / "eval.json").read_text())["metrics"]
+    fitted = json.loads(result.run.metrics_file.read_text())["metrics"]
+    assert set(evaluated) == set(fitted) and "val/flow_warm/iou" in evaluated
+    for key, value in fitted.items():
+        if value is None:  # undefined at this size (too few shapes), null in JSON
+            assert evaluated[key] is None, key
+        else:
+            assert evaluated[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+
+
+def test_eval_names_the_compared_stage_it_cannot_find(main_run, tmp_path):
+    _, result, _ = main_run
+    out = subprocess.run(
+        [ZOO, "eval", str(result.run.best_checkpoint)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "ZOO_HOME": str(tmp_path / "elsewhere")},
+        cwd=tmp_path,
     )
-    assert "iou ↑" in out.stdout and "chamfer ↓" in out.stdout
+    assert out.returncode == 0, out.stderr  # found beside the checkpoint, in its own runs folder
+    lone = tmp_path / "lone" / "best.ckpt"
+    lone.parent.mkdir()
+    lone.write_bytes(result.run.best_checkpoint.read_bytes())
+    out = subprocess.run(
+        [ZOO, "eval", str(lone)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "ZOO_HOME": str(tmp_path / "elsewhere")},
+    )
+    assert out.returncode != 0
+    assert "requires.warm stage (cond_fm_contacts_warm" in out.stderr and "ZOO_HOME" in out.stderr

@@ -1,6 +1,6 @@
-"""What zoo adds to every Lightning fit: per-step seeds, one training step a batch, a guard
-against non-finite losses, atomic checkpoint files, and the one-line summary after each
-validation."""
+"""What zoo adds to every Lightning fit: per-step seeds, one training step a batch, a logging
+interval within an epoch, a guard against non-finite losses, atomic checkpoint files, and the
+one-line summary after each validation."""
 
 from __future__ import annotations
 
@@ -80,6 +80,23 @@ class OneStepPerBatch(Callback):
         for tracker in (progress.total, progress.current):
             tracker.ready -= taken - 1
             tracker.completed -= taken - 1
+
+
+class LogIntervalWithinEpoch(Callback):
+    """Logs training values at least once an epoch: lowers ``trainer.log_every_n_steps``
+    (Lightning's default 50, or the recipe's) to the number of training batches an epoch of
+    this process, when an epoch is shorter (Lightning would warn about it otherwise)."""
+
+    def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        datamodule = trainer.datamodule
+        if stage != "fit" or datamodule is None:
+            return
+        try:
+            batches = len(datamodule.train_dataloader())
+        except TypeError:  # an iterable without a length: nothing to go by
+            return
+        if 0 < batches < trainer.log_every_n_steps:
+            trainer.log_every_n_steps = batches
 
 
 class NonFiniteLossError(ZooError):

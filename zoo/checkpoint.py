@@ -105,4 +105,5 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
         )
     task.recipe_yaml = ckpt["zoo"]["recipe"]
     task.run_hash = ckpt["zoo"].get("hash")
+    task.seed = recipe.seed
     return task.eval()

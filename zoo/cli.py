@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="*",
         help="evaluation settings, e.g. task.sample_steps=5 or trainer.devices=1",
     )
+    p.add_argument(
+        "--json", type=Path, metavar="FILE", help="also write the metrics, as metrics.json's, here"
+    )
 
     p = sub.add_parser("sweep", help="run a sweep: a grid of overrides over a base recipe")
     p.add_argument("sweep", type=Path, help="sweep YAML file (recipes/sweeps/)")
@@ -166,6 +169,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from zoo.recipe import parse_value
+    from zoo.run_folder import write_json_atomic
     from zoo.runs import evaluate_checkpoint, is_primary_process
 
     settings: dict[str, dict] = {"task": {}, "trainer": {}}
@@ -181,6 +185,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     result = evaluate_checkpoint(args.checkpoint, settings["task"], settings["trainer"])
     if is_primary_process():
         print(format_metrics(result))
+        if args.json:
+            write_json_atomic(args.json, result)
     return 0
 
 

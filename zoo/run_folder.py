@@ -94,9 +94,10 @@ class RunFolder:
         return json.loads(self.metrics_file.read_text())
 
 
-def find_finished_run(run_hash: str) -> RunFolder | None:
-    """A finished run with this hash under any recipe name, or ``None``."""
-    for path in sorted(runs_root().glob(f"*/{run_hash}")):
+def find_finished_run(run_hash: str, root: Path | None = None) -> RunFolder | None:
+    """A finished run with this hash under any recipe name in ``root`` (default: the runs
+    folder of ``$ZOO_HOME``), or ``None``."""
+    for path in sorted((root or runs_root()).glob(f"*/{run_hash}")):
         if RunFolder(path).finished:
             return RunFolder(path)
     return None

@@ -12,7 +12,6 @@ import logging
 import os
 import shutil
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,12 +24,15 @@ from lightning.pytorch.utilities.exceptions import MisconfigurationException
 from zoo.callbacks import (
     AtomicCheckpointIO,
     EpochSummary,
+    LogIntervalWithinEpoch,
     NonFiniteLoss,
     OneStepPerBatch,
     StepSeed,
 )
 from zoo.checkpoint import read_checkpoint
+from zoo.console import quiet_lightning
 from zoo.errors import RecipeError, UsageError, ZooError
+from zoo.paths import runs_root
 from zoo.recipe import Recipe
 from zoo.registry import DATAMODULES, TASKS, check_arguments
 from zoo.run_folder import (
@@ -108,6 +110,7 @@ def compose(recipe: Recipe, place: str = "") -> Composition:
     trainer_kwargs = check_arguments(L.Trainer, trainer_cfg, "lightning.Trainer", f"{place}trainer")
     task.recipe_yaml = recipe.to_yaml()
     task.run_hash = recipe.hash
+    task.seed = recipe.seed
     return Composition(recipe, task, datamodule, trainer_kwargs, requires)
 
 
@@ -280,11 +283,7 @@ def _train(
     try:
         if primary:
             check_room(run.path, comp.task, comp.recipe)
-        with warnings.catch_warnings():
-            # expected here: a resumed run's checkpoint folder is not empty, and a skipped
-            # non-finite batch is a `training_step` returning None (NonFiniteLoss says so)
-            warnings.filterwarnings("ignore", ".*exists and is not empty.*")
-            warnings.filterwarnings("ignore", ".*`training_step` returned `None`.*")
+        with quiet_lightning(comp.task):
             return _fit_and_test(comp, run, checkpoints, echo, group, resume)
     except BaseException:
         if primary and run.path.exists() and not any(run.checkpoint_dir.glob("*.ckpt")):
@@ -368,8 +367,8 @@ class FitCallbacks:
         cls, recipe: Recipe, task: Task, run: RunFolder, echo: Callable[[str], None]
     ) -> FitCallbacks:
         """``best.ckpt`` by the task's monitor and mode, ``last.ckpt`` every
-        ``checkpoint_every`` steps, the step seeds, one step a batch, the non-finite loss guard
-        and the summary line."""
+        ``checkpoint_every`` steps, the step seeds, one step a batch, a logging interval no
+        longer than an epoch, the non-finite loss guard and the summary line."""
         best = ModelCheckpoint(
             dirpath=run.checkpoint_dir,
             filename="best",
@@ -397,6 +396,7 @@ class FitCallbacks:
             self.last,
             StepSeed(self.seed),
             OneStepPerBatch(),
+            LogIntervalWithinEpoch(),
             self.guard,
             self.summary,
         ]
@@ -466,6 +466,30 @@ def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> d
 EVAL_TRAINER_KEYS = ("accelerator", "devices", "strategy", "num_nodes", "precision")
 
 
+def evaluation_checkpoints(recipe: Recipe, stages: list[str], checkpoint: Path) -> dict[str, Path]:
+    """The best checkpoints of the required ``stages`` that evaluating ``checkpoint`` needs
+    (a compared model), found by their hash: under ``$ZOO_HOME``, else in the runs folder that
+    holds ``checkpoint`` (``<runs>/<recipe>/<hash>/checkpoints/<file>``).
+
+    Raises:
+        UsageError: a stage has no finished run in either place, naming it and what to do.
+    """
+    here = Path(checkpoint).resolve()
+    roots = [None, here.parents[3]] if len(here.parents) > 3 else [None]
+    found = {}
+    for stage in stages:
+        sub = recipe.requires[stage]
+        run = next((r for root in roots if (r := find_finished_run(sub.hash, root))), None)
+        if run is None:
+            raise UsageError(
+                f"{checkpoint} is evaluated beside its requires.{stage} stage ({sub.name}, hash "
+                f"{sub.hash}), which has no finished run under {runs_root()}: point ZOO_HOME at "
+                f"the home it was fitted in, or fit it (zoo fit with the recipe of {stage})"
+            )
+        found[stage] = run.best_checkpoint
+    return found
+
+
 def evaluate_checkpoint(
     path: Path,
     task_settings: dict[str, Any] | None = None,
@@ -491,6 +515,9 @@ def evaluate_checkpoint(
     info = read_checkpoint(path)["zoo"]
     task = load(path, task_settings)
     recipe = Recipe.from_yaml(info["recipe"])
+    needed = task.evaluation_requirements()
+    if needed:
+        task.use_evaluation_requirements(evaluation_checkpoints(recipe, needed, Path(path)))
     datamodule = stage_datamodule(recipe, task)
     trained_on = recipe.cfg.get("trainer") or {}
     trainer_kwargs = {k: v for k, v in trained_on.items() if k in EVAL_TRAINER_KEYS}
@@ -504,7 +531,8 @@ def evaluate_checkpoint(
     )
     L.seed_everything(recipe.seed, workers=True, verbose=False)
     started = time.perf_counter()
-    results = trainer.test(task, datamodule=datamodule, verbose=False)
+    with quiet_lightning(task):
+        results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {
         **run_info(recipe.name, task, info.get("hash"), Path(path)),
         "settings": dict(task_settings or {}),

@@ -156,6 +156,9 @@ class GraspDataModule(L.LightningDataModule):
         prepare_workers: int | None = None,
     ) -> None:
         super().__init__()
+        # a split smaller than the number of processes leaves some without an item (the shard
+        # sampler repeats none); they still take part in every metric's synchronisation
+        self.allow_zero_length_dataloader_with_multiple_devices = True
         unknown = [f for f in families if f not in FAMILIES]
         if unknown:
             raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")

@@ -21,7 +21,15 @@ class Task(L.LightningModule):
       (``on_save_checkpoint``), so that :func:`zoo.load` rebuilds the task from the file alone.
     - :meth:`use_requirements` receives the checkpoints of required stages before training and
       :meth:`check_compatible` and :meth:`check_requirements` check linked values and required
-      stages when the recipe is composed, before anything is written.
+      stages when the recipe is composed, before anything is written. A stage that needs some
+      of them again to evaluate a checkpoint (a compared model) names them in
+      :meth:`evaluation_requirements`; ``zoo eval`` finds their runs by hash and hands them to
+      :meth:`use_evaluation_requirements`.
+    - ``seed`` is the recipe's seed (set when the recipe is composed or a checkpoint loaded):
+      evaluation draws its random numbers from it, item by item
+      (:mod:`zoo.models.item_random`).
+    - ``frozen`` names submodules kept in eval mode on purpose (a frozen autoencoder): the fit
+      does not warn about them.
 
     Several optimizers (a GAN) or several networks (a cascade) need nothing from zoo: use
     Lightning's manual optimization or several submodules, as in any LightningModule.
@@ -40,11 +48,14 @@ class Task(L.LightningModule):
     monitor_mode: Literal["min", "max"] = "min"
     #: logged values printed in the one-line summary after each validation
     summary_keys: tuple[str, ...] = ("train/loss", "val/loss")
+    #: submodules in eval mode on purpose during training (frozen networks)
+    frozen: tuple[str, ...] = ()
 
     def __init__(self) -> None:
         super().__init__()
         self.recipe_yaml: str | None = None
         self.run_hash: str | None = None
+        self.seed = 0
 
     def check_compatible(self, datamodule: L.LightningDataModule) -> None:
         """Raise :class:`~zoo.errors.RecipeError` if the datamodule cannot feed this task."""
@@ -55,6 +66,15 @@ class Task(L.LightningModule):
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
         """Take what the required stages produced (their best checkpoints, by stage name)."""
         self.required_checkpoints = dict(checkpoints)
+
+    def evaluation_requirements(self) -> list[str]:
+        """Required stages whose checkpoints an evaluation of this stage's checkpoint needs
+        again (none by default: a checkpoint carries what it trained with)."""
+        return []
+
+    def use_evaluation_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        """Take the checkpoints of :meth:`evaluation_requirements`, by stage name, before an
+        evaluation of a loaded checkpoint."""
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["zoo"] = {

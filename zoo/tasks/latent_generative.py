@@ -11,7 +11,11 @@ core owns the rest:
 - the latents' standardisation, per channel (per dimension for vectors) by default, with the
   training set's statistics saved in the checkpoint;
 - the objective's loss and sampling, the optimiser, the validation loss, the evaluation table's
-  rows (``split/row/metric``), and other stages evaluated beside this one (``compare_with``).
+  rows (``split/row/metric``), and other stages evaluated beside this one (``compare_with``);
+- the evaluation's random numbers, drawn item by item from (seed, split, purpose, item)
+  (:mod:`zoo.models.item_random`), so that its metrics do not depend on the batches or on the
+  number of processes; its rows are modules, made before the task moves to its device, so that
+  their states sit there and are synchronised over processes.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from torchmetrics import MeanMetric
 from zoo.errors import RecipeError
 from zoo.models.condition import FIELDS, Condition, Conditioner, ConditionSizes
 from zoo.models.denoisers import Denoiser
+from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
 from zoo.tasks.base import Task
@@ -153,7 +158,9 @@ class LatentGenerativeTask(Task):
         self.compared: dict[str, LatentGenerativeTask] = {}
         self._latents: dict[str, torch.Tensor] = {}
         self._val_loss = MeanMetric()
-        self._rows: dict[tuple[str, str], nn.Module] = {}
+        #: the evaluation table's rows, ``rows[split][row]`` (:meth:`build_metric_rows`)
+        self.rows = nn.ModuleDict()
+        self._lent_datamodule: Any = None
 
     # -- what a specialisation provides -----------------------------------------------------------
 
@@ -163,14 +170,27 @@ class LatentGenerativeTask(Task):
         raise NotImplementedError(f"{type(self).__name__} must implement encode_split(split)")
 
     def new_metric_row(self) -> nn.Module:
-        """A fresh row of the evaluation table: a module with ``update(...)`` and
-        ``compute() -> {metric: value}`` (:meth:`metric_row` makes one per split and row)."""
+        """A fresh row of the evaluation table: a module with ``update(...)``, ``reset()`` and
+        ``compute() -> {metric: value}`` whose states are torchmetrics states
+        (:meth:`build_metric_rows` makes one per split and row)."""
         raise NotImplementedError(f"{type(self).__name__} must implement new_metric_row()")
+
+    def eval_rows(self) -> list[str]:
+        """The rows of the evaluation table: this model's and each compared stage's."""
+        return [self.row_name, *(other.row_name for other in self.compared.values())]
 
     @property
     def source_name(self) -> str:
         """The source distribution's name in :attr:`row_name`."""
         return "gaussian"
+
+    @property
+    def datamodule(self) -> Any:
+        """The attached Trainer's datamodule; for a compared stage, which has no Trainer of its
+        own, the comparing stage's."""
+        if self._lent_datamodule is not None:
+            return self._lent_datamodule
+        return self.trainer.datamodule
 
     # -- latents ------------------------------------------------------------------------------
 
@@ -209,31 +229,71 @@ class LatentGenerativeTask(Task):
         """The conditioner's output, or ``None`` for an unconditional model."""
         return None if self.conditioner is None else self.conditioner(batch)
 
-    def noise(self, n: int) -> torch.Tensor:
-        """``n`` standard Gaussian samples of the latent's shape."""
-        return torch.randn(n, *self.latent_shape, device=self.device)
+    def noise(self, n: int, rng: Random | None = None) -> torch.Tensor:
+        """``n`` standard Gaussian samples of the latent's shape, from ``rng`` (``None``:
+        torch's global generator)."""
+        return (rng or GLOBAL).randn((n, *self.latent_shape), self.device)
+
+    def item_random(
+        self,
+        batch: dict[str, torch.Tensor],
+        split: str,
+        purpose: str,
+        draw: int | torch.Tensor = 0,
+    ) -> ItemRandom:
+        """Each item's own generator for ``purpose`` (``"sample"``, ``"loss"``, ...), keyed by
+        the recipe's seed, ``split``, the item's ``index`` (and ``grasp``, when the batch has
+        one) and ``draw`` (an int, or ``(B,)`` to draw several samples of one item)."""
+        keys: list[int | str | torch.Tensor] = [self.seed, split, purpose, batch["index"]]
+        if "grasp" in batch:
+            keys.append(batch["grasp"])
+        if isinstance(draw, torch.Tensor):
+            keys.append(draw)
+        elif draw:
+            keys.append(int(draw))
+        return ItemRandom.of(*keys)
 
     def condition_and_source(
-        self, batch: dict[str, torch.Tensor], n: int, split: str | None = None
+        self,
+        batch: dict[str, torch.Tensor],
+        n: int,
+        split: str | None = None,
+        rng: Random | None = None,
     ) -> tuple[Condition | None, torch.Tensor]:
         """The condition and ``n`` source samples ``(n, *latent_shape)`` in standardised units,
-        for training on ``split`` or (``split=None``) sampling: here the conditioner's output
-        and standard Gaussian noise, drawn after it."""
+        for the items of ``split`` (``None``: a batch of no split, a user's own), their random
+        numbers from ``rng``: here the conditioner's output and standard Gaussian noise."""
         cond = self.condition(batch)
-        return cond, self.noise(n)
+        return cond, self.noise(n, rng)
 
-    def loss(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
-        """The objective's loss on a batch of ``split``."""
+    def loss(
+        self, batch: dict[str, torch.Tensor], split: str, rng: Random | None = None
+    ) -> torch.Tensor:
+        """The objective's loss on a batch of ``split``, its random numbers from ``rng``
+        (``None``: torch's global generator, as in training)."""
         x1 = self.normalize(self.target_latents(batch, split))
-        cond, x0 = self.condition_and_source(batch, len(x1), split)
-        return self.objective.loss(self.denoiser, x1, cond, x0=x0)
+        cond, x0 = self.condition_and_source(batch, len(x1), split, rng)
+        return self.objective.loss(self.denoiser, x1, cond, x0=x0, rng=rng)
 
     @torch.no_grad()
-    def generate(self, batch: dict[str, torch.Tensor], steps: int | None = None) -> torch.Tensor:
+    def generate(
+        self,
+        batch: dict[str, torch.Tensor],
+        steps: int | None = None,
+        split: str | None = None,
+        draw: int | torch.Tensor = 0,
+    ) -> torch.Tensor:
         """Generated latents ``(B, *latent_shape)``, in the autoencoder's units, one per item of
-        the batch (``steps``: sampler steps, default ``sample_steps``)."""
-        cond, x0 = self.condition_and_source(batch, batch_size(batch))
-        x = self.objective.sample(self.denoiser, cond, steps or self.sample_steps, x0=x0)
+        the batch (``steps``: sampler steps, default ``sample_steps``).
+
+        With ``split``, the items are ``batch["index"]`` of that split and each draws its
+        random numbers from its own key (:meth:`item_random`, ``draw`` telling several samples
+        of one item apart): an item gets the same sample in any batch and any process. Without,
+        they come from torch's global generator.
+        """
+        rng = None if split is None else self.item_random(batch, split, "sample", draw)
+        cond, x0 = self.condition_and_source(batch, batch_size(batch), split, rng)
+        x = self.objective.sample(self.denoiser, cond, steps or self.sample_steps, x0=x0, rng=rng)
         return self.denormalize(x)
 
     # -- training -----------------------------------------------------------------------------
@@ -250,7 +310,8 @@ class LatentGenerativeTask(Task):
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         n = batch_size(batch)
-        self._val_loss.update(self.loss(batch, "val"), n)  # reduced over processes by its state
+        loss = self.loss(batch, "val", self.item_random(batch, "val", "loss"))
+        self._val_loss.update(loss, n)  # reduced over processes by its state
         self.log("val/loss", self._val_loss, on_epoch=True, batch_size=n)
 
     # -- stages -------------------------------------------------------------------------------
@@ -261,9 +322,17 @@ class LatentGenerativeTask(Task):
             raise RecipeError(f"task.compare_with names {missing}, which are not under requires:")
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        super().use_requirements(checkpoints)
+        self.use_evaluation_requirements({s: checkpoints[s] for s in self.compare_with})
+
+    def evaluation_requirements(self) -> list[str]:
+        """The compared stages (``compare_with``): their rows need their checkpoints."""
+        return list(self.compare_with)
+
+    def use_evaluation_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        """Load the compared stages from their checkpoints."""
         from zoo.checkpoint import load
 
-        super().use_requirements(checkpoints)
         for stage in self.compare_with:
             other = load(checkpoints[stage])
             if not isinstance(other, type(self)):
@@ -285,24 +354,51 @@ class LatentGenerativeTask(Task):
     def eval_split(self, dataloader_idx: int) -> str:
         """The split of the test dataloader ``dataloader_idx``: the datamodule's
         ``eval_splits[dataloader_idx]``."""
-        return self.trainer.datamodule.eval_splits[dataloader_idx]
+        return self.datamodule.eval_splits[dataloader_idx]
+
+    def build_metric_rows(self, splits: Sequence[str]) -> None:
+        """Make the evaluation table, a fresh :meth:`new_metric_row` for every split and every
+        row of :meth:`eval_rows`, on the task's device.
+
+        Every process makes every row, whatever shapes it sees, so that all of them compute
+        and synchronise the same metrics in the same order.
+        """
+        rows = self.eval_rows()
+        self.rows = nn.ModuleDict(
+            {split: nn.ModuleDict({row: self.new_metric_row() for row in rows}) for split in splits}
+        ).to(self.device)
+
+    def setup(self, stage: str) -> None:
+        """Before a test, make the evaluation rows (before Lightning moves the task to its
+        device, so that the rows move with it)."""
+        datamodule = self.trainer.datamodule if self._trainer is not None else None
+        if stage == "test" and datamodule is not None:
+            self.build_metric_rows(datamodule.eval_splits)
 
     def metric_row(self, split: str, row: str) -> nn.Module:
-        """The evaluation row ``row`` of ``split`` (:meth:`new_metric_row`, made on first use)."""
-        if (split, row) not in self._rows:
-            self._rows[(split, row)] = self.new_metric_row()
-        return self._rows[(split, row)]
+        """The evaluation row ``row`` of ``split`` (:meth:`build_metric_rows` made it)."""
+        if split not in self.rows or row not in self.rows[split]:
+            raise KeyError(
+                f"no evaluation row {split}/{row}; the rows are "
+                f"{[f'{s}/{r}' for s in self.rows for r in self.rows[s]]} "
+                "(add it to eval_rows())"
+            )
+        return self.rows[split][row]
 
     def on_test_epoch_start(self) -> None:
-        self._rows = {}
+        for split_rows in self.rows.values():
+            for row in split_rows.values():
+                row.reset()
         for other in self.compared.values():
             other.to(self.device)
+            other._lent_datamodule = self.datamodule
 
     def on_test_epoch_end(self) -> None:
         """Log every row's metrics as ``<split>/<row>/<metric>``."""
-        for (split, row), metrics in self._rows.items():
-            for name, value in metrics.compute().items():
-                self.log(f"{split}/{row}/{name}", value, add_dataloader_idx=False)
+        for split, split_rows in self.rows.items():
+            for row, metrics in split_rows.items():
+                for name, value in metrics.compute().items():
+                    self.log(f"{split}/{row}/{name}", value, add_dataloader_idx=False)
 
 
 def _statistics_shape(shape: tuple[int, ...], standardize: Standardize) -> tuple[int, ...]:

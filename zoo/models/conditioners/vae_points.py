@@ -15,6 +15,7 @@ from torch import nn
 
 from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.conditioners.grasp_points import grasp_points, point_keys
+from zoo.models.item_random import GLOBAL, Random
 from zoo.models.vae import OccupancyVAE
 from zoo.registry import CONDITIONERS
 
@@ -24,14 +25,17 @@ class LatentConditioner(Conditioner):
     ``forward(batch) == project(latent(batch))``.
 
     :meth:`latent` does not depend on the trained weights, so a task may compute it once per
-    item and train on :meth:`project` of it; the seed's warm init centres its source on it.
+    item and train on :meth:`project` of it; the seed's warm init centres its source on it. Its
+    random numbers come from ``rng`` (:mod:`zoo.models.item_random`; ``None``: torch's global
+    generator), so that an item keyed by its shape and grasp gets one latent, whenever and in
+    whichever process it is computed.
     The task hands over its frozen VAE with :meth:`bind_vae` before anything is encoded.
     """
 
     def bind_vae(self, vae: OccupancyVAE) -> None:
         raise NotImplementedError
 
-    def latent(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def latent(self, batch: dict[str, torch.Tensor], rng: Random | None = None) -> torch.Tensor:
         """The batch's latent ``(B, D)`` in the VAE's units."""
         raise NotImplementedError
 
@@ -118,11 +122,14 @@ class VAEPointEncoder(LatentConditioner):
             )
         self._vae[:] = [vae]
 
-    def point_set(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    def point_set(
+        self, batch: dict[str, torch.Tensor], rng: Random | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """The encoded set: points ``(B, n_points, 3)`` and occupancy ``(B, n_points)``.
 
         Slots ``[0, P)`` hold the measured points (occupied where valid), slots ``[P, 2P)``
-        with ``normals`` their empty offset points, the rest random empty fill.
+        with ``normals`` their empty offset points, the rest random empty fill drawn from
+        ``rng`` (``None``: torch's global generator).
         """
         xyz, directions, mask = grasp_points(batch, self.points, self.normals)
         B, K, _ = xyz.shape
@@ -132,7 +139,7 @@ class VAEPointEncoder(LatentConditioner):
                 f"n_points={self.n_points} cannot hold {needed} {self.points} points; "
                 f"raise n_points to at least {needed}"
             )
-        points = torch.rand(B, self.n_points, 3, device=xyz.device, dtype=xyz.dtype) - 0.5
+        points = (rng or GLOBAL).rand((B, self.n_points, 3), xyz.device, xyz.dtype) - 0.5
         occ = torch.zeros(B, self.n_points, dtype=torch.bool, device=xyz.device)
         m = mask[..., None]
         points[:, :K] = torch.where(m, xyz, points[:, :K])
@@ -144,10 +151,10 @@ class VAEPointEncoder(LatentConditioner):
         return points, occ
 
     @torch.no_grad()
-    def latent(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def latent(self, batch: dict[str, torch.Tensor], rng: Random | None = None) -> torch.Tensor:
         if not self._vae:
             raise RuntimeError(f"bind_vae(vae) before encoding {self.points}")
-        points, occ = self.point_set(batch)
+        points, occ = self.point_set(batch, rng)
         return self._vae[0].encode(points, occ)[0]
 
     def project(self, latent: torch.Tensor) -> Condition:

@@ -18,15 +18,20 @@ from typing import Any
 import torch
 from torch import nn
 
+from zoo.models.item_random import GLOBAL, Random
+
 
 class Objective(nn.Module):
     """Base class of objectives.
 
-    ``loss(denoiser, x1, cond, x0=None) -> ()`` and
-    ``sample(denoiser, cond, steps, x0=None, shape=None) -> (B, ...)``; ``x1 (B, ...)`` is data
-    of any shape, ``x0`` the source sample of the same shape (``None``: standard Gaussian
-    noise), ``cond`` whatever the denoiser takes (a :class:`~zoo.models.condition.Condition`,
-    or ``None``), handed to it unchanged. The denoiser sees ``t`` in [0, 1].
+    ``loss(denoiser, x1, cond, x0=None, rng=None) -> ()`` and
+    ``sample(denoiser, cond, steps, x0=None, shape=None, rng=None) -> (B, ...)``; ``x1 (B, ...)``
+    is data of any shape, ``x0`` the source sample of the same shape (``None``: standard
+    Gaussian noise), ``cond`` whatever the denoiser takes (a
+    :class:`~zoo.models.condition.Condition`, or ``None``), handed to it unchanged. The
+    denoiser sees ``t`` in [0, 1]. Every random number (times, noise, a stochastic sampler's
+    steps) is drawn from ``rng`` (:mod:`zoo.models.item_random`; ``None``: torch's global
+    generator), so that an evaluation draws each item's numbers from its own key.
 
     A parameter annotated with this class takes an ``objective`` node in a recipe
     (``objective: {name: ddpm, prediction: v}``).
@@ -44,6 +49,7 @@ class Objective(nn.Module):
         x1: torch.Tensor,
         cond: Any,
         x0: torch.Tensor | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         raise NotImplementedError
 
@@ -54,14 +60,19 @@ class Objective(nn.Module):
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         raise NotImplementedError
 
 
 def source_noise(
-    denoiser: nn.Module, x0: torch.Tensor | None, shape: tuple[int, ...] | None
+    denoiser: nn.Module,
+    x0: torch.Tensor | None,
+    shape: tuple[int, ...] | None,
+    rng: Random | None = None,
 ) -> torch.Tensor:
-    """``x0`` itself, or standard Gaussian noise of ``shape`` on the denoiser's device."""
+    """``x0`` itself, or standard Gaussian noise of ``shape`` from ``rng`` on the denoiser's
+    device."""
     if x0 is not None:
         return x0
     if shape is None:
@@ -69,4 +80,4 @@ def source_noise(
     param = next(denoiser.parameters(), None)
     device = param.device if param is not None else None
     dtype = param.dtype if param is not None else None
-    return torch.randn(shape, device=device, dtype=dtype)
+    return (rng or GLOBAL).randn(shape, device, dtype)

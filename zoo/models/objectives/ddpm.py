@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from zoo.models.item_random import GLOBAL, Random
 from zoo.models.objectives.base import Objective, source_noise
 from zoo.registry import OBJECTIVES
 
@@ -140,9 +141,11 @@ class DDPM(Objective):
         x1: torch.Tensor,
         cond: Any,
         x0: torch.Tensor | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
-        eps = torch.randn_like(x1) if x0 is None else x0
-        k = torch.randint(1, self.timesteps + 1, (len(x1),), device=x1.device)
+        rng = rng or GLOBAL
+        eps = rng.randn_like(x1) if x0 is None else x0
+        k = rng.randint(1, self.timesteps + 1, (len(x1),), x1.device)
         t, xk, target = self.pair(x1, eps, k)
         return F.mse_loss(denoiser(xk, t, cond), target)
 
@@ -173,9 +176,10 @@ class DDPM(Objective):
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         ks = self.sampling_steps(steps)
-        x = source_noise(denoiser, x0, shape)
+        x = source_noise(denoiser, x0, shape, rng)
         for k, k_prev in zip(ks, [*ks[1:], 0], strict=True):
             kb = torch.full((len(x),), k, device=x.device, dtype=torch.long)
             a = self._alpha_bar(kb, x)
@@ -189,5 +193,5 @@ class DDPM(Objective):
             x = mean
             if k_prev > 0:
                 var = (1 - a_prev) / (1 - a) * beta
-                x = mean + var.sqrt() * torch.randn_like(x)
+                x = mean + var.sqrt() * (rng or GLOBAL).randn_like(x)
         return x

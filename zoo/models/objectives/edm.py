@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from zoo.models.item_random import GLOBAL, Random
 from zoo.models.objectives.base import Objective, source_noise
 from zoo.registry import OBJECTIVES
 
@@ -127,9 +128,11 @@ class EDM(Objective):
         x1: torch.Tensor,
         cond: Any,
         x0: torch.Tensor | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
-        eps = torch.randn_like(x1) if x0 is None else x0
-        log_sigma = self.p_mean + self.p_std * torch.randn(len(x1), device=x1.device)
+        rng = rng or GLOBAL
+        eps = rng.randn_like(x1) if x0 is None else x0
+        log_sigma = self.p_mean + self.p_std * rng.randn((len(x1),), x1.device)
         sigma = log_sigma.exp().clamp(self.sigma_min, self.sigma_max).to(x1.dtype)
         sb = sigma.view(-1, *([1] * (x1.dim() - 1)))
         d = self.denoise(denoiser, x1 + sb * eps, sigma, cond)
@@ -154,9 +157,10 @@ class EDM(Objective):
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         sigmas = self.sigmas(steps).tolist()
-        x = self.sigma_max * source_noise(denoiser, x0, shape)
+        x = self.sigma_max * source_noise(denoiser, x0, shape, rng)
         for sigma, sigma_next in zip(sigmas[:-1], sigmas[1:], strict=True):
             s = torch.full((len(x),), sigma, device=x.device, dtype=x.dtype)
             d = (x - self.denoise(denoiser, x, s, cond)) / sigma

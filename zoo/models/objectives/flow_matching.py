@@ -13,6 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from zoo.models.item_random import GLOBAL, Random
 from zoo.models.objectives.base import Objective, source_noise
 from zoo.registry import OBJECTIVES
 
@@ -66,9 +67,11 @@ class FlowMatching(Objective):
         x1: torch.Tensor,
         cond: Any,
         x0: torch.Tensor | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
-        x0 = torch.randn_like(x1) if x0 is None else x0
-        t = torch.rand(len(x1), device=x1.device, dtype=x1.dtype)
+        rng = rng or GLOBAL
+        x0 = rng.randn_like(x1) if x0 is None else x0
+        t = rng.rand((len(x1),), x1.device, x1.dtype)
         t, xt, target = self.pair(x0, x1, t)
         return F.mse_loss(denoiser(xt, t, cond), target)
 
@@ -80,8 +83,9 @@ class FlowMatching(Objective):
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
-        x0 = source_noise(denoiser, x0, shape)
+        x0 = source_noise(denoiser, x0, shape, rng)
         if steps < 1:
             raise ValueError(f"steps must be >= 1, got {steps}")
         x, dt = x0, 1.0 / steps

@@ -14,6 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from zoo.models.item_random import Random
 from zoo.models.objectives.base import Objective
 from zoo.registry import OBJECTIVES
 
@@ -50,6 +51,7 @@ class Regression(Objective):
         x1: torch.Tensor,
         cond: Any,
         x0: torch.Tensor | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         x = torch.zeros_like(x1)
         return F.mse_loss(denoiser(x, x.new_zeros(len(x)), cond), x1)
@@ -62,6 +64,7 @@ class Regression(Objective):
         steps: int,
         x0: torch.Tensor | None = None,
         shape: tuple[int, ...] | None = None,
+        rng: Random | None = None,
     ) -> torch.Tensor:
         if x0 is not None:
             x = torch.zeros_like(x0)

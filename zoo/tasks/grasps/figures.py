@@ -9,20 +9,11 @@ import torch
 
 
 class ShapeEstimateFigures:
-    """Collects up to ``count`` val shapes with their estimates, then pictures each in a PNG.
+    """Collects val shapes with their estimates, then pictures each in a PNG (the task chooses
+    which: those of index below its ``pictures``, so every process pictures its own)."""
 
-    Args:
-        count: shapes to picture.
-    """
-
-    def __init__(self, count: int) -> None:
-        self.count = count
+    def __init__(self) -> None:
         self.figures: list[dict[str, Any]] = []
-
-    @property
-    def wanted(self) -> int:
-        """How many more shapes to collect."""
-        return max(0, self.count - len(self.figures))
 
     def add(
         self,

@@ -21,16 +21,18 @@ import torch
 from torch import nn
 
 from zoo.errors import RecipeError
+from zoo.metrics import OccupancyIoU
 from zoo.models.condition import Condition, Conditioner
 from zoo.models.conditioners import LatentConditioner
 from zoo.models.denoisers import Denoiser
+from zoo.models.item_random import Random
 from zoo.models.objectives import Objective
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS, Factory
 from zoo.tasks.grasps.figures import ShapeEstimateFigures
 from zoo.tasks.grasps.retrieval import ContactRetrieval
 from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, ShapeRowMetrics
-from zoo.tasks.latent_generative import LatentGenerativeTask, batch_size
+from zoo.tasks.latent_generative import LatentGenerativeTask
 from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
@@ -73,6 +75,7 @@ class LatentFlowTask(LatentGenerativeTask):
     stage = "flow"
     summary_keys = ("train/loss", "val/loss", "val/iou")
     higher_is_better = HIGHER_IS_BETTER
+    frozen = ("vae",)
 
     def __init__(
         self,
@@ -122,6 +125,7 @@ class LatentFlowTask(LatentGenerativeTask):
                 "source: warm needs a conditioner with a VAE latent (e.g. vae_contacts)"
             )
         self._cond_latents: dict[str, torch.Tensor] = {}
+        self.val_iou = OccupancyIoU()
 
     @property
     def has_latent_condition(self) -> bool:
@@ -134,7 +138,7 @@ class LatentFlowTask(LatentGenerativeTask):
 
     @property
     def shape_data(self) -> ShapeData:
-        return self.trainer.datamodule
+        return self.datamodule
 
     def check_compatible(self, datamodule: object) -> None:
         check_shape_data(datamodule, "latent_flow")
@@ -163,65 +167,88 @@ class LatentFlowTask(LatentGenerativeTask):
 
     @torch.no_grad()
     def _grasp_latents(self, split: str, chunk: int = 512) -> torch.Tensor:
-        """The conditioner's latent of every grasp of a split, ``(S, G, D)``, computed once."""
+        """The conditioner's latent of every grasp of a split, ``(S, G, D)``, computed once;
+        grasp ``g`` of shape ``s`` draws its random numbers (the fill points) from its own key
+        ``(seed, split, "condition", s, g)``, so its latent does not depend on when it is
+        computed (a resumed run gets the uninterrupted run's) or by which process."""
         if split not in self._cond_latents:
             keys = self.conditioner.batch_keys
             a = self.shape_data.split_arrays(split, ("grasp_mask", *keys))
             S, G = a["grasp_mask"].shape
             flat = {k: torch.from_numpy(a[k].reshape(S * G, *a[k].shape[2:])) for k in keys}
-            parts = [
-                self.conditioner.latent(
-                    {k: v[i : i + chunk].to(self.device) for k, v in flat.items()}
-                )
-                for i in range(0, S * G, chunk)
-            ]
+            shape, grasp = torch.arange(S).repeat_interleave(G), torch.arange(G).repeat(S)
+            parts = []
+            for i in range(0, S * G, chunk):
+                items = {"index": shape[i : i + chunk], "grasp": grasp[i : i + chunk]}
+                rng = self.item_random(items, split, "condition")
+                part = {k: v[i : i + chunk].to(self.device) for k, v in flat.items()}
+                parts.append(self.conditioner.latent(part, rng))
             self._cond_latents[split] = torch.cat(parts).view(S, G, -1)
         return self._cond_latents[split]
 
     def condition_and_source(
-        self, batch: dict[str, torch.Tensor], n: int, split: str | None = None
+        self,
+        batch: dict[str, torch.Tensor],
+        n: int,
+        split: str | None = None,
+        rng: Random | None = None,
     ) -> tuple[Condition | None, torch.Tensor]:
         """The condition and ``n`` source samples ``(n, D)`` in normalised latent units, from
-        one encoding of the grasp: a conditioner with a VAE latent ``mu_c`` (in training, that
-        of the batch's stored grasps of ``split``, computed once; else computed here) projects
-        it to the condition, and the warm source is centred on it, so condition and source see
-        the same encoding, in training as in sampling."""
+        one encoding of the grasp: a conditioner with a VAE latent ``mu_c`` (for the stored
+        grasps of ``split``, computed once per grasp by :meth:`_grasp_latents`; for a batch of
+        no split, computed here) projects it to the condition, and the warm source is centred
+        on it, so condition and source see the same encoding, in training as in sampling."""
         if not self.has_latent_condition:
-            return super().condition_and_source(batch, n, split)
+            return super().condition_and_source(batch, n, split, rng)
         if split is not None and "grasp" in batch:
             mu_c = self._grasp_latents(split)[batch["index"], batch["grasp"]]
         else:
-            mu_c = self.conditioner.latent(batch)
+            mu_c = self.conditioner.latent(batch, rng)
         cond = self.conditioner.project(mu_c)
-        noise = self.noise(n)
+        noise = self.noise(n, rng)
         if self.source == "gaussian":
             return cond, noise
         return cond, self.normalize(mu_c) + self.warm_sigma * noise
 
     # -- validation -------------------------------------------------------------------------------
 
+    @property
+    def reports_val_iou(self) -> bool:
+        """Whether validation decodes estimates for ``val/iou`` (a conditional model with
+        ``iou_shapes > 0``)."""
+        return self.conditional and self.iou_shapes > 0
+
     def on_validation_epoch_start(self) -> None:
-        self._val_seen = 0
-        self._val_iou = ShapeRowMetrics().shape["iou"].to(self.device)
+        self.val_iou.reset()
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
+        """The validation loss, and the IoU of the estimates of the first ``iou_shapes`` val
+        shapes (by index: the same shapes whatever the number of processes)."""
         super().validation_step(batch, batch_idx)
-        B = batch_size(batch)
-        n = min(B, self.iou_shapes - self._val_seen) if self.conditional else 0
-        if n > 0:
-            sub = {k: v[:n] for k, v in batch.items()}
-            probs = decode_grid(self.vae, self.generate(sub), sub["grid"].shape[-1])
-            self._val_iou.update(probs, sub["grid"])
-            self._val_seen += n
+        keep = batch["index"] < self.iou_shapes
+        if self.reports_val_iou and keep.any():
+            sub = {k: v[keep] for k, v in batch.items()}
+            z = self.generate(sub, split="val")
+            self.val_iou.update(decode_grid(self.vae, z, sub["grid"].shape[-1]), sub["grid"])
 
     def on_validation_epoch_end(self) -> None:
-        if self._val_seen:
-            self.log("val/iou", self._val_iou.compute())
+        if self.reports_val_iou:  # every process computes it: a synchronised metric
+            self.log("val/iou", self.val_iou.compute())
 
     # -- evaluation -------------------------------------------------------------------------------
 
     def new_metric_row(self) -> nn.Module:
-        return ShapeRowMetrics(self.chamfer_points)
+        return ShapeRowMetrics(self.chamfer_points, shapes=self.conditional)
+
+    def eval_rows(self) -> list[str]:
+        """The model's and the compared rows, then the baselines: the VAE's reconstruction, a
+        random training latent and (conditional models) the nearest training shape."""
+        rows = super().eval_rows()
+        if self.baselines:
+            rows += ["vae_recon", "random_latent"]
+            if self.conditional:
+                rows.append("nearest_shape")
+        return rows
 
     def on_test_epoch_start(self) -> None:
         super().on_test_epoch_start()
@@ -231,7 +258,7 @@ class LatentFlowTask(LatentGenerativeTask):
         self._random = torch.randperm(
             len(self.split_latents("train")), generator=torch.Generator().manual_seed(0)
         )
-        self._figures = ShapeEstimateFigures(self.pictures)
+        self._figures = ShapeEstimateFigures()
 
     def test_step(
         self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
@@ -243,9 +270,9 @@ class LatentFlowTask(LatentGenerativeTask):
                 return
             batch = {k: v[keep] for k, v in batch.items()}
         real = self.target_latents(batch, split)
-        latents = {self.row_name: self.generate(batch)}
+        latents = {self.row_name: self.generate(batch, split=split)}
         for other in self.compared.values():
-            latents[other.row_name] = other.generate(batch)
+            latents[other.row_name] = other.generate(batch, split=split)
         train_latents = self.split_latents("train")
         if self.baselines:
             latents["vae_recon"] = real
@@ -256,6 +283,7 @@ class LatentFlowTask(LatentGenerativeTask):
             for row, z in latents.items():
                 self.metric_row(split, row).update(None, None, None, z, real)
             return
+        surface_seeds = self.item_random(batch, split, "surface").seeds
         R = batch["grid"].shape[-1]
         grids = {row: decode_grid(self.vae, z, R) for row, z in latents.items()}
         if self.baselines:
@@ -268,24 +296,24 @@ class LatentFlowTask(LatentGenerativeTask):
             latents["nearest_shape"] = train_latents[torch.from_numpy(nearest).to(self.device)]
         for row, probs in grids.items():
             self.metric_row(split, row).update(
-                probs, batch["grid"], batch["surface"], latents[row], real
+                probs, batch["grid"], batch["surface"], latents[row], real, surface_seeds
             )
-        if split == "val" and self._figures.wanted:
+        if split == "val":
             self._collect_figures(batch, grids)
 
     def _collect_figures(
         self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor]
     ) -> None:
+        """Keep the val shapes of index below ``pictures`` (whichever process sees them) with
+        their estimates, and with ``probability_samples`` the mean of that many samples."""
         R = batch["grid"].shape[-1]
-        for i in range(min(batch_size(batch), self._figures.wanted)):
+        for i in torch.nonzero(batch["index"] < self.pictures).flatten().tolist():
             estimates = {k: v[i] for k, v in grids.items()}
             if self.probability_samples > 0:  # the seed's Fig. 5: mean over sampled shapes
-                one = {
-                    k: v[i : i + 1].expand(self.probability_samples, *v.shape[1:])
-                    for k, v in batch.items()
-                }
-                mean = decode_grid(self.vae, self.generate(one), R).mean(0)
-                estimates[f"mean of {self.probability_samples}"] = mean
+                k = self.probability_samples
+                one = {key: v[i : i + 1].expand(k, *v.shape[1:]) for key, v in batch.items()}
+                z = self.generate(one, split="val", draw=torch.arange(1, k + 1))
+                estimates[f"mean of {k}"] = decode_grid(self.vae, z, R).mean(0)
             self._figures.add(batch, i, estimates)
 
     def on_test_epoch_end(self) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import torch
 from torch import nn
@@ -33,12 +35,19 @@ class ShapeRowMetrics(nn.Module):
     """IoU, Chamfer (on meshes), extDF and RayV of estimated occupancy grids, and MMD², Coverage
     and Density of their latents against the real latents.
 
+    A module of torchmetrics metrics: their states move with it (``.to(device)``) and are
+    synchronised over processes by :meth:`compute`, which every process must call.
+
     Args:
         chamfer_points: surface samples of each estimated mesh for the Chamfer distance.
         coverage_k: neighbours of Coverage and Density.
+        shapes: compare estimated shapes (an unconditional model has none: its row holds the
+            generative metrics only).
     """
 
-    def __init__(self, chamfer_points: int = 2048, coverage_k: int = 5) -> None:
+    def __init__(
+        self, chamfer_points: int = 2048, coverage_k: int = 5, shapes: bool = True
+    ) -> None:
         super().__init__()
         self.chamfer_points = chamfer_points
         self.shape = nn.ModuleDict(
@@ -48,12 +57,12 @@ class ShapeRowMetrics(nn.Module):
                 "extdf": ExteriorDistanceFieldError(),
                 "rayv": RayVisibilityError(),
             }
+            if shapes
+            else {}
         )
         self.generative = nn.ModuleDict(
             {"mmd2": MMD2(), "coverage": Coverage(k=coverage_k), "density": Density(k=coverage_k)}
         )
-        self._has_latents = False
-        self._has_shapes = False
 
     def update(
         self,
@@ -62,41 +71,56 @@ class ShapeRowMetrics(nn.Module):
         surface: torch.Tensor | None,
         latents: torch.Tensor | None = None,
         real_latents: torch.Tensor | None = None,
+        surface_seeds: Sequence[int] | None = None,
     ) -> None:
         """Add a batch: estimated ``probs (B, R, R, R)`` against the true ``grid (B, R, R, R)``
         and ``surface (B, N, 3)``; ``latents (B, D)`` against ``real_latents (B, D)``. Either
-        part may be left out (``None``): an unconditional model has no shape to compare."""
+        part may be left out (``None``). ``surface_seeds`` (one per shape; default its place
+        in the batch) seed the Chamfer distance's samples of each estimated mesh: give each
+        shape its own, so that its value does not depend on the batch it is in.
+
+        Raises:
+            ValueError: shapes given to a row made with ``shapes=False``.
+        """
         if probs is not None:
-            self._update_shapes(probs, grid, surface)
+            if not self.shape:
+                raise ValueError("this row compares no shapes (made with shapes=False)")
+            self._update_shapes(probs, grid, surface, surface_seeds or range(len(probs)))
         if latents is not None and real_latents is not None:
-            self._has_latents = True
             for metric in self.generative.values():
-                metric.update(latents.float().cpu(), real_latents.float().cpu())
+                metric.update(latents.float(), real_latents.float())
 
     def _update_shapes(
-        self, probs: torch.Tensor, grid: torch.Tensor, surface: torch.Tensor
+        self,
+        probs: torch.Tensor,
+        grid: torch.Tensor,
+        surface: torch.Tensor,
+        seeds: Sequence[int],
     ) -> None:
-        self._has_shapes = True
-        probs, grid = probs.float().cpu(), grid.cpu()
+        probs = probs.float()
         self.shape["iou"].update(probs, grid)
         self.shape["extdf"].update(probs, grid)
         self.shape["rayv"].update(probs, grid)
         samples = [
             torch.from_numpy(
-                sample_mesh_surface(grid_to_mesh(p.numpy()), self.chamfer_points, seed=i)
+                sample_mesh_surface(grid_to_mesh(p.numpy()), self.chamfer_points, seed=seed)
             )
-            for i, p in enumerate(probs)
+            for p, seed in zip(probs.cpu(), seeds, strict=True)
         ]
-        self.shape["chamfer"].update(samples, list(surface.float().cpu()))
+        self.shape["chamfer"].update(samples, list(surface.float()))
+
+    def reset(self) -> None:
+        """Forget every batch added."""
+        for metric in (*self.shape.values(), *self.generative.values()):
+            metric.reset()
 
     def compute(self) -> dict[str, float]:
-        out = {}
-        if self._has_shapes:
-            out.update({name: float(m.compute()) for name, m in self.shape.items()})
-        if self._has_latents:
-            for name, metric in self.generative.items():
-                try:
-                    out[name] = float(metric.compute())
-                except ValueError:  # too few samples for the estimator (tiny runs)
-                    out[name] = float(np.nan)
+        """Every metric of the row, synchronised over processes (NaN for a generative metric
+        with too few samples for its estimator)."""
+        out = {name: float(m.compute()) for name, m in self.shape.items()}
+        for name, metric in self.generative.items():
+            try:
+                out[name] = float(metric.compute())
+            except ValueError:  # too few samples for the estimator (tiny runs)
+                out[name] = float(np.nan)
         return out
