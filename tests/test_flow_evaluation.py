@@ -174,3 +174,20 @@ def test_a_killed_flow_stage_with_a_vae_conditioner_resumes_to_the_uninterrupted
     b = json.loads(straight.run.metrics_file.read_text())
     assert a["resumed_from_step"] == killed_at and a["steps"] == b["steps"] == 30
     assert a["metrics"] == b["metrics"]
+
+
+def test_more_processes_than_shapes_to_evaluate_is_refused_before_anyone_waits(zoo_home):
+    """Lightning skips the evaluation of a process with no item while the others wait for its
+    metrics: a validation every process cannot take part in is refused, naming what to change."""
+    from types import SimpleNamespace
+
+    from zoo.errors import RecipeError
+
+    data = compose(load_recipe(RECIPE, [*tiny(RECIPE), "data.val_fraction=0.125"])).datamodule
+    data.prepare_data(progress=False)
+    data.trainer = SimpleNamespace(global_rank=0, world_size=2)
+    assert len(data.dataset("val")) == 1
+    with pytest.raises(RecipeError, match="2 processes but the val split"):
+        data.val_dataloader()
+    data.trainer = SimpleNamespace(global_rank=0, world_size=1)
+    assert len(data.val_dataloader()) == 1

@@ -1,5 +1,5 @@
 """What zoo keeps off the console of a fit or an evaluation: Lightning's messages that a user
-cannot act on, each matched exactly, so that every other warning still shows."""
+cannot act on, each matched by its own wording, so that every other warning still shows."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ _RANK_ZERO_LOGGERS = (
 #: warnings that zoo's own doing explains, by the message's start (regular expressions)
 _EXPECTED = (
     # a resumed run's checkpoint folder is not empty
-    r".*exists and is not empty",
+    r"Checkpoint directory .* exists and is not empty\.",
     # a batch left out by NonFiniteLoss(mode="skip"), which says so itself
     r"`training_step` returned `None`",
     # Lightning's own use of a torch API that torch deprecated; nothing in a recipe causes it

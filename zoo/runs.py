@@ -483,8 +483,9 @@ def evaluation_checkpoints(recipe: Recipe, stages: list[str], checkpoint: Path) 
         if run is None:
             raise UsageError(
                 f"{checkpoint} is evaluated beside its requires.{stage} stage ({sub.name}, hash "
-                f"{sub.hash}), which has no finished run under {runs_root()}: point ZOO_HOME at "
-                f"the home it was fitted in, or fit it (zoo fit with the recipe of {stage})"
+                f"{sub.hash}), which has no finished run under {runs_root()} nor beside the "
+                "checkpoint: point ZOO_HOME at the home it was fitted in, or fit it (zoo fit "
+                f"with the recipe of {stage})"
             )
         found[stage] = run.best_checkpoint
     return found
@@ -522,16 +523,16 @@ def evaluate_checkpoint(
     trained_on = recipe.cfg.get("trainer") or {}
     trainer_kwargs = {k: v for k, v in trained_on.items() if k in EVAL_TRAINER_KEYS}
     trainer_kwargs.update(trainer_settings or {})
-    trainer = L.Trainer(
-        logger=False,
-        enable_checkpointing=False,
-        enable_model_summary=False,
-        default_root_dir=Path(path).resolve().parent.parent,  # the run folder: pictures go there
-        **trainer_kwargs,
-    )
-    L.seed_everything(recipe.seed, workers=True, verbose=False)
-    started = time.perf_counter()
     with quiet_lightning(task):
+        trainer = L.Trainer(
+            logger=False,
+            enable_checkpointing=False,
+            enable_model_summary=False,
+            default_root_dir=Path(path).resolve().parent.parent,  # the run folder: pictures
+            **trainer_kwargs,
+        )
+        L.seed_everything(recipe.seed, workers=True, verbose=False)
+        started = time.perf_counter()
         results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {
         **run_info(recipe.name, task, info.get("hash"), Path(path)),

@@ -25,6 +25,7 @@ from zoo.datamodules.grasp_data import (
     write_dataset,
 )
 from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
+from zoo.errors import RecipeError
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
 from zoo.recipe import data_hash
@@ -342,12 +343,31 @@ class GraspDataModule(L.LightningDataModule):
         )
 
     def val_dataloader(self) -> DataLoader:
+        self._check_every_process_has_a_shape(["val"])
         return self._eval_loader("val")
 
     def test_dataloader(self) -> list[DataLoader]:
         """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1); each
         process evaluates its own shard, no shape twice."""
+        self._check_every_process_has_a_shape(self.eval_splits)
         return [self._eval_loader(s) for s in self.eval_splits]
+
+    def _check_every_process_has_a_shape(self, splits: Sequence[str]) -> None:
+        """Lightning skips the evaluation (and its metrics' synchronisation) of a process whose
+        loaders are all empty, while the others wait for it: refuse that case.
+
+        Raises:
+            RecipeError: no split has as many shapes as there are processes.
+        """
+        _, world = self._process()
+        sizes = {s: len(self._split(s)) for s in splits}
+        if world > 1 and max(sizes.values(), default=0) < world:
+            raise RecipeError(
+                f"{world} processes but the {'/'.join(splits)} split(s) have "
+                f"{', '.join(map(str, sizes.values()))} shapes: a process would have none to "
+                "evaluate; use fewer processes (trainer.devices) or more shapes (data.n_shapes, "
+                "data.val_fraction, data.n_heldout)"
+            )
 
     @property
     def eval_splits(self) -> list[str]:

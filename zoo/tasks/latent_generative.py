@@ -232,7 +232,7 @@ class LatentGenerativeTask(Task):
     def noise(self, n: int, rng: Random | None = None) -> torch.Tensor:
         """``n`` standard Gaussian samples of the latent's shape, from ``rng`` (``None``:
         torch's global generator)."""
-        return (rng or GLOBAL).randn((n, *self.latent_shape), self.device)
+        return (GLOBAL if rng is None else rng).randn((n, *self.latent_shape), self.device)
 
     def item_random(
         self,
@@ -243,7 +243,8 @@ class LatentGenerativeTask(Task):
     ) -> ItemRandom:
         """Each item's own generator for ``purpose`` (``"sample"``, ``"loss"``, ...), keyed by
         the recipe's seed, ``split``, the item's ``index`` (and ``grasp``, when the batch has
-        one) and ``draw`` (an int, or ``(B,)`` to draw several samples of one item)."""
+        one) and ``draw`` (an int, or ``(B,)`` to draw several samples of one item; the int 0
+        adds nothing to the key, so number extra draws from 1)."""
         keys: list[int | str | torch.Tensor] = [self.seed, split, purpose, batch["index"]]
         if "grasp" in batch:
             keys.append(batch["grasp"])
@@ -392,6 +393,10 @@ class LatentGenerativeTask(Task):
         for other in self.compared.values():
             other.to(self.device)
             other._lent_datamodule = self.datamodule
+
+    def on_test_end(self) -> None:
+        for other in self.compared.values():  # lent for this evaluation only
+            other._lent_datamodule = None
 
     def on_test_epoch_end(self) -> None:
         """Log every row's metrics as ``<split>/<row>/<metric>``."""

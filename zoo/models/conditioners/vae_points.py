@@ -139,7 +139,9 @@ class VAEPointEncoder(LatentConditioner):
                 f"n_points={self.n_points} cannot hold {needed} {self.points} points; "
                 f"raise n_points to at least {needed}"
             )
-        points = (rng or GLOBAL).rand((B, self.n_points, 3), xyz.device, xyz.dtype) - 0.5
+        points = (GLOBAL if rng is None else rng).rand(
+            (B, self.n_points, 3), xyz.device, xyz.dtype
+        ) - 0.5
         occ = torch.zeros(B, self.n_points, dtype=torch.bool, device=xyz.device)
         m = mask[..., None]
         points[:, :K] = torch.where(m, xyz, points[:, :K])

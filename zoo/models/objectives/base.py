@@ -80,4 +80,4 @@ def source_noise(
     param = next(denoiser.parameters(), None)
     device = param.device if param is not None else None
     dtype = param.dtype if param is not None else None
-    return (rng or GLOBAL).randn(shape, device, dtype)
+    return (GLOBAL if rng is None else rng).randn(shape, device, dtype)

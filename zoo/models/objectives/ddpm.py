@@ -143,7 +143,7 @@ class DDPM(Objective):
         x0: torch.Tensor | None = None,
         rng: Random | None = None,
     ) -> torch.Tensor:
-        rng = rng or GLOBAL
+        rng = GLOBAL if rng is None else rng
         eps = rng.randn_like(x1) if x0 is None else x0
         k = rng.randint(1, self.timesteps + 1, (len(x1),), x1.device)
         t, xk, target = self.pair(x1, eps, k)
@@ -193,5 +193,5 @@ class DDPM(Objective):
             x = mean
             if k_prev > 0:
                 var = (1 - a_prev) / (1 - a) * beta
-                x = mean + var.sqrt() * (rng or GLOBAL).randn_like(x)
+                x = mean + var.sqrt() * (GLOBAL if rng is None else rng).randn_like(x)
         return x

@@ -130,7 +130,7 @@ class EDM(Objective):
         x0: torch.Tensor | None = None,
         rng: Random | None = None,
     ) -> torch.Tensor:
-        rng = rng or GLOBAL
+        rng = GLOBAL if rng is None else rng
         eps = rng.randn_like(x1) if x0 is None else x0
         log_sigma = self.p_mean + self.p_std * rng.randn((len(x1),), x1.device)
         sigma = log_sigma.exp().clamp(self.sigma_min, self.sigma_max).to(x1.dtype)

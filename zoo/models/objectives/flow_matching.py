@@ -69,7 +69,7 @@ class FlowMatching(Objective):
         x0: torch.Tensor | None = None,
         rng: Random | None = None,
     ) -> torch.Tensor:
-        rng = rng or GLOBAL
+        rng = GLOBAL if rng is None else rng
         x0 = rng.randn_like(x1) if x0 is None else x0
         t = rng.rand((len(x1),), x1.device, x1.dtype)
         t, xt, target = self.pair(x0, x1, t)

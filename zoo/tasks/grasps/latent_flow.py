@@ -257,7 +257,7 @@ class LatentFlowTask(LatentGenerativeTask):
             self._retrieval = ContactRetrieval(surfaces)
         self._random = torch.randperm(
             len(self.split_latents("train")), generator=torch.Generator().manual_seed(0)
-        )
+        ).to(self.device)
         self._figures = ShapeEstimateFigures()
 
     def test_step(
