@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -97,3 +100,17 @@ def make_distribution(site: Path, name: str, entry_points: str, code: str | None
     info.mkdir(parents=True)
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
     (info / "entry_points.txt").write_text(f"[zoo.plugins]\n{entry_points}\n")
+
+
+def kill_after_first_checkpoint(command: list[str], env: dict[str, str], run_root: Path) -> Path:
+    """Start ``command`` (a `zoo fit`), SIGKILL it as soon as a run folder under ``run_root``
+    holds ``checkpoints/last.ckpt``, and return that run folder."""
+    proc = subprocess.Popen(command, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 240
+    while not list(run_root.glob("*/checkpoints/last.ckpt")):
+        assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint appeared"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    (run,) = (p for p in run_root.iterdir() if p.is_dir())
+    return run

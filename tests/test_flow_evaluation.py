@@ -7,15 +7,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, TINY_DATA, ZOO, tiny
+from conftest import REPO, TINY_DATA, ZOO, kill_after_first_checkpoint, tiny
 from torchmetrics import Metric
 
 from zoo.recipe import load_recipe
@@ -154,15 +152,7 @@ def test_a_killed_flow_stage_with_a_vae_conditioner_resumes_to_the_uninterrupted
     os.symlink(zoo_home / "runs" / "vae_occupancy", straight_home / "runs" / "vae_occupancy")
     command = [ZOO, "fit", RECIPE, *overrides]
     env = {**os.environ, "ZOO_HOME": str(zoo_home)}
-    proc = subprocess.Popen(command, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
-    run_root = zoo_home / "runs" / "cond_fm_contacts_warm"
-    deadline = time.monotonic() + 240
-    while not list(run_root.glob("*/checkpoints/last.ckpt")):
-        assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint appeared"
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    (run,) = (p for p in run_root.iterdir() if p.is_dir())
+    run = kill_after_first_checkpoint(command, env, zoo_home / "runs" / "cond_fm_contacts_warm")
     killed_at = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["global_step"]
     assert 4 <= killed_at < 30
     resumed = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True)

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, TINY_DATA, ZOO
+from conftest import REPO, TINY_DATA, ZOO, kill_after_first_checkpoint
 
 import zoo.callbacks
 from zoo.cli import main
@@ -190,15 +188,7 @@ def test_sigkill_mid_epoch_then_resume_gives_the_uninterrupted_metrics(tmp_path)
     overrides += ["trainer.max_steps=120", "checkpoint_every=10"]
     env = {**os.environ, "ZOO_HOME": str(tmp_path / "killed"), "ZOO_CACHE": str(tmp_path / "c")}
     command = [ZOO, "fit", "recipes/vae_occupancy.yaml", *overrides]
-    proc = subprocess.Popen(command, cwd=REPO, env=env, stderr=subprocess.DEVNULL)
-    run_root = tmp_path / "killed" / "runs" / "vae_occupancy"
-    deadline = time.monotonic() + 240
-    while not list(run_root.glob("*/checkpoints/last.ckpt")):
-        assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint appeared"
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    (run,) = (p for p in run_root.iterdir() if p.is_dir())
+    run = kill_after_first_checkpoint(command, env, tmp_path / "killed" / "runs" / "vae_occupancy")
     assert not (run / "metrics.json").exists()
     assert run.with_name(f"{run.name}.lock").exists()  # left by the killed process
     killed_at = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["global_step"]
