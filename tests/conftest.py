@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import random
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -87,6 +89,21 @@ def zoo_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shared_cache: Path
 def zoo_env(home: Path) -> dict[str, str]:
     """The environment for a `zoo` subprocess that uses this test's ZOO_HOME."""
     return {**os.environ, "ZOO_HOME": str(home)}
+
+
+def free_port() -> int:
+    """A free TCP port for a process group's rendezvous (``MASTER_PORT``), drawn below Linux's
+    ephemeral range (32768-60999): a port the kernel hands out for ``bind(0)`` or an outgoing
+    connection can be taken again between the check and the rendezvous (EADDRINUSE in CI)."""
+    for _ in range(100):
+        port = random.randint(20000, 32000)
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError("no free port in 20000-32000")
 
 
 def make_distribution(site: Path, name: str, entry_points: str, code: str | None) -> None:

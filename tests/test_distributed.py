@@ -8,7 +8,7 @@ import math
 import subprocess
 
 import pytest
-from conftest import REPO, ZOO, zoo_env
+from conftest import REPO, ZOO, free_port, zoo_env
 
 from zoo.runs import evaluate_checkpoint
 
@@ -39,7 +39,7 @@ def test_ddp_metrics_equal_single_process_metrics(zoo_home, monkeypatch):
     done = subprocess.run(
         [ZOO, "fit", "recipes/vae_occupancy.yaml", *DDP],
         cwd=REPO,
-        env={**zoo_env(zoo_home), "OMP_NUM_THREADS": "1"},
+        env={**zoo_env(zoo_home), "OMP_NUM_THREADS": "1", "MASTER_PORT": str(free_port())},
         capture_output=True,
         text=True,
         timeout=600,

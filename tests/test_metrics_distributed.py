@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import os
-import socket
 from collections.abc import Callable
 from datetime import timedelta
 from pathlib import Path
@@ -28,6 +27,7 @@ import pytest
 import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
+from conftest import free_port
 from torchmetrics import Metric
 
 WORLD = 2
@@ -141,12 +141,6 @@ def single_value(cls: type[Metric], items: list[Item]) -> float:
 # -- the distributed run --------------------------------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _all_ok(ok: bool) -> bool:
     """Whether every rank's ``ok`` is true (so that no rank waits alone in a collective)."""
     flag = torch.tensor(int(ok))
@@ -208,7 +202,7 @@ def synced(classes, tmp_path_factory) -> list[dict[tuple[str, str], float | str]
     """Per rank, every metric's synced value by (name, split)."""
     out = tmp_path_factory.mktemp("metrics-distributed")
     try:
-        mp.spawn(_worker, args=(_free_port(), classes, str(out)), nprocs=WORLD, join=True)
+        mp.spawn(_worker, args=(free_port(), classes, str(out)), nprocs=WORLD, join=True)
     except Exception as exc:
         where = "; ".join(f"{p.stem}: {p.read_text()}" for p in sorted(out.glob("rank*.at")))
         raise AssertionError(f"a rank died while running {where or 'its set-up'}: {exc}") from exc
