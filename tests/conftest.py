@@ -33,10 +33,29 @@ TINY_TRAIN = [
     "logger=none",
 ]
 TINY = TINY_DATA + TINY_TRAIN
-
+# The same for the voxel data (seed 001): 16^3 grids, 8 shapes of three training families.
+TINY_VOXELS = [
+    "data.n_shapes=9",
+    "data.n_heldout=2",
+    "data.val_fraction=0.34",
+    "data.resolution=16",
+    "data.batch_size=4",
+]
+TINY_DATA_BY_NAME = {"grasps": TINY_DATA, "voxels": TINY_VOXELS}
+# Task settings of a tiny stage beyond the data's, by task name.
+TINY_TASK = {
+    "voxel_vae": ["task.vae.resolution=16", "task.vae.channels=[8,16,16]"],
+    "voxel_ldm": ["task.eval_points=64", "task.sample_steps=2", "task.denoiser.channels=8"],
+    "voxel_classifier": ["task.channels=[8,8]"],
+}
 
 # Task settings that switch a stage's pictures off, by task name.
-NO_PICTURES = {"vae": "task.pictures=false", "latent_flow": "task.pictures=0"}
+NO_PICTURES = {
+    "vae": "task.pictures=false",
+    "latent_flow": "task.pictures=0",
+    "voxel_vae": "task.pictures=false",
+    "voxel_ldm": "task.pictures=false",
+}
 
 
 def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
@@ -45,11 +64,13 @@ def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
     ``pictures``, no stage draws any (they take seconds, and tests of their own)."""
     from zoo.recipe import load_recipe
 
-    overrides = list(TINY)
+    top = load_recipe(recipe_path)
+    overrides = [*TINY_DATA_BY_NAME[top.cfg["data"]["name"]], *TINY_TRAIN]
     seen: set[str] = set()
 
     def stage_overrides(recipe) -> list[str]:
         extra = [] if pictures else [NO_PICTURES.get(recipe.task_name, "")]
+        extra += TINY_TASK.get(recipe.task_name, [])
         return [*TINY_TRAIN, *(e for e in extra if e)]
 
     def walk(recipe, prefix: str) -> None:
@@ -60,7 +81,6 @@ def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
             overrides.extend(f"{prefix}requires.{stage}.{o}" for o in stage_overrides(sub))
             walk(sub, f"{prefix}requires.{stage}.")
 
-    top = load_recipe(recipe_path)
     overrides += stage_overrides(top)[len(TINY_TRAIN) :]
     walk(top, "")
     return overrides

@@ -180,10 +180,16 @@ def small_node(name: str, **choices) -> dict:
     return {"name": name, **{k: v for k, v in {**sizes, **choices}.items() if k in params}}
 
 
+# conditioners of other systems than seed 000's grasps, tested below on their own batches
+NOT_GRASP_CONDITIONERS = {"class_label"}
+
+
 def variants():
     for name in CONDITIONERS.names():
         if not CONDITIONERS.get(name).__module__.startswith("zoo."):
             continue  # a plugin's
+        if name in NOT_GRASP_CONDITIONERS:
+            continue
         params = inspect.signature(CONDITIONERS.get(name)).parameters
         for normals in [False, True] if "normals" in params else [None]:
             for points in ["contacts", "fingertips"] if "points" in params else [None]:
@@ -217,3 +223,14 @@ def test_registered_conditioner_builds_runs_and_names_its_keys(name, choices):
     if isinstance(enc, LatentConditioner):  # the precomputed-latent path: the same condition
         torch.manual_seed(1)
         assert torch.allclose(enc.project(enc.latent(only)).pooled, out.pooled)
+
+
+def test_class_label_embeds_each_class_as_the_pooled_vector_and_one_token():
+    torch.manual_seed(0)
+    enc = CONDITIONERS.build({"name": "class_label", "n_classes": 3, "dim": 5})
+    assert enc.sizes == ConditionSizes(pooled=5, tokens=5) and enc.batch_keys == ("family",)
+    out = enc({"family": torch.tensor([2, 0, 2])})
+    assert torch.equal(out.pooled, enc.embedding.weight[[2, 0, 2]])
+    assert torch.equal(out.tokens[:, 0], out.pooled) and out.mask.all()
+    with pytest.raises(ValueError, match=r"outside \[0, 3\)"):
+        enc({"family": torch.tensor([3])})

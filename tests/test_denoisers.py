@@ -9,6 +9,8 @@ from zoo.models.denoisers import MLP, DiT, ResMLP, UNet1D
 from zoo.registry import DENOISERS
 
 ZOO_DENOISERS = sorted(e.name for e in DENOISERS.entries() if e.source == "zoo")
+# the MLP family of vector latents; denoiser/unet (spatial latents) has tests/test_unet_attention.py
+VECTOR_DENOISERS = [n for n in ZOO_DENOISERS if n != "unet"]
 
 # Tiny sizes per registered name, so that the tests stay fast on a CPU.
 TINY = {
@@ -35,11 +37,11 @@ def build(name: str, dim: int = 32, cond_dim: int = 0, **overrides):
 
 
 def test_importing_the_package_registers_all_of_table_two():
-    assert ZOO_DENOISERS == ["dit", "mlp", "resmlp", "unet1d"]
-    assert set(TINY) == set(ZOO_DENOISERS)
+    assert ZOO_DENOISERS == ["dit", "mlp", "resmlp", "unet", "unet1d"]
+    assert set(TINY) == set(VECTOR_DENOISERS)
 
 
-@pytest.mark.parametrize("name", ZOO_DENOISERS)
+@pytest.mark.parametrize("name", VECTOR_DENOISERS)
 @pytest.mark.parametrize("cond_dim", [0, 8])
 def test_builds_from_a_node_at_its_defaults_and_keeps_the_contract(name, cond_dim):
     net = build(name, cond_dim=cond_dim)
@@ -123,7 +125,7 @@ def test_bad_sizes_say_what_to_change():
         ResMLP(dim=8, time_mode="add")  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("name", ZOO_DENOISERS)
+@pytest.mark.parametrize("name", VECTOR_DENOISERS)
 def test_the_mlp_family_denoises_a_latent_of_any_shape_as_its_flat_vector(name):
     """x (B, 2, 4, 4) is the flat (B, 32) vector to these denoisers, and a Condition's pooled
     vector is the condition they read."""

@@ -84,6 +84,16 @@ def _vector_blocks(seed: int, dim: int = 4) -> list[Item]:
     ]
 
 
+def _cloud_blocks(seed: int, points: int = 16) -> list[Item]:
+    """Blocks of generated ``(n_i, N, 3)`` and reference ``(m_i, N, 3)`` point clouds."""
+    g = _gen(seed)
+    sizes = torch.randint(1, 4, (N_ITEMS, 2), generator=g).tolist()
+    return [
+        (torch.rand(n, points, 3, generator=g) * 1.1, torch.rand(m, points, 3, generator=g))
+        for n, m in sizes
+    ]
+
+
 def _probabilities(seed: int) -> list[Item]:
     g = _gen(seed)
     return [(torch.rand(1, 5, 5, generator=g),) for _ in range(N_ITEMS)]
@@ -105,6 +115,9 @@ INPUTS: dict[str, Callable[[int], list[Item]]] = {
     "density": _vector_blocks,
     "occupancy_entropy": _probabilities,
     "posterior_sigma_spread": _log_variances,
+    "mmd_cd": _cloud_blocks,
+    "cov_cd": _cloud_blocks,
+    "one_nna_cd": _cloud_blocks,
 }
 SEED = 0
 

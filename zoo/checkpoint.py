@@ -103,6 +103,7 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
             f"{path}: weights do not fit task/{recipe.task_name} "
             f"(missing {missing[:3]}, unexpected {unexpected[:3]}); was it saved by another zoo version?"
         )
+    task.restore_extras(ckpt["zoo"].get("extras") or {})
     task.recipe_yaml = ckpt["zoo"]["recipe"]
     task.run_hash = ckpt["zoo"].get("hash")
     task.seed = recipe.seed

@@ -84,12 +84,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=Path("comparison"), help="path stem of the .md/.csv/.png"
     )
 
-    p = sub.add_parser("sample", help="estimate a shape from one grasp with a flow checkpoint")
-    p.add_argument("checkpoint", type=Path, help="a flow-stage checkpoint (.ckpt)")
-    source = p.add_mutually_exclusive_group(required=True)
-    source.add_argument("--grasp", type=Path, help="grasp file (.json or .npz, docs/DATA.md)")
-    source.add_argument("--val-index", type=int, help="use grasp 0 of this val shape")
-    p.add_argument("--samples", type=int, default=8, help="latents sampled and averaged")
+    p = sub.add_parser(
+        "sample",
+        help="a shape from one grasp (flow checkpoint) or shapes of a class (voxel_ldm checkpoint)",
+    )
+    p.add_argument("checkpoint", type=Path, help="a flow or voxel_ldm checkpoint (.ckpt)")
+    source = p.add_mutually_exclusive_group()
+    source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
+    source.add_argument("--val-index", type=int, help="flow: use grasp 0 of this val shape")
+    p.add_argument(
+        "--class", dest="class_name", help="voxel_ldm: the class to sample (default: unconditional)"
+    )
+    p.add_argument(
+        "--guidance", type=float, help="voxel_ldm: guidance scale (default: the model's)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="voxel_ldm: seed of the samples")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=8,
+        help="flow: latents sampled and averaged; voxel_ldm: shapes",
+    )
     p.add_argument("--resolution", type=int, default=64, help="voxels per side of the grid")
     p.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
     p.add_argument("--format", default="ply", choices=["ply", "obj"], help="mesh file format")
@@ -231,6 +246,24 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_sample(args: argparse.Namespace) -> int:
+    from zoo.checkpoint import load
+    from zoo.tasks.voxels import VoxelLDMTask
+
+    task = load(args.checkpoint)
+    if isinstance(task, VoxelLDMTask):
+        from zoo.voxel_sampling import sample_voxels_to_files
+
+        if args.grasp is not None or args.val_index is not None:
+            raise UsageError("--grasp and --val-index are for flow checkpoints; use --class")
+        paths = sample_voxels_to_files(
+            task, args.checkpoint, args.class_name, args.guidance, args.samples, args.steps,
+            args.out, args.format, args.seed,
+        )  # fmt: skip
+        for path in paths:
+            print(f"wrote {path}")
+        return 0
+    if args.class_name is not None or args.guidance is not None:
+        raise UsageError("--class and --guidance are for voxel_ldm checkpoints")
     from zoo.sampling import sample_to_files
 
     paths = sample_to_files(
@@ -381,7 +414,8 @@ def format_metrics(result: dict) -> str:
     lines += [f"  {k:<{width}}  {_number(v)}" for k, v in sorted(flat.items())]
     for split, rows in tables.items():
         columns = list(dict.fromkeys(m for row in rows.values() for m in row))
-        head = [f"{c} {'↑' if higher_is_better.get(c, True) else '↓'}" for c in columns]
+        arrows = {True: " ↑", False: " ↓", None: ""}  # None: a measure, neither way better
+        head = [f"{c}{arrows[higher_is_better.get(c, True)]}" for c in columns]
         name_width = max(len(r) for r in rows)
         lines.append(f"\n{split}:")
         lines.append("  " + " " * name_width + "".join(f"{h:>12}" for h in head))

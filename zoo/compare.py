@@ -207,7 +207,7 @@ def difference_labels(recipes: Sequence[Recipe | None]) -> list[str]:
 
 def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
     """Model rows (averaged by label) then baseline rows, and ``metric -> higher is better``."""
-    directions: dict[str, bool] = {}
+    directions: dict[str, bool | None] = {}
     auto = difference_labels([r.recipe for r in results])
     rows: dict[str, Row] = {}
     own_rows = {r.metrics.get("row") for r in results}
@@ -264,13 +264,13 @@ class Table:
     split: str
     metrics: list[str]
     rows: list[Row]
-    directions: dict[str, bool]
+    directions: dict[str, bool | None]
 
     def cell(self, row: Row, metric: str) -> tuple[float, float | None]:
         return _mean_std(row.values.get(self.split, {}).get(metric, [float("nan")]))
 
     def best(self, metric: str) -> str | None:
-        if metric not in self.directions:
+        if self.directions.get(metric) is None:  # unknown, or neither way (a measure)
             return None
         scored = [
             (self.cell(r, metric)[0], r.label)

@@ -6,6 +6,7 @@ without importing them, and imports a component's module when its name is first 
 
 COMPONENTS: dict[str, dict[str, str]] = {
     "conditioner": {
+        "class_label": "zoo.models.conditioners.class_label:ClassEmbedding",
         "hand_config": "zoo.models.conditioners.hand_config:HandConfigMLP",
         "linear_fingertips": "zoo.models.conditioners.linear:LinearFingertipEncoder",
         "pointnet": "zoo.models.conditioners.pointnet:PointNetEncoder",
@@ -14,11 +15,13 @@ COMPONENTS: dict[str, dict[str, str]] = {
     },
     "datamodule": {
         "grasps": "zoo.datamodules.grasps:GraspDataModule",
+        "voxels": "zoo.datamodules.voxels:VoxelDataModule",
     },
     "denoiser": {
         "dit": "zoo.models.denoisers.dit:DiT",
         "mlp": "zoo.models.denoisers.mlp:MLP",
         "resmlp": "zoo.models.denoisers.resmlp:ResMLP",
+        "unet": "zoo.models.denoisers.unet:UNet",
         "unet1d": "zoo.models.denoisers.unet1d:UNet1D",
     },
     "encoding": {
@@ -29,12 +32,15 @@ COMPONENTS: dict[str, dict[str, str]] = {
     },
     "metric": {
         "chamfer_distance": "zoo.metrics.chamfer:ChamferDistance",
+        "cov_cd": "zoo.metrics.point_cloud_sets:CoverageChamfer",
         "coverage": "zoo.metrics.prdc:Coverage",
         "density": "zoo.metrics.prdc:Density",
         "exterior_distance_field_error": "zoo.metrics.exterior_distance:ExteriorDistanceFieldError",
         "mmd2": "zoo.metrics.mmd:MMD2",
+        "mmd_cd": "zoo.metrics.point_cloud_sets:MMDChamfer",
         "occupancy_entropy": "zoo.metrics.occupancy_entropy:OccupancyEntropy",
         "occupancy_iou": "zoo.metrics.occupancy_iou:OccupancyIoU",
+        "one_nna_cd": "zoo.metrics.point_cloud_sets:OneNearestNeighborAccuracy",
         "posterior_sigma_spread": "zoo.metrics.posterior_spread:PosteriorSigmaSpread",
         "ray_visibility_error": "zoo.metrics.ray_visibility:RayVisibilityError",
     },
@@ -47,9 +53,13 @@ COMPONENTS: dict[str, dict[str, str]] = {
     "task": {
         "latent_flow": "zoo.tasks.grasps.latent_flow:LatentFlowTask",
         "vae": "zoo.tasks.vae:VAETask",
+        "voxel_classifier": "zoo.tasks.voxels.classifier:VoxelClassifierTask",
+        "voxel_ldm": "zoo.tasks.voxels.ldm:VoxelLDMTask",
+        "voxel_vae": "zoo.tasks.voxels.vae:VoxelVAETask",
     },
     "vae": {
         "occupancy": "zoo.models.vae:OccupancyVAE",
+        "voxel": "zoo.models.voxel_vae:VoxelVAE",
     },
 }
 

@@ -252,7 +252,7 @@ def _a(kind: str) -> str:
 _REGISTRIES: dict[str, Registry] = {}
 
 ENCODINGS = Registry("encoding", "zoo.models.encodings:PositionalEncoding")
-VAES = Registry("vae", "zoo.models.vae:OccupancyVAE")
+VAES = Registry("vae", "torch.nn:Module")  # vae/occupancy (points), vae/voxel (grids)
 DENOISERS = Registry("denoiser", "zoo.models.denoisers.base:Denoiser")
 OBJECTIVES = Registry("objective", "zoo.models.objectives.base:Objective")
 CONDITIONERS = Registry("conditioner", "zoo.models.condition:Conditioner")

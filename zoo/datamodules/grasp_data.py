@@ -138,14 +138,20 @@ def procedural_specs(
 
 
 def mesh_file_specs(
-    pattern: str, heldout_family: str | None, val_fraction: float, seed: int
+    pattern: str,
+    heldout_family: str | None,
+    val_fraction: float,
+    seed: int,
+    option: str = "meshes",
+    example: str = "meshes/**/*.obj",
 ) -> dict[str, list[ShapeSpec]]:
-    """Shapes from the user's mesh files; a file's family is the name of its folder, so a
-    ShapeNet-like tree ``meshes/<category>/<id>.obj`` keeps its categories."""
+    """Shapes from the user's files (``option``: the data setting that names them, for errors);
+    a file's family is the name of its folder, so a ShapeNet-like tree
+    ``meshes/<category>/<id>.obj`` keeps its categories."""
     paths = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
     if not paths:
         raise UsageError(
-            f"data.meshes={pattern!r} matches no file; give a glob such as 'meshes/**/*.obj'"
+            f"data.{option}={pattern!r} matches no file; give a glob such as {example!r}"
         )
     specs = [
         ShapeSpec(Path(p).parent.name or "meshes", (seed, 3, i), p) for i, p in enumerate(paths)
@@ -154,7 +160,7 @@ def mesh_file_specs(
     rest = [s for s in specs if s.family != heldout_family]
     if len(rest) < 2:
         raise UsageError(
-            f"data.meshes={pattern!r}: need at least 2 meshes outside the held-out family"
+            f"data.{option}={pattern!r}: need at least 2 files outside the held-out family"
         )
     order = np.random.default_rng((seed, 1)).permutation(len(rest))
     n_val = max(1, round(val_fraction * len(rest)))

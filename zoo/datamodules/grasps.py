@@ -9,10 +9,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import Dataset
 
 from zoo.datamodules.cache import CacheFolder, CacheWriter
 from zoo.datamodules.grasp_data import (
@@ -24,8 +23,7 @@ from zoo.datamodules.grasp_data import (
     read_prepared,
     write_dataset,
 )
-from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
-from zoo.errors import RecipeError
+from zoo.datamodules.split_data import SplitDataModule
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
 from zoo.recipe import data_hash
@@ -99,7 +97,7 @@ class ShapeGraspDataset(Dataset):
 
 
 @DATAMODULES.register("grasps")
-class GraspDataModule(L.LightningDataModule):
+class GraspDataModule(SplitDataModule):
     """Procedural shapes with simulated grasps, standing in for the seed's ShapeNet grasps.
 
     Shapes alternate over ``families`` (less ``heldout_family``) and are split by shape into
@@ -131,8 +129,6 @@ class GraspDataModule(L.LightningDataModule):
             result does not depend on it.
     """
 
-    zoo_kind = "datamodule"
-
     def __init__(
         self,
         n_shapes: int = 2000,
@@ -156,10 +152,7 @@ class GraspDataModule(L.LightningDataModule):
         num_workers: int = 0,
         prepare_workers: int | None = None,
     ) -> None:
-        super().__init__()
-        # a split smaller than the number of processes leaves some without an item (the shard
-        # sampler repeats none); they still take part in every metric's synchronisation
-        self.allow_zero_length_dataloader_with_multiple_devices = True
+        super().__init__(batch_size, num_workers, seed)
         unknown = [f for f in families if f not in FAMILIES]
         if unknown:
             raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
@@ -201,11 +194,6 @@ class GraspDataModule(L.LightningDataModule):
             min_quality,
             margin,
         )
-        self.batch_size = batch_size
-        self.num_workers = num_workers
-        #: seed of the training order and of each item's grasp draw; zoo sets it to the
-        #: recipe's ``seed`` (so seeds of a sweep vary the order, not the data)
-        self.train_seed = seed
         self.splits: dict[str, PreparedSplit] = {}
         self.meta: dict[str, Any] = {}
 
@@ -264,12 +252,6 @@ class GraspDataModule(L.LightningDataModule):
 
     # -- what the shape tasks read (zoo.tasks.shape_data.ShapeData) -------------------------------
 
-    def _split(self, split: str) -> PreparedSplit:
-        self.setup()
-        if split not in self.splits:
-            raise KeyError(f"split {split!r} is empty or unknown; splits: {', '.join(self.splits)}")
-        return self.splits[split]
-
     def split_arrays(self, split: str, keys: Sequence[str]) -> dict[str, np.ndarray]:
         """The arrays ``keys`` of every shape of ``split`` (the module docstring of
         :mod:`zoo.datamodules.grasp_data` lists them), not copied."""
@@ -302,74 +284,3 @@ class GraspDataModule(L.LightningDataModule):
             with_grid=not train,
             seed=self.train_seed,
         )
-
-    def _process(self) -> tuple[int, int]:
-        """``(rank, world_size)`` of this process under the attached Trainer (``(0, 1)``
-        without one)."""
-        trainer = getattr(self, "trainer", None)
-        return (trainer.global_rank, trainer.world_size) if trainer is not None else (0, 1)
-
-    def _loader_options(self) -> dict[str, Any]:
-        return {
-            "batch_size": self.batch_size,
-            "num_workers": self.num_workers,
-            "persistent_workers": self.num_workers > 0,
-        }
-
-    def train_dataloader(self) -> DataLoader:
-        """Seeded order, resumable mid-epoch, an equal share per process (see
-        :mod:`zoo.datamodules.samplers`)."""
-        dataset = self.dataset("train")
-        rank, world = self._process()
-        sampler = EpochShuffleSampler(len(dataset), self.train_seed, rank, world)
-        return ResumableLoader(
-            dataset,
-            sampler,
-            batches_done=self._train_batches_done,
-            drop_last=len(sampler) > self.batch_size,
-            **self._loader_options(),
-        )
-
-    def _train_batches_done(self) -> int:
-        if self.trainer is None:
-            return 0
-        return self.trainer.fit_loop.epoch_loop.batch_progress.current.processed
-
-    def _eval_loader(self, split: str) -> DataLoader:
-        dataset = self.dataset(split)
-        rank, world = self._process()
-        return DataLoader(
-            dataset, sampler=ShardSampler(len(dataset), rank, world), **self._loader_options()
-        )
-
-    def val_dataloader(self) -> DataLoader:
-        self._check_every_process_has_a_shape(["val"])
-        return self._eval_loader("val")
-
-    def test_dataloader(self) -> list[DataLoader]:
-        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1); each
-        process evaluates its own shard, no shape twice."""
-        self._check_every_process_has_a_shape(self.eval_splits)
-        return [self._eval_loader(s) for s in self.eval_splits]
-
-    def _check_every_process_has_a_shape(self, splits: Sequence[str]) -> None:
-        """Lightning skips the evaluation (and its metrics' synchronisation) of a process whose
-        loaders are all empty, while the others wait for it: refuse that case.
-
-        Raises:
-            RecipeError: no split has as many shapes as there are processes.
-        """
-        _, world = self._process()
-        sizes = {s: len(self._split(s)) for s in splits}
-        if world > 1 and max(sizes.values(), default=0) < world:
-            raise RecipeError(
-                f"{world} processes but the {'/'.join(splits)} split(s) have "
-                f"{', '.join(map(str, sizes.values()))} shapes: a process would have none to "
-                "evaluate; use fewer processes (trainer.devices) or more shapes (data.n_shapes, "
-                "data.val_fraction, data.n_heldout)"
-            )
-
-    @property
-    def eval_splits(self) -> list[str]:
-        self.setup()
-        return [s for s in ("val", "heldout") if s in self.splits]

@@ -38,3 +38,13 @@ def sample_mesh_surface(mesh: trimesh.Trimesh | None, n: int, seed: int = 0) -> 
         return np.zeros((1, 3), dtype=np.float32)
     points, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
     return points.astype(np.float32)
+
+
+def grid_surface_points(probs: np.ndarray, n: int, seed: int = 0, level: float = 0.5) -> np.ndarray:
+    """``n`` points ``(n, 3)`` on the ``level`` iso-surface of an occupancy grid (marching cubes,
+    then uniform samples of the mesh seeded by ``seed``); ``n`` copies of the cube's centre
+    for an empty grid, so that every cloud of a set has ``n`` points."""
+    points = sample_mesh_surface(grid_to_mesh(probs, level), n, seed)
+    if len(points) != n:
+        points = np.resize(points, (n, 3))
+    return points.astype(np.float32)

@@ -9,18 +9,28 @@ from zoo.metrics.exterior_distance import ExteriorDistanceFieldError
 from zoo.metrics.mmd import MMD2
 from zoo.metrics.occupancy_entropy import OccupancyEntropy
 from zoo.metrics.occupancy_iou import OccupancyIoU
+from zoo.metrics.point_cloud_sets import (
+    CoverageChamfer,
+    MMDChamfer,
+    OneNearestNeighborAccuracy,
+    PointFlowMetrics,
+)
 from zoo.metrics.posterior_spread import PosteriorSigmaSpread
 from zoo.metrics.prdc import Coverage, Density
 from zoo.metrics.ray_visibility import RayVisibilityError
 
 __all__ = [
     "MMD2",
+    "MMDChamfer",
     "ChamferDistance",
     "Coverage",
+    "CoverageChamfer",
     "Density",
     "ExteriorDistanceFieldError",
     "OccupancyEntropy",
     "OccupancyIoU",
+    "OneNearestNeighborAccuracy",
+    "PointFlowMetrics",
     "PosteriorSigmaSpread",
     "RayVisibilityError",
 ]

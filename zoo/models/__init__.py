@@ -6,6 +6,7 @@ Importing this package registers zoo's own models.
 
 from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.conditioners import (
+    ClassEmbedding,
     HandConfigMLP,
     LatentConditioner,
     LinearFingertipEncoder,
@@ -13,7 +14,7 @@ from zoo.models.conditioners import (
     VAEContactEncoder,
     VAEFingertipEncoder,
 )
-from zoo.models.denoisers import MLP, Denoiser, DiT, ResMLP, UNet1D, VectorDenoiser
+from zoo.models.denoisers import MLP, Denoiser, DiT, ResMLP, UNet, UNet1D, VectorDenoiser
 from zoo.models.encodings import (
     FourierFeatureEncoding,
     IdentityEncoding,
@@ -21,12 +22,19 @@ from zoo.models.encodings import (
     PositionalEncoding,
     SinusoidalEncoding,
 )
+from zoo.models.guidance import GuidedDenoiser, NullCondition
 from zoo.models.multires import decode_grid_multires
 from zoo.models.objectives import DDPM, EDM, FlowMatching, Objective, Regression
 from zoo.models.time_embedding import SinusoidalTimeEmbedding
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
+from zoo.models.voxel_vae import VoxelVAE
 
 __all__ = [
+    "ClassEmbedding",
+    "GuidedDenoiser",
+    "NullCondition",
+    "UNet",
+    "VoxelVAE",
     "DDPM",
     "EDM",
     "MLP",

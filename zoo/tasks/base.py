@@ -76,10 +76,19 @@ class Task(L.LightningModule):
         """Take the checkpoints of :meth:`evaluation_requirements`, by stage name, before an
         evaluation of a loaded checkpoint."""
 
+    def checkpoint_extras(self) -> dict[str, Any]:
+        """What the task learned from its data besides weights (class names, ...), saved in
+        the checkpoint as plain values and handed back by :meth:`restore_extras` on load."""
+        return {}
+
+    def restore_extras(self, extras: Mapping[str, Any]) -> None:
+        """Take back what :meth:`checkpoint_extras` saved."""
+
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["zoo"] = {
             "recipe": self.recipe_yaml,
             "hash": self.run_hash,
             "task": type(self).__name__,
             "stage": self.stage,
+            "extras": self.checkpoint_extras(),
         }

@@ -32,6 +32,7 @@ from torchmetrics import MeanMetric
 from zoo.errors import RecipeError
 from zoo.models.condition import FIELDS, Condition, Conditioner, ConditionSizes
 from zoo.models.denoisers import Denoiser
+from zoo.models.guidance import GuidedDenoiser, NullCondition
 from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
@@ -106,6 +107,12 @@ class LatentGenerativeTask(Task):
         compare_with: required stages of the same task evaluated beside this one, on the same
             batches.
         batch_size: this stage's batch size (``None``: the data node's).
+        p_uncond: classifier-free guidance's condition dropout: the share of training items
+            whose condition is replaced by a learned null condition (0: no guidance;
+            :mod:`zoo.models.guidance`).
+        guidance_scale: the guidance scale at sampling (an evaluation setting, like
+            ``sample_steps``): 1 the conditional model, 0 the unconditional one, above 1
+            towards the condition; other than 1 it needs ``p_uncond > 0``.
 
     The condition's fields must be read by the denoiser: a conditioner giving only tokens with a
     denoiser that reads only the pooled vector is an error when the recipe is composed.
@@ -126,6 +133,8 @@ class LatentGenerativeTask(Task):
         sample_steps: int = 10,
         compare_with: list[str] | None = None,
         batch_size: int | None = None,
+        p_uncond: float = 0.0,
+        guidance_scale: float = 1.0,
     ) -> None:
         super().__init__()
         shape = tuple(int(n) for n in latent_shape)
@@ -146,6 +155,18 @@ class LatentGenerativeTask(Task):
         self.denoiser = denoiser(**denoiser_arguments(shape, sizes))
         self.objective = objective
         self.conditioner = None if conditioner is None else conditioner(**supplied)
+        if p_uncond and conditioner is None:
+            raise RecipeError("task.p_uncond drops the condition: give the task a conditioner")
+        if guidance_scale < 0:
+            raise RecipeError(f"task.guidance_scale must be >= 0, got {guidance_scale}")
+        if guidance_scale != 1 and not p_uncond:
+            raise RecipeError(
+                f"task.guidance_scale={guidance_scale} needs a model trained for guidance: set "
+                "task.p_uncond > 0 (0.1 is usual), or leave guidance_scale at 1"
+            )
+        #: the learned null condition of classifier-free guidance (``None``: not trained for it)
+        self.null = NullCondition(sizes, p_uncond) if p_uncond else None
+        self.guidance_scale = guidance_scale
         self.standardize = standardize
         self.lr = lr
         self.weight_decay = weight_decay
@@ -274,7 +295,21 @@ class LatentGenerativeTask(Task):
         (``None``: torch's global generator, as in training)."""
         x1 = self.normalize(self.target_latents(batch, split))
         cond, x0 = self.condition_and_source(batch, len(x1), split, rng)
+        if self.null is not None:
+            cond = self.null.drop(cond, rng)
         return self.objective.loss(self.denoiser, x1, cond, x0=x0, rng=rng)
+
+    def guided_denoiser(self, scale: float | None = None) -> nn.Module:
+        """The denoiser that sampling calls: the network itself, or at a guidance ``scale``
+        other than 1 (``None``: ``guidance_scale``) the :class:`GuidedDenoiser` over it."""
+        scale = self.guidance_scale if scale is None else scale
+        if scale == 1:
+            return self.denoiser
+        if self.null is None:
+            raise RecipeError(
+                f"guidance scale {scale} needs a model trained for guidance (task.p_uncond > 0)"
+            )
+        return GuidedDenoiser(self.denoiser, self.null, scale)
 
     @torch.no_grad()
     def generate(
@@ -283,9 +318,11 @@ class LatentGenerativeTask(Task):
         steps: int | None = None,
         split: str | None = None,
         draw: int | torch.Tensor = 0,
+        guidance: float | None = None,
     ) -> torch.Tensor:
         """Generated latents ``(B, *latent_shape)``, in the autoencoder's units, one per item of
-        the batch (``steps``: sampler steps, default ``sample_steps``).
+        the batch (``steps``: sampler steps, default ``sample_steps``; ``guidance``: the
+        guidance scale, default ``guidance_scale``, 0 for unconditional samples).
 
         With ``split``, the items are ``batch["index"]`` of that split and each draws its
         random numbers from its own key (:meth:`item_random`, ``draw`` telling several samples
@@ -294,7 +331,8 @@ class LatentGenerativeTask(Task):
         """
         rng = None if split is None else self.item_random(batch, split, "sample", draw)
         cond, x0 = self.condition_and_source(batch, batch_size(batch), split, rng)
-        x = self.objective.sample(self.denoiser, cond, steps or self.sample_steps, x0=x0, rng=rng)
+        denoiser = self.guided_denoiser(guidance)
+        x = self.objective.sample(denoiser, cond, steps or self.sample_steps, x0=x0, rng=rng)
         return self.denormalize(x)
 
     # -- training -----------------------------------------------------------------------------
@@ -324,7 +362,9 @@ class LatentGenerativeTask(Task):
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
         super().use_requirements(checkpoints)
-        self.use_evaluation_requirements({s: checkpoints[s] for s in self.compare_with})
+        self.use_evaluation_requirements(
+            {s: checkpoints[s] for s in self.evaluation_requirements()}
+        )
 
     def evaluation_requirements(self) -> list[str]:
         """The compared stages (``compare_with``): their rows need their checkpoints."""

@@ -14,9 +14,13 @@ name                       Table III rows                              module
 ``linear_fingertips``      fingertips (+normals)                        :mod:`.linear`
 ``hand_config``            hand config                                  :mod:`.hand_config`
 =========================  ==========================================  =====================
+
+``class_label`` (:mod:`.class_label`) embeds a class, seed 001's class-conditional voxel
+diffusion: a pooled vector and one token.
 """
 
 from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.class_label import ClassEmbedding
 from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.conditioners.hand_config import HandConfigMLP
 from zoo.models.conditioners.linear import LinearFingertipEncoder
@@ -29,6 +33,7 @@ from zoo.models.conditioners.vae_points import (
 )
 
 __all__ = [
+    "ClassEmbedding",
     "Condition",
     "ConditionSizes",
     "Conditioner",

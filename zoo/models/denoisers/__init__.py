@@ -13,6 +13,7 @@ mlp        :class:`~.mlp.MLP`                  plain MLP, time concatenated or b
 resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the seed's best)
 unet1d     :class:`~.unet1d.UNet1D`            1D conv UNet over the latent dimensions
 dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim or flat tokens
+unet       :class:`~.unet.UNet`                2D/3D UNet of spatial latents (seeds 001, 003)
 =========  ==================================  =============================================
 
 Importing this package registers all of them.
@@ -22,6 +23,16 @@ from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, VectorDenoise
 from zoo.models.denoisers.dit import DiT
 from zoo.models.denoisers.mlp import MLP
 from zoo.models.denoisers.resmlp import ResMLP
+from zoo.models.denoisers.unet import UNet
 from zoo.models.denoisers.unet1d import UNet1D
 
-__all__ = ["MLP", "Denoiser", "DiT", "ResMLP", "TimeCondEmbedding", "UNet1D", "VectorDenoiser"]
+__all__ = [
+    "MLP",
+    "Denoiser",
+    "DiT",
+    "ResMLP",
+    "TimeCondEmbedding",
+    "UNet",
+    "UNet1D",
+    "VectorDenoiser",
+]

@@ -1,0 +1,294 @@
+"""Occupancy grids of shapes with their class, ``datamodule/voxels``: seed 001's voxel data.
+
+The shapes are those of the grasp data (:mod:`zoo.datamodules.grasp_data`): the same
+procedural families, seeds and splits (so seed 000's random-number stream, data and results do
+not move), or the user's mesh files (``meshes``, family from the folder name), or the user's
+own grids (``grids``: ``.npy`` files of 0/1 values). Each shape is voxelised into an ``R^3``
+occupancy grid by open3d's ray casting and stored in zoo's cache
+(:mod:`zoo.datamodules.cache`) under ``$ZOO_CACHE/data/<data-hash>/``:
+
+=======  ======================  ==============================================
+key      shape, dtype            meaning
+=======  ======================  ==============================================
+grid     (S, ceil(R^3/8)) uint8  packed occupancy grid, ``[x, y, z]`` C order
+family   (S,) int16              the class: index into ``meta.json``'s families
+=======  ======================  ==============================================
+
+An item is ``grid (R, R, R)`` bool, ``family ()`` and ``index ()`` (the shape in its split).
+"""
+
+from __future__ import annotations
+
+import inspect
+import logging
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+from tqdm.auto import tqdm
+
+from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
+from zoo.datamodules.grasp_data import ShapeSpec, mesh_file_specs, procedural_specs
+from zoo.datamodules.split_data import SplitDataModule
+from zoo.errors import UsageError
+from zoo.geometry.mesh_io import MeshError
+from zoo.geometry.occupancy import OccupancyOracle, occupancy_grid
+from zoo.geometry.shapes import FAMILIES
+from zoo.paths import cache_root
+from zoo.recipe import data_hash
+from zoo.registry import DATAMODULES
+
+log = logging.getLogger("zoo")
+
+FORMAT_VERSION = 1
+
+
+class VoxelSplit:
+    """One split's packed grids and classes, in memory."""
+
+    def __init__(self, arrays: dict[str, np.ndarray], families: list[str], resolution: int) -> None:
+        self.arrays = arrays
+        self.families = families
+        self.resolution = resolution
+
+    def __len__(self) -> int:
+        return len(self.arrays["family"])
+
+    def grid(self, i: int) -> np.ndarray:
+        """Occupancy grid ``(R, R, R)`` bool of shape ``i``, indexed ``[x, y, z]``."""
+        r = self.resolution
+        return np.unpackbits(self.arrays["grid"][i], count=r**3).reshape(r, r, r).astype(bool)
+
+    def grids(self, indices: Sequence[int] | None = None) -> np.ndarray:
+        """Occupancy grids ``(n, R, R, R)`` bool (``None``: all)."""
+        chosen = range(len(self)) if indices is None else indices
+        r = self.resolution
+        if len(chosen) == 0:
+            return np.zeros((0, r, r, r), dtype=bool)
+        return np.stack([self.grid(int(i)) for i in chosen])
+
+
+class VoxelDataset(Dataset):
+    """The items of one split: ``grid (R, R, R)`` bool, ``family ()``, ``index ()``. A key
+    may be an ``(epoch, index)`` pair (:class:`~zoo.datamodules.samplers.EpochShuffleSampler`)."""
+
+    def __init__(self, split: VoxelSplit) -> None:
+        self.split = split
+
+    def __len__(self) -> int:
+        return len(self.split)
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        i = key[1] if isinstance(key, tuple) else key
+        return {
+            "grid": torch.from_numpy(self.split.grid(i)),
+            "family": torch.tensor(int(self.split.arrays["family"][i])),
+            "index": torch.tensor(i),
+        }
+
+
+def read_grid_file(path: str, resolution: int) -> np.ndarray:
+    """A user's grid file: a ``.npy`` array ``(R, R, R)`` of 0/1 values, as bool.
+
+    Raises:
+        UsageError: not readable, another shape, or values other than 0 and 1 (naming the file).
+    """
+    try:
+        grid = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"grid file {path}: not a readable .npy array ({exc})") from exc
+    r = resolution
+    if grid.shape != (r, r, r):
+        raise UsageError(
+            f"grid file {path}: shape {grid.shape}, expected ({r}, {r}, {r}) (data.resolution)"
+        )
+    if grid.dtype != bool and not np.isin(grid, (0, 1)).all():
+        raise UsageError(f"grid file {path}: values other than 0 and 1; store occupancy as 0/1")
+    return grid.astype(bool)
+
+
+def voxelize(job: tuple[ShapeSpec, int, float, bool, bool]) -> np.ndarray:
+    """The packed grid of one shape (a worker's job: spec, resolution, margin, repair, is a
+    grid file)."""
+    spec, resolution, margin, repair, is_grid = job
+    if is_grid:
+        grid = read_grid_file(spec.path, resolution)
+    else:
+        try:
+            mesh = spec.mesh(margin, repair)
+        except MeshError as exc:
+            raise UsageError(str(exc)) from exc
+        grid = occupancy_grid(OccupancyOracle(mesh), resolution)
+    if not grid.any():
+        raise UsageError(f"{spec.label}: an empty grid at resolution {resolution}")
+    return np.packbits(grid.reshape(-1))
+
+
+@DATAMODULES.register("voxels")
+class VoxelDataModule(SplitDataModule):
+    """Occupancy grids with their class (module docstring), standing in for seed 001's
+    voxelised Objaverse objects.
+
+    Args:
+        n_shapes: procedural shapes of the training families (train + val).
+        val_fraction: share of them in the val split.
+        families: procedural families (``zoo.geometry.FAMILIES``); the family is the class.
+        heldout_family: family kept out of train and val (``null``: none); it has no class to
+            condition on, so it is evaluated unconditionally.
+        n_heldout: shapes in the held-out split.
+        meshes: glob of mesh files instead of procedural shapes (family: the folder's name).
+        grids: glob of ``.npy`` grid files ``(R, R, R)`` of 0/1 values instead (family: the
+            folder's name).
+        repair: try to repair mesh files that are not watertight instead of refusing them.
+        resolution: voxels per side ``R``.
+        margin: free border between a shape's bounding box and the cube.
+        seed: seed of shape generation and splits.
+        batch_size: shapes per batch.
+        num_workers: DataLoader worker processes.
+        prepare_workers: processes that voxelise (``null``: one per core).
+    """
+
+    def __init__(
+        self,
+        n_shapes: int = 2000,
+        val_fraction: float = 0.1,
+        families: tuple[str, ...] = FAMILIES,
+        heldout_family: str | None = "composite",
+        n_heldout: int = 100,
+        meshes: str | None = None,
+        grids: str | None = None,
+        repair: bool = False,
+        resolution: int = 32,
+        margin: float = 0.05,
+        seed: int = 0,
+        batch_size: int = 32,
+        num_workers: int = 0,
+        prepare_workers: int | None = None,
+    ) -> None:
+        super().__init__(batch_size, num_workers, seed)
+        unknown = [f for f in families if f not in FAMILIES]
+        if unknown:
+            raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
+        if meshes is not None and grids is not None:
+            raise ValueError("give data.meshes or data.grids, not both")
+        procedural = meshes is None and grids is None
+        if procedural and heldout_family is not None and heldout_family not in families:
+            raise ValueError(f"heldout_family {heldout_family!r} is not one of {list(families)}")
+        if procedural and not [f for f in families if f != heldout_family]:
+            raise ValueError("no family is left for training once heldout_family is removed")
+        if not 0 < val_fraction < 1:
+            raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
+        if n_shapes < 2 or resolution < 2:
+            raise ValueError(f"n_shapes and resolution must be >= 2, got {n_shapes}, {resolution}")
+        arguments = locals()
+        self.config = {k: arguments[k] for k in inspect.signature(VoxelDataModule).parameters}
+        self.config["families"] = list(families)
+        for loader_only in ("batch_size", "num_workers", "prepare_workers"):
+            self.config.pop(loader_only)
+        self.resolution = resolution
+        self.prepare_workers = prepare_workers
+        self.splits: dict[str, VoxelSplit] = {}
+        self.meta: dict[str, Any] = {}
+
+    # -- preparation ------------------------------------------------------------------------------
+
+    @property
+    def cache(self) -> CacheFolder:
+        """The prepared grids' entry in zoo's cache."""
+        key = data_hash({"name": "voxels", **self.config})
+        return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
+
+    def prepare_data(self, progress: bool = True) -> Path:
+        """Voxelise every shape unless the cache has them; returns the cache folder."""
+        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
+            log.info("data: using prepared grids %s", self.cache.folder)
+        return self.cache.folder
+
+    def _specs(self) -> dict[str, list[ShapeSpec]]:
+        c = self.config
+        if c["grids"] is not None:
+            return mesh_file_specs(
+                c["grids"], c["heldout_family"], c["val_fraction"], c["seed"], "grids",
+                "grids/**/*.npy",
+            )  # fmt: skip
+        if c["meshes"] is not None:
+            return mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
+        return procedural_specs(
+            c["n_shapes"], c["families"], c["heldout_family"], c["n_heldout"],
+            c["val_fraction"], c["seed"],
+        )  # fmt: skip
+
+    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
+        c = self.config
+        specs = self._specs()
+        families = sorted({s.family for split in specs.values() for s in split})
+        is_grid = c["grids"] is not None
+        jobs = [
+            (spec, c["resolution"], c["margin"], c["repair"], is_grid)
+            for split in specs.values()
+            for spec in split
+        ]
+        log.info("data: voxelising %d shapes into %s", len(jobs), self.cache.folder)
+        workers = self.prepare_workers or os.cpu_count() or 1
+        grids = iter(
+            tqdm(
+                parallel_map(voxelize, jobs, workers),
+                total=len(jobs),
+                desc="voxelising shapes",
+                unit="shape",
+                disable=not progress,
+            )
+        )
+        counts = {}
+        for split, split_specs in specs.items():
+            if not split_specs:
+                continue
+            packed = np.stack([next(grids) for _ in split_specs])
+            family = np.asarray([families.index(s.family) for s in split_specs], dtype=np.int16)
+            writer.write_arrays(f"{split}.npz", {"grid": packed, "family": family})
+            counts[split] = len(split_specs)
+        writer.meta = {"config": c, "families": families, "counts": counts}
+
+    def _read(self, cache: CacheFolder) -> dict[str, VoxelSplit]:
+        meta = cache.read_meta()
+        if not isinstance(meta.get("counts"), dict) or not isinstance(meta.get("families"), list):
+            raise BrokenCacheError(cache.folder, "meta.json lacks counts or families")
+        cache.verify(meta)
+        splits = {}
+        for split, count in meta["counts"].items():
+            arrays = cache.read_arrays(f"{split}.npz")
+            if set(arrays) != {"grid", "family"} or len(arrays["family"]) != count:
+                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} grids")
+            splits[split] = VoxelSplit(arrays, meta["families"], self.resolution)
+        self.meta = meta
+        return splits
+
+    def setup(self, stage: str | None = None) -> None:
+        """Voxelise (unless cached) and load the splits, once."""
+        if self.splits:
+            return
+        self.prepare_data()
+        self.splits = self.cache.load(self._write, self._read)
+
+    # -- what the voxel tasks read ----------------------------------------------------------------
+
+    @property
+    def families(self) -> list[str]:
+        """The class names; a batch's ``family`` indexes them."""
+        self.setup()
+        return list(self.meta["families"])
+
+    def grids(self, split: str, indices: Sequence[int] | None = None) -> np.ndarray:
+        """Occupancy grids ``(n, R, R, R)`` bool of ``split`` (``None``: all)."""
+        return self._split(split).grids(indices)
+
+    def labels(self, split: str) -> np.ndarray:
+        """Each shape's class ``(n,)`` int, in the order of ``split``."""
+        return self._split(split).arrays["family"].astype(np.int64)
+
+    def dataset(self, split: str) -> VoxelDataset:
+        return VoxelDataset(self._split(split))
