@@ -108,3 +108,10 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
     task.run_hash = ckpt["zoo"].get("hash")
     task.seed = recipe.seed
     return task.eval()
+
+
+def load_submodule(module: torch.nn.Module, path: str | Path, prefix: str) -> None:
+    """Load into ``module`` the weights that the checkpoint ``path`` holds under ``prefix``
+    (``"vae."``: a required stage's VAE, frozen inside the stage that uses it)."""
+    state = read_checkpoint(path)["state_dict"]
+    module.load_state_dict({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})

@@ -65,7 +65,7 @@ from zoo.geometry.occupancy import (
     sample_query_points,
     sample_surface,
 )
-from zoo.geometry.shapes import make_shape
+from zoo.geometry.shapes import FAMILIES, make_shape
 
 SPLITS = ("train", "val", "heldout")
 FINGERS = 4
@@ -108,6 +108,34 @@ class ShapeSpec:
         if self.path is not None:
             return load_mesh(self.path, repair=repair, margin=margin)
         return make_shape(self.family, np.random.default_rng(self.seed), margin=margin)
+
+
+def check_split_settings(
+    families: Sequence[str],
+    heldout_family: str | None,
+    procedural: bool,
+    val_fraction: float,
+    n_shapes: int,
+) -> None:
+    """Refuse families, a held-out family and split sizes that cannot make the splits of
+    :func:`procedural_specs` (``procedural``: the shapes are procedural, not the user's files).
+
+    Raises:
+        ValueError: naming the setting to change.
+    """
+    unknown = [f for f in families if f not in FAMILIES]
+    if unknown:
+        raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
+    if procedural and heldout_family is not None and heldout_family not in families:
+        raise ValueError(
+            f"heldout_family {heldout_family!r} is not one of families {list(families)}"
+        )
+    if procedural and not [f for f in families if f != heldout_family]:
+        raise ValueError("no family is left for training once heldout_family is removed")
+    if not 0 < val_fraction < 1:
+        raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
+    if n_shapes < 2:
+        raise ValueError(f"n_shapes must be at least 2 (train and val), got {n_shapes}")
 
 
 def procedural_specs(

@@ -18,6 +18,7 @@ from zoo.datamodules.grasp_data import (
     FORMAT_VERSION,
     PreparedSplit,
     PrepareSettings,
+    check_split_settings,
     mesh_file_specs,
     procedural_specs,
     read_prepared,
@@ -153,19 +154,7 @@ class GraspDataModule(SplitDataModule):
         prepare_workers: int | None = None,
     ) -> None:
         super().__init__(batch_size, num_workers, seed)
-        unknown = [f for f in families if f not in FAMILIES]
-        if unknown:
-            raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
-        if meshes is None and heldout_family is not None and heldout_family not in families:
-            raise ValueError(
-                f"heldout_family {heldout_family!r} is not one of families {list(families)}"
-            )
-        if meshes is None and len([f for f in families if f != heldout_family]) == 0:
-            raise ValueError("no family is left for training once heldout_family is removed")
-        if not 0 < val_fraction < 1:
-            raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
-        if n_shapes < 2:
-            raise ValueError(f"n_shapes must be at least 2 (train and val), got {n_shapes}")
+        check_split_settings(families, heldout_family, meshes is None, val_fraction, n_shapes)
         counts = {
             "batch_size": batch_size,
             "grid_resolution": grid_resolution,

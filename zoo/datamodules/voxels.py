@@ -32,7 +32,12 @@ from torch.utils.data import Dataset
 from tqdm.auto import tqdm
 
 from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
-from zoo.datamodules.grasp_data import ShapeSpec, mesh_file_specs, procedural_specs
+from zoo.datamodules.grasp_data import (
+    ShapeSpec,
+    check_split_settings,
+    mesh_file_specs,
+    procedural_specs,
+)
 from zoo.datamodules.split_data import SplitDataModule
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import MeshError
@@ -170,20 +175,12 @@ class VoxelDataModule(SplitDataModule):
         prepare_workers: int | None = None,
     ) -> None:
         super().__init__(batch_size, num_workers, seed)
-        unknown = [f for f in families if f not in FAMILIES]
-        if unknown:
-            raise ValueError(f"unknown families {unknown}; choose from {', '.join(FAMILIES)}")
         if meshes is not None and grids is not None:
             raise ValueError("give data.meshes or data.grids, not both")
         procedural = meshes is None and grids is None
-        if procedural and heldout_family is not None and heldout_family not in families:
-            raise ValueError(f"heldout_family {heldout_family!r} is not one of {list(families)}")
-        if procedural and not [f for f in families if f != heldout_family]:
-            raise ValueError("no family is left for training once heldout_family is removed")
-        if not 0 < val_fraction < 1:
-            raise ValueError(f"val_fraction must lie in (0, 1), got {val_fraction}")
-        if n_shapes < 2 or resolution < 2:
-            raise ValueError(f"n_shapes and resolution must be >= 2, got {n_shapes}, {resolution}")
+        check_split_settings(families, heldout_family, procedural, val_fraction, n_shapes)
+        if resolution < 2:
+            raise ValueError(f"resolution must be at least 2, got {resolution}")
         arguments = locals()
         self.config = {k: arguments[k] for k in inspect.signature(VoxelDataModule).parameters}
         self.config["families"] = list(families)

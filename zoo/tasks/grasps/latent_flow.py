@@ -151,12 +151,9 @@ class LatentFlowTask(LatentGenerativeTask):
     # -- stages ----------------------------------------------------------------------------------
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        from zoo.checkpoint import read_checkpoint
+        from zoo.checkpoint import load_submodule
 
-        state = read_checkpoint(checkpoints["vae"])["state_dict"]
-        self.vae.load_state_dict(
-            {k[len("vae.") :]: v for k, v in state.items() if k.startswith("vae.")}
-        )
+        load_submodule(self.vae, checkpoints["vae"], "vae.")
         super().use_requirements(checkpoints)
 
     # -- latents and conditions -------------------------------------------------------------------
