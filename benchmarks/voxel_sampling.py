@@ -35,13 +35,17 @@ from zoo.recipe import load_recipe
 from zoo.registry import DENOISERS, VAES
 
 LATENT = (4, 8, 8, 8)
-COND = 64
+COND = 64  # the class embedding of recipes/voxel_ldm_class.yaml, MONAI's context width
 N_CLASSES = 4
 
 
 def zoo_unet(recipe: str) -> torch.nn.Module:
-    node = load_recipe(recipe).cfg["task"]["denoiser"]
-    return DENOISERS.build(dict(node), shape=LATENT, cond_dim=COND, token_dim=COND).eval()
+    """The recipe's denoiser, its condition as wide as the recipe's class embedding."""
+    task = load_recipe(recipe).cfg["task"]
+    width = int(task["conditioner"]["dim"])
+    return DENOISERS.build(
+        dict(task["denoiser"]), shape=LATENT, cond_dim=width, token_dim=width
+    ).eval()
 
 
 def monai_unet(zoo_net: torch.nn.Module, base: int | None = None) -> torch.nn.Module:
@@ -86,7 +90,7 @@ def sample_seconds(net: torch.nn.Module, kind: str, batch: int, steps: int) -> f
     """Wall time of ``steps`` guided Euler steps for ``batch`` objects (2 * batch per call)."""
     n = 2 * batch
     x = torch.randn(n, *LATENT)
-    emb = torch.randn(n, COND)
+    emb = torch.randn(n, COND if kind == "monai" else net.cond_dim)
     labels = torch.randint(0, N_CLASSES, (n,))
     cond = Condition(pooled=emb, tokens=emb[:, None])
     start = time.perf_counter()

@@ -10,9 +10,9 @@ task:
   channels: [16, 32, 64]
   lr: 2.0e-3
 trainer:
-  max_steps: 1000
+  max_steps: 896            # 8 epochs of 112 batches of 16, validated after the 4th and the 8th
   accelerator: auto
   devices: 1
-  check_val_every_n_epoch: 5
+  check_val_every_n_epoch: 4
   log_every_n_steps: 20
 logger: wandb

@@ -33,9 +33,9 @@ task:
   eval_points: 1024
   batch_size: 32              # this stage's own; the data node is the VAE's
 trainer:
-  max_steps: 3000
+  max_steps: 2800           # 50 epochs of 56 batches of 32, validated after the 25th and the 50th
   accelerator: auto
   devices: 1
-  check_val_every_n_epoch: 20
+  check_val_every_n_epoch: 25
   log_every_n_steps: 20
 logger: wandb

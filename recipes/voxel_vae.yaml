@@ -26,7 +26,7 @@ task:
   kl_weight: 1.0e-5
   occupied_weight: 2.0
 trainer:
-  max_steps: 300
+  max_steps: 336            # 3 epochs of 112 batches of 16, each validated
   accelerator: auto
   devices: 1
   check_val_every_n_epoch: 1

@@ -10,6 +10,7 @@ from zoo.models.condition import Condition, ConditionSizes
 from zoo.models.denoisers import UNet
 from zoo.models.guidance import GuidedDenoiser, NullCondition
 from zoo.models.item_random import ItemRandom
+from zoo.models.objectives import DDPM, EDM, FlowMatching
 
 
 def setup_net():
@@ -59,3 +60,30 @@ def test_dropout_replaces_the_items_its_numbers_pick():
     kept = ~is_null
     assert torch.equal(dropped.tokens[kept], cond.tokens[kept])
     assert NullCondition(ConditionSizes(pooled=6), p_uncond=0.0).drop(cond) is cond
+
+
+@pytest.mark.parametrize(
+    "objective",
+    [
+        FlowMatching(sampler="heun"),
+        DDPM(prediction="v"),
+        DDPM(prediction="eps", sampler="ancestral"),
+        EDM(),
+    ],
+    ids=["flow_matching-heun", "ddpm-v", "ddpm-ancestral", "edm"],
+)
+def test_every_sampler_samples_the_guided_model(objective):
+    """Through each objective's sampler, scale 1 samples the conditional model, 0 the
+    unconditional one, and 3 neither."""
+    net, null, cond, _, _ = setup_net()
+
+    def sample(denoiser, condition):
+        rng = ItemRandom.of(0, "val", "sample", torch.arange(3))
+        return objective.sample(denoiser, condition, 3, shape=(3, 2, 4, 4, 4), rng=rng)
+
+    conditional, unconditional = sample(net, cond), sample(net, null.null_like(cond))
+    assert torch.allclose(sample(GuidedDenoiser(net, null, 1.0), cond), conditional)
+    assert torch.allclose(sample(GuidedDenoiser(net, null, 0.0), cond), unconditional, atol=1e-5)
+    guided = sample(GuidedDenoiser(net, null, 3.0), cond)
+    assert not torch.allclose(guided, conditional, atol=1e-3)
+    assert not torch.allclose(guided, unconditional, atol=1e-3)

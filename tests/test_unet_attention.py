@@ -85,10 +85,18 @@ def test_window_attention_attends_within_each_window_only():
 
 
 @pytest.mark.parametrize(
-    "shape", [(4, 8, 8, 8), (3, 16, 16)], ids=["3d-voxel-latent", "2d-image-latent"]
+    "shape, mult, blocks, attention",
+    [
+        ((4, 8, 8, 8), (1, 2), 1, (1,)),
+        ((3, 16, 16), (1, 2), 1, (1,)),
+        ((4, 8, 8, 8), (1, 2, 4), 2, (1, 2)),
+        ((3, 8, 8), (1,), 2, (0,)),
+    ],
+    ids=["3d-voxel-latent", "2d-image-latent", "3d-three-levels-two-blocks", "2d-one-level"],
 )
-def test_unet_keeps_the_shape_and_starts_at_zero(shape):
-    net = UNet(shape=shape, channels=8, channel_mult=(1, 2), attention_levels=(1,), heads=2)
+def test_unet_keeps_the_shape_and_starts_at_zero(shape, mult, blocks, attention):
+    net = UNet(shape=shape, channels=8, channel_mult=mult, blocks=blocks, attention_levels=attention,
+               heads=2)  # fmt: skip
     assert net.dims == len(shape) - 1
     x = torch.randn(2, *shape)
     out = net(x, torch.rand(2))

@@ -143,6 +143,30 @@ def test_class_conditional_ldm_trains_and_evaluates_under_each_objective(shared,
     assert result.metrics["higher_is_better"]["cov_cd"] is True
 
 
+def test_an_unconditional_ldm_without_a_classifier_reports_unscored_rows_and_pictures(shared):
+    result = fit(
+        load_recipe(
+            RECIPE,
+            [
+                *tiny(RECIPE),
+                "task.conditioner=null",
+                "task.p_uncond=0",
+                "task.guidance_scale=1",
+                "task.classifier_stage=null",
+            ],
+        )  # fmt: skip
+    )
+    metrics = result.metrics["metrics"]
+    assert result.metrics["row"] == "flow_uncond"
+    for split in ("val", "heldout"):
+        assert {k.split("/")[1] for k in metrics if k.startswith(f"{split}/")} == {
+            "flow_uncond",
+            "vae_recon",
+        }
+    assert not [k for k in metrics if k.endswith("/accuracy")]  # no classifier, no score
+    assert (result.run.path / "pictures" / "voxel_ldm_samples.png").stat().st_size > 0
+
+
 def test_guidance_settings_are_checked_when_the_recipe_is_composed(shared):
     done = zoo(shared, "fit", RECIPE, *overrides(guidance_scale="-1"))
     assert done.returncode == 2 and "guidance_scale must be >= 0" in done.stderr, done.stderr[-800:]
@@ -180,8 +204,9 @@ def test_zoo_sample_writes_meshes_grids_and_a_picture_of_a_class(shared, ldm_che
         ),
         (["--class", "composite"], "'composite' is held out of training"),
         (["--class", "box", "--guidance", "-1"], "--guidance must be >= 0"),
+        (["--guidance", "3"], "guides towards a class: give --class too"),
     ],
-    ids=["unknown-class", "held-out-class", "negative-guidance"],
+    ids=["unknown-class", "held-out-class", "negative-guidance", "guidance-without-class"],
 )
 def test_zoo_sample_refuses_bad_input_writing_nothing(
     shared, ldm_checkpoint, tmp_path, args, message

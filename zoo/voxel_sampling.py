@@ -51,6 +51,8 @@ def sample_voxels_to_files(
             f"{checkpoint} was trained without p_uncond, so it has no unconditional model: give "
             f"--class (one of {', '.join(task.trained_classes)})"
         )
+    if class_name is None and task.conditional and guidance not in (None, 0):
+        raise UsageError(f"--guidance {guidance} guides towards a class: give --class too")
     if guidance not in (None, 1) and task.null is None:
         raise UsageError(
             f"{checkpoint} was not trained for guidance (p_uncond 0): leave out --guidance"

@@ -4,7 +4,8 @@ Yang, Huang, Hao, Liu, Belongie and Hariharan, "PointFlow: 3D Point Cloud Genera
 Continuous Normalizing Flows", ICCV 2019 (after Achlioptas et al. 2018): a set of generated
 clouds is compared with a set of reference clouds through the Chamfer distance of every pair.
 
-The Chamfer distance here is PointFlow's, so that the numbers compare with the literature:
+The Chamfer distance here is PointFlow's, so that the metrics have the literature's definitions
+(PointFlow also normalises each cloud's scale first; zoo leaves that to the caller):
 squared Euclidean nearest-neighbour distances, averaged over the points in each direction, the
 two directions **summed**:
 
@@ -19,8 +20,8 @@ Chamfer-L1 instead: Euclidean (not squared), the two directions averaged.
   reference of at least one generated cloud: diversity.
 - **1-NNA** (1-nearest-neighbour accuracy, 0.5 is best): the leave-one-out accuracy of a 1-NN
   classifier telling generated from reference clouds in their union; 1 when the sets are
-  apart, 0.5 when they are indistinguishable (ties broken towards the other set, as in
-  PointFlow's code: a tie counts as a miss).
+  apart, 0.5 when they are indistinguishable, below 0.5 when each generated cloud sits on a
+  reference one (a tie between a same-set and an other-set neighbour counts as a miss).
 
 ``update(preds, target)``: ``preds (B, N, 3)`` generated clouds and ``target (B', M, 3)``
 reference clouds, each call adding to both sets (either may be empty). The sets are gathered
@@ -161,9 +162,10 @@ class CoverageChamfer(PointCloudSetMetric):
 @METRICS.register("one_nna_cd")
 class OneNearestNeighborAccuracy(PointCloudSetMetric):
     """1-NNA over the Chamfer distance (module docstring); 0.5 is best, so neither higher nor
-    lower is better in general (``higher_is_better = False``: above 0.5 is the usual case)."""
+    lower is better (``higher_is_better = None``): above 0.5 the sets are apart, below it the
+    generated clouds sit on the reference ones (a copy, a reconstruction of each)."""
 
-    higher_is_better = False
+    higher_is_better = None
 
     def compute(self) -> torch.Tensor:
         gen, ref = self._sets()

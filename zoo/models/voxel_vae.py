@@ -113,6 +113,8 @@ class VoxelVAE(nn.Module):
                 f"{len(channels) - 1} levels down need a resolution divisible by {factor}, "
                 f"got {resolution}"
             )
+        if variant == "light" and (window < 1 or resolution % window):
+            raise ValueError(f"window ({window}) must divide the resolution ({resolution})")
         self.variant = variant
         self.resolution = resolution
         self.latent_channels = latent_channels

@@ -43,7 +43,7 @@ from zoo.tasks.voxels.vae import check_voxel_data
 HIGHER_IS_BETTER = {
     "mmd_cd": False,
     "cov_cd": True,
-    "1nna_cd": False,
+    "1nna_cd": None,  # 0.5 is best: below it the rows sit on their real shapes (vae_recon)
     "accuracy": True,
     "occupancy": None,
 }
@@ -283,7 +283,7 @@ class VoxelLDMTask(LatentGenerativeTask):
 
     def split_rows(self, split: str) -> dict[str, bool]:
         """The rows of ``split``, each with whether the classifier scores it."""
-        scored = bool(self.classifier_stage)
+        scored = "classifier" in self.scorers  # loaded by use_evaluation_requirements
         rows: dict[str, bool] = {}
         if split == "val" or not self.conditional:
             rows[self.row_name] = scored and self.conditional
@@ -363,10 +363,10 @@ class VoxelLDMTask(LatentGenerativeTask):
         rows = self.split_rows(split)
 
         def record(row: str, probs: torch.Tensor) -> None:
-            grids = probs >= 0.5
+            grids = probs >= 0.5  # every cloud from a 0/1 grid, as the real ones
             correct = self._correct(grids, labels) if rows[row] else None
             self.metric_row(split, row).update(
-                self.clouds(probs, seeds), real_clouds, grids, correct
+                self.clouds(grids, seeds), real_clouds, grids, correct
             )
 
         if self.row_name in rows:
@@ -394,7 +394,7 @@ class VoxelLDMTask(LatentGenerativeTask):
             for label in trained:
                 rows[families[label]] = list(sample_grids(self, per_class, label=label))
         if not self.conditional or self.null is not None:
-            rows["unconditional"] = list(sample_grids(self, per_class, guidance=0.0))
+            rows["unconditional"] = list(sample_grids(self, per_class))
         path = plot_grid_rows(
             rows, folder / "voxel_ldm_samples.png",
             title=f"{self.row_name} samples, guidance scale {self.guidance_scale:g}",
@@ -421,6 +421,8 @@ def sample_grids(
     if label is None and task.conditional:
         if task.null is None:
             raise RecipeError("this model was trained without p_uncond: give it a class")
+        if guidance not in (None, 0):
+            raise ValueError(f"guidance {guidance} needs a class to guide towards")
         guidance = 0.0
     index = torch.arange(n, device=task.device)
     batch = {"index": index, "family": torch.full((n,), label or 0, device=task.device)}
