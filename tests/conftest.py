@@ -106,6 +106,29 @@ def zoo_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shared_cache: Path
     return home
 
 
+# What Lightning's DDP launcher writes into os.environ (even for one process): left behind by an
+# in-process evaluation, a later `zoo` subprocess would inherit them and take itself for a rank
+# launched from outside (LOCAL_RANK: it spawns no peer and waits) on a port still held
+# (MASTER_PORT: EADDRINUSE).
+DISTRIBUTED_ENV = ("MASTER_ADDR", "MASTER_PORT", "NODE_RANK", "LOCAL_RANK", "WORLD_SIZE", "RANK")
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_process_group():
+    """Each test ends with the process group it made destroyed and Lightning's variables gone."""
+    before = {k: os.environ.get(k) for k in DISTRIBUTED_ENV}
+    yield
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
+    for key, value in before.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+
+
 def zoo_env(home: Path) -> dict[str, str]:
     """The environment for a `zoo` subprocess that uses this test's ZOO_HOME."""
     return {**os.environ, "ZOO_HOME": str(home)}

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, TINY_DATA, ZOO, free_port, kill_after_first_checkpoint, tiny
+from conftest import REPO, TINY_DATA, ZOO, kill_after_first_checkpoint, tiny
 from torchmetrics import Metric
 
 from zoo.recipe import load_recipe
@@ -90,7 +90,6 @@ if trainer.is_global_zero:
 
 def _run(command: list[str], home: Path) -> None:
     env = {**os.environ, "ZOO_HOME": str(home), "OMP_NUM_THREADS": "1"}
-    env["MASTER_PORT"] = str(free_port())
     done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
 
