@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import lightning as L
+import torch
 
 
 class Task(L.LightningModule):
@@ -92,3 +93,20 @@ class Task(L.LightningModule):
             "stage": self.stage,
             "extras": self.checkpoint_extras(),
         }
+
+
+def log_eval_metric(task: Task, key: str, metric_type: type, *args: torch.Tensor | float) -> None:
+    """Update the metric of ``task.eval_metrics`` logged as ``key`` (a ``metric_type`` made on
+    first use) and log it. Every evaluation value is a torchmetrics Metric, so that several
+    processes reduce its state (sums and counts), not a mean of their means."""
+    name = key.replace("/", "_")
+    if name not in task.eval_metrics:
+        task.eval_metrics[name] = metric_type().to(task.device)
+    task.eval_metrics[name].update(*args)
+    task.log(
+        key,
+        task.eval_metrics[name],
+        on_epoch=True,
+        add_dataloader_idx=False,
+        metric_attribute=f"eval_metrics.{name}",
+    )

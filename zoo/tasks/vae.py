@@ -13,7 +13,7 @@ from zoo.errors import RecipeError
 from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
-from zoo.tasks.base import Task
+from zoo.tasks.base import Task, log_eval_metric
 from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
@@ -194,20 +194,7 @@ class VAETask(Task):
     # -- evaluation -------------------------------------------------------------------------------
 
     def _log_metric(self, key: str, metric_type: type[Metric], *args: torch.Tensor | float) -> None:
-        """Update the metric logged as ``key`` (a ``metric_type`` made on first use). Every
-        evaluation value is a torchmetrics Metric, so that several processes reduce its state
-        (sums and counts), not a mean of their means."""
-        name = key.replace("/", "_")
-        if name not in self.eval_metrics:
-            self.eval_metrics[name] = metric_type().to(self.device)
-        self.eval_metrics[name].update(*args)
-        self.log(
-            key,
-            self.eval_metrics[name],
-            on_epoch=True,
-            add_dataloader_idx=False,
-            metric_attribute=f"eval_metrics.{name}",
-        )
+        log_eval_metric(self, key, metric_type, *args)
 
     @torch.no_grad()
     def _encode_random_training_shapes(self, n: int) -> torch.Tensor:

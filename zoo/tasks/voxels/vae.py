@@ -13,7 +13,7 @@ from zoo.errors import RecipeError
 from zoo.metrics import OccupancyIoU
 from zoo.models.voxel_vae import VoxelVAE
 from zoo.registry import TASKS
-from zoo.tasks.base import Task
+from zoo.tasks.base import Task, log_eval_metric
 
 
 def check_voxel_data(datamodule: object, task: str, resolution: int) -> None:
@@ -116,27 +116,14 @@ class VoxelVAETask(Task):
 
     # -- evaluation -------------------------------------------------------------------------------
 
-    def _metric(self, key: str, make: type) -> nn.Module:
-        name = key.replace("/", "_")
-        if name not in self.eval_metrics:
-            self.eval_metrics[name] = make().to(self.device)
-        return self.eval_metrics[name]
-
-    def _log(self, key: str, make: type, *args: torch.Tensor | float) -> None:
-        metric = self._metric(key, make)
-        metric.update(*args)
-        name = key.replace("/", "_")
-        self.log(key, metric, on_epoch=True, add_dataloader_idx=False,
-                 metric_attribute=f"eval_metrics.{name}")  # fmt: skip
-
     def _evaluate(self, batch: dict[str, torch.Tensor], split: str) -> None:
         grid = batch["grid"]
         n = len(grid)
         out = self.losses(grid, sample=False)
         bce = F.binary_cross_entropy_with_logits(out["logits"], grid.to(out["logits"].dtype))
         for name, value in (("loss", out["loss"]), ("bce", bce), ("kl", out["kl"])):
-            self._log(f"{split}/{name}", MeanMetric, value, n)
-        self._log(f"{split}/iou", OccupancyIoU, torch.sigmoid(out["logits"]), grid)
+            log_eval_metric(self, f"{split}/{name}", MeanMetric, value, n)
+        log_eval_metric(self, f"{split}/iou", OccupancyIoU, torch.sigmoid(out["logits"]), grid)
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         self._evaluate(batch, "val")
