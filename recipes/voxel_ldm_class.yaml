@@ -5,7 +5,8 @@
 # (class-conditional at guidance scale 2, unconditional, a random training shape of the class,
 # the VAE's reconstruction) and on the held-out family (unconditional): PointFlow's MMD-CD,
 # COV-CD and 1-NNA over 100 + 100 shapes and the classifier's accuracy. CPU size: the whole job
-# runs on a 2-core machine in under 20 minutes; recipes/paper/ has the seed's size.
+# runs on a 2-core machine in about 22 minutes from an empty cache, 13 once the VAE and
+# classifier stages exist (reused by hash); recipes/paper/ has the seed's size.
 description: class-conditional voxel LDM (flow matching, 3D UNet, CFG), CPU size
 seed: 0
 requires:

@@ -129,6 +129,27 @@ def no_leaked_process_group():
             os.environ[key] = value
 
 
+@pytest.fixture(scope="module")
+def module_home(tmp_path_factory) -> Path:
+    """One ZOO_HOME for a test module (through :func:`shared`): stages its tests all require,
+    such as the tiny voxel VAE and classifier, are fitted once."""
+    return tmp_path_factory.mktemp("module-home")
+
+
+@pytest.fixture
+def shared(module_home: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """This test runs in its module's ZOO_HOME instead of its own."""
+    monkeypatch.setenv("ZOO_HOME", str(module_home))
+    return module_home
+
+
+def run_zoo(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``zoo *args`` in a subprocess from the repository, with ZOO_HOME ``home``."""
+    return subprocess.run(
+        [ZOO, *args], cwd=REPO, env=zoo_env(home), capture_output=True, text=True, timeout=timeout
+    )
+
+
 def zoo_env(home: Path) -> dict[str, str]:
     """The environment for a `zoo` subprocess that uses this test's ZOO_HOME."""
     return {**os.environ, "ZOO_HOME": str(home)}

@@ -181,7 +181,7 @@ def small_node(name: str, **choices) -> dict:
 
 
 # conditioners of other systems than seed 000's grasps, tested below on their own batches
-NOT_GRASP_CONDITIONERS = {"class_label"}
+NOT_GRASP_CONDITIONERS = {"class_label", "text", "text_clip", "image", "image_dinov2"}
 
 
 def variants():
@@ -234,3 +234,34 @@ def test_class_label_embeds_each_class_as_the_pooled_vector_and_one_token():
     assert torch.equal(out.tokens[:, 0], out.pooled) and out.mask.all()
     with pytest.raises(ValueError, match=r"outside \[0, 3\)"):
         enc({"family": torch.tensor([3])})
+
+
+def test_text_conditioner_masks_the_padding():
+    from zoo.geometry.prompts import tokenize
+
+    torch.manual_seed(0)
+    enc = CONDITIONERS.build({"name": "text", "dim": 16, "layers": 2, "heads": 2})
+    ids = torch.from_numpy(np.stack([tokenize("a tall narrow box")[0], tokenize("a mug")[0]]))
+    full = enc({"prompt": ids})
+    assert full.tokens.shape == (2, 16, 16) and full.mask.sum(1).tolist() == [4, 2]
+    short = enc({"prompt": ids[:, :4]})  # the same words, less padding: the same encoding
+    assert torch.allclose(short.pooled, full.pooled, atol=1e-5)
+    assert torch.allclose(short.tokens[0], full.tokens[0, :4], atol=1e-5)
+    with pytest.raises(ValueError, match="outside the grammar's vocabulary"):
+        enc({"prompt": torch.full((1, 4), 999)})
+
+
+def test_image_conditioner_reads_only_its_views():
+    torch.manual_seed(0)
+    enc = CONDITIONERS.build({"name": "image", "dim": 16, "channels": [8], "views": [1, 3],
+                              "image_size": 16})  # fmt: skip
+    views = torch.rand(2, 4, 4, 16, 16)
+    out = enc({"views": views})
+    assert out.tokens.shape == (2, 2 * 4 * 4, 16) and out.pooled.shape == (2, 16)
+    other = views.clone()
+    other[:, [0, 2]] = 0  # views it does not read
+    assert torch.allclose(enc({"views": other}).pooled, out.pooled)
+    other[:, 1] = 0
+    assert not torch.allclose(enc({"views": other}).pooled, out.pooled)
+    with pytest.raises(ValueError, match="the batch has 2 views"):
+        enc({"views": views[:, :2]})

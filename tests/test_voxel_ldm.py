@@ -3,16 +3,16 @@ latent diffusion under every objective, its evaluation table, `zoo sample`, and 
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from conftest import REPO, ZOO, tiny, zoo_env
+from conftest import run_zoo, tiny
 
 from zoo.datamodules.grasps import GraspDataModule
 from zoo.datamodules.voxels import VoxelDataModule
+from zoo.geometry.prompts import MAX_TOKENS
 from zoo.recipe import load_recipe
 from zoo.runs import fit
 
@@ -23,22 +23,7 @@ def overrides(**task: str) -> list[str]:
     return [*tiny(RECIPE, pictures=False), *(f"task.{k}={v}" for k, v in task.items())]
 
 
-@pytest.fixture(scope="module")
-def voxel_home(tmp_path_factory) -> Path:
-    """One ZOO_HOME for the module: the tiny VAE and classifier stages are fitted once."""
-    return tmp_path_factory.mktemp("voxel-home")
-
-
-@pytest.fixture
-def shared(voxel_home, monkeypatch) -> Path:
-    monkeypatch.setenv("ZOO_HOME", str(voxel_home))
-    return voxel_home
-
-
-def zoo(home: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [ZOO, *args], cwd=REPO, env=zoo_env(home), capture_output=True, text=True, timeout=300
-    )
+zoo = run_zoo
 
 
 # -- data ------------------------------------------------------------------------------------------
@@ -56,7 +41,8 @@ def test_voxel_grids_are_the_grasp_datas_shapes(zoo_home):
         assert [voxels.families[i] for i in voxels.labels(split)] == grasps.family_names(split)
     item = voxels.dataset("val")[0]
     assert item["grid"].shape == (16, 16, 16) and item["grid"].dtype == torch.bool
-    assert set(item) == {"grid", "family", "index"}
+    assert set(item) == {"grid", "family", "index", "prompt", "views"}
+    assert item["prompt"].shape == (MAX_TOKENS,) and item["views"].shape == (4, 4, 64, 64)
 
 
 def write_grids(root: Path, families: dict[str, int], resolution: int = 16) -> None:
@@ -204,7 +190,7 @@ def test_zoo_sample_writes_meshes_grids_and_a_picture_of_a_class(shared, ldm_che
         ),
         (["--class", "composite"], "'composite' is held out of training"),
         (["--class", "box", "--guidance", "-1"], "--guidance must be >= 0"),
-        (["--guidance", "3"], "guides towards a class: give --class too"),
+        (["--guidance", "3"], "guides towards a condition: give --class too"),
     ],
     ids=["unknown-class", "held-out-class", "negative-guidance", "guidance-without-class"],
 )

@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "sample",
-        help="a shape from one grasp (flow checkpoint) or shapes of a class (voxel_ldm checkpoint)",
+        help="a shape from one grasp (flow checkpoint), or shapes of a class, a prompt or views "
+        "(voxel_ldm checkpoint)",
     )
     p.add_argument("checkpoint", type=Path, help="a flow or voxel_ldm checkpoint (.ckpt)")
     source = p.add_mutually_exclusive_group()
@@ -94,6 +95,15 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--val-index", type=int, help="flow: use grasp 0 of this val shape")
     p.add_argument(
         "--class", dest="class_name", help="voxel_ldm: the class to sample (default: unconditional)"
+    )
+    p.add_argument("--prompt", help='voxel_ldm (text): the prompt, e.g. "a tall narrow bottle"')
+    p.add_argument(
+        "--image",
+        type=Path,
+        action="append",
+        default=[],
+        help="voxel_ldm (image): a 64x64 view, an RGBA depth+normal PNG or a depth PNG; once "
+        "per view the model reads",
     )
     p.add_argument(
         "--guidance", type=float, help="voxel_ldm: guidance scale (default: the model's)"
@@ -251,19 +261,26 @@ def cmd_sample(args: argparse.Namespace) -> int:
 
     task = load(args.checkpoint)
     if isinstance(task, VoxelLDMTask):
-        from zoo.voxel_sampling import sample_voxels_to_files
+        from zoo.voxel_sampling import sample_condition, sample_voxels_to_files
 
         if args.grasp is not None or args.val_index is not None:
-            raise UsageError("--grasp and --val-index are for flow checkpoints; use --class")
+            raise UsageError(
+                "--grasp and --val-index are for flow checkpoints; use --class, --prompt or --image"
+            )
+        condition = sample_condition(
+            task, args.checkpoint, args.class_name, args.prompt, args.image
+        )
+        for note in condition.notes:
+            print(f"note: {note}")
         paths = sample_voxels_to_files(
-            task, args.checkpoint, args.class_name, args.guidance, args.samples, args.steps,
+            task, args.checkpoint, condition, args.guidance, args.samples, args.steps,
             args.out, args.format, args.seed,
         )  # fmt: skip
         for path in paths:
             print(f"wrote {path}")
         return 0
-    if args.class_name is not None or args.guidance is not None:
-        raise UsageError("--class and --guidance are for voxel_ldm checkpoints")
+    if args.class_name or args.prompt or args.image or args.guidance is not None:
+        raise UsageError("--class, --prompt, --image and --guidance are for voxel_ldm checkpoints")
     from zoo.sampling import sample_to_files
 
     paths = sample_to_files(

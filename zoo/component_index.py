@@ -8,8 +8,12 @@ COMPONENTS: dict[str, dict[str, str]] = {
     "conditioner": {
         "class_label": "zoo.models.conditioners.class_label:ClassEmbedding",
         "hand_config": "zoo.models.conditioners.hand_config:HandConfigMLP",
+        "image": "zoo.models.conditioners.image:ViewCNN",
+        "image_dinov2": "zoo.models.conditioners.pretrained:DINOv2ImageEncoder",
         "linear_fingertips": "zoo.models.conditioners.linear:LinearFingertipEncoder",
         "pointnet": "zoo.models.conditioners.pointnet:PointNetEncoder",
+        "text": "zoo.models.conditioners.text:PromptTransformer",
+        "text_clip": "zoo.models.conditioners.pretrained:CLIPTextEncoder",
         "vae_contacts": "zoo.models.conditioners.vae_points:VAEContactEncoder",
         "vae_fingertips": "zoo.models.conditioners.vae_points:VAEFingertipEncoder",
     },

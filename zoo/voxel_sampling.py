@@ -1,23 +1,106 @@
-"""``zoo sample`` for a voxel latent diffusion checkpoint: samples of a class (or unconditional)
-as meshes, probability grids and a picture."""
+"""``zoo sample`` for a voxel latent diffusion checkpoint: samples of a class, a prompt or
+views (or unconditional ones) as meshes, probability grids and a picture."""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from zoo.errors import UsageError
 from zoo.geometry.meshing import grid_to_mesh
+from zoo.geometry.prompts import tokenize
+from zoo.geometry.views import VIEW_RESOLUTION, read_view_png
 from zoo.tasks.voxels import VoxelLDMTask, sample_grids
 
 MESH_FORMATS = ("ply", "obj")
+#: the command-line option that gives each condition kind
+OPTIONS = {"class": "--class", "text": "--prompt", "image": "--image"}
+
+
+@dataclass
+class SampleCondition:
+    """What the samples are conditioned on: the conditioner's inputs (``None``:
+    unconditional), the files' stem, how the picture names it, and notes for the user (unknown
+    words)."""
+
+    inputs: dict[str, torch.Tensor] | None
+    stem: str
+    label: str
+    notes: list[str]
+
+
+def sample_condition(
+    task: VoxelLDMTask,
+    checkpoint: Path,
+    class_name: str | None = None,
+    prompt: str | None = None,
+    images: Sequence[Path] = (),
+) -> SampleCondition:
+    """The condition the command line asks for, checked against what the model reads.
+
+    Raises:
+        UsageError: a condition the model does not read (naming the option it does read), an
+            unknown or held-out class, a prompt of no or too many words, images of another
+            size or count than the model's views.
+    """
+    given = {
+        kind: value
+        for kind, value in (("class", class_name), ("text", prompt), ("image", images or None))
+        if value is not None
+    }
+    kind = task.condition_kind
+    if len(given) > 1:
+        raise UsageError(f"give one of {', '.join(OPTIONS[k] for k in given)}, not several")
+    if given and not task.conditional:
+        raise UsageError(
+            f"{checkpoint} is an unconditional model: leave out {OPTIONS[next(iter(given))]}"
+        )
+    if given and next(iter(given)) != kind:
+        raise UsageError(
+            f"{checkpoint} is conditioned on a {kind}: give {OPTIONS[kind]}, not "
+            f"{OPTIONS[next(iter(given))]}"
+        )
+    if not given:
+        return SampleCondition(None, "unconditional", "unconditional", [])
+    if kind == "class":
+        label = task.class_index(class_name)
+        return SampleCondition(
+            {"family": torch.tensor([label])}, class_name, f"class {class_name}", []
+        )
+    if kind == "text":
+        try:
+            ids, unknown = tokenize(prompt)
+        except ValueError as exc:
+            raise UsageError(f"--prompt: {exc}") from exc
+        notes = (
+            [f"not in the prompt grammar's words, sampled as <unk>: {', '.join(unknown)}"]
+            if unknown
+            else []
+        )
+        stem = "_".join(re.findall(r"[a-z]+", prompt.lower()))[:60]
+        return SampleCondition({"prompt": torch.from_numpy(ids)[None]}, stem, repr(prompt), notes)
+    chosen = tuple(getattr(task.conditioner, "views", (0,)))
+    if len(images) != len(chosen):
+        raise UsageError(
+            f"{checkpoint} reads {len(chosen)} view(s) (views {list(chosen)}); give --image "
+            f"{len(chosen)} time(s), in that order, got {len(images)}"
+        )
+    views = torch.zeros(1, max(chosen) + 1, 4, VIEW_RESOLUTION, VIEW_RESOLUTION)
+    for view, path in zip(chosen, images, strict=True):
+        views[0, view] = torch.from_numpy(read_view_png(path, view))
+    stem = Path(images[0]).stem
+    return SampleCondition({"views": views}, stem, f"views {', '.join(map(str, images))}", [])
 
 
 def sample_voxels_to_files(
     task: VoxelLDMTask,
     checkpoint: Path,
-    class_name: str | None,
+    condition: SampleCondition,
     guidance: float | None,
     samples: int,
     steps: int | None,
@@ -26,13 +109,13 @@ def sample_voxels_to_files(
     seed: int = 0,
 ) -> list[Path]:
     """Write ``<stem>_<i>.<mesh_format>`` (the 0.5 level set of each sample), ``<stem>.npz``
-    (``probability (n, R, R, R)``) and ``<stem>.png`` into ``out``; ``stem`` is the class or
-    ``unconditional``. Every input is checked before anything is written.
+    (``probability (n, R, R, R)``) and ``<stem>.png`` into ``out``; ``stem`` is the
+    condition's (:func:`sample_condition`). Every input is checked before anything is written.
 
     Raises:
-        UsageError: a negative guidance scale, an unknown or held-out class (the message lists
-            the classes), a class for an unconditional model, a model not trained for guidance
-            asked for a scale other than 1, or ``samples`` < 1.
+        UsageError: a negative guidance scale, a conditional model without a condition that was
+            not trained for guidance, guidance without a condition, a model not trained for
+            guidance asked for a scale other than 1, or ``samples`` < 1.
     """
     if samples < 1:
         raise UsageError(f"--samples must be >= 1, got {samples}")
@@ -44,22 +127,21 @@ def sample_voxels_to_files(
         )
     if mesh_format not in MESH_FORMATS:
         raise UsageError(f"--format must be one of {', '.join(MESH_FORMATS)}")
-    if class_name is not None and not task.conditional:
-        raise UsageError(f"{checkpoint} is an unconditional model: leave out --class")
-    if class_name is None and task.conditional and task.null is None:
+    option = OPTIONS.get(task.condition_kind or "", "")
+    if condition.inputs is None and task.conditional and task.null is None:
         raise UsageError(
             f"{checkpoint} was trained without p_uncond, so it has no unconditional model: give "
-            f"--class (one of {', '.join(task.trained_classes)})"
+            f"{option}"
+            + (f" (one of {', '.join(task.trained_classes)})" if option == "--class" else "")
         )
-    if class_name is None and task.conditional and guidance not in (None, 0):
-        raise UsageError(f"--guidance {guidance} guides towards a class: give --class too")
+    if condition.inputs is None and task.conditional and guidance not in (None, 0):
+        raise UsageError(f"--guidance {guidance} guides towards a condition: give {option} too")
     if guidance not in (None, 1) and task.null is None:
         raise UsageError(
             f"{checkpoint} was not trained for guidance (p_uncond 0): leave out --guidance"
         )
-    label = None if class_name is None else task.class_index(class_name)
-    probs = sample_grids(task, samples, label=label, guidance=guidance, steps=steps, seed=seed)
-    stem = class_name or "unconditional"
+    probs = sample_grids(task, samples, condition.inputs, guidance=guidance, steps=steps, seed=seed)
+    stem = condition.stem
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for i, grid in enumerate(probs):
@@ -72,7 +154,11 @@ def sample_voxels_to_files(
     from zoo.viz.voxel_grids import plot_grid_rows
 
     scale = task.guidance_scale if guidance is None else guidance
-    label_text = f"class {class_name}, guidance {scale:g}" if class_name else "unconditional"
+    label_text = (
+        f"{condition.label}, guidance {scale:g}"
+        if condition.inputs is not None
+        else "unconditional"
+    )
     paths.append(
         plot_grid_rows(
             {stem: list(probs)},

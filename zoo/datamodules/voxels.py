@@ -1,4 +1,5 @@
-"""Occupancy grids of shapes with their class, ``datamodule/voxels``: seed 001's voxel data.
+"""Occupancy grids of shapes with their class, prompts and views, ``datamodule/voxels``: seed
+001's voxel data.
 
 The shapes are those of the grasp data (:mod:`zoo.datamodules.grasp_data`): the same
 procedural families, seeds and splits (so seed 000's random-number stream, data and results do
@@ -7,14 +8,25 @@ own grids (``grids``: ``.npy`` files of 0/1 values). Each shape is voxelised int
 occupancy grid by open3d's ray casting and stored in zoo's cache
 (:mod:`zoo.datamodules.cache`) under ``$ZOO_CACHE/data/<data-hash>/``:
 
-=======  ======================  ==============================================
-key      shape, dtype            meaning
-=======  ======================  ==============================================
-grid     (S, ceil(R^3/8)) uint8  packed occupancy grid, ``[x, y, z]`` C order
-family   (S,) int16              the class: index into ``meta.json``'s families
-=======  ======================  ==============================================
+=======  ========================  ==============================================
+key      shape, dtype              meaning
+=======  ========================  ==============================================
+grid     (S, ceil(R^3/8)) uint8    packed occupancy grid, ``[x, y, z]`` C order
+family   (S,) int16                the class: index into ``meta.json``'s families
+prompt   (S, P, L) int16           ``P`` phrasings of the shape's text prompt, as
+                                   token ids of :mod:`zoo.geometry.prompts`
+views    (S, V, 4, 64, 64) uint8   depth + normal views from fixed cameras
+                                   (:mod:`zoo.geometry.views`, encoded)
+=======  ========================  ==============================================
 
-An item is ``grid (R, R, R)`` bool, ``family ()`` and ``index ()`` (the shape in its split).
+The prompts come from the generator's parameters and the grid's bounding box (a user's mesh or
+grid file has only its family, the folder's name, and the proportions); the views are rendered
+from the mesh (a grid file: from its marching-cubes surface).
+
+An item is ``grid (R, R, R)`` bool, ``family ()``, ``index ()`` (the shape in its split),
+``prompt (L,)`` int64 (in training a seeded random phrasing a shape and epoch, in evaluation
+phrasing ``index % P``) and ``views (V, 4, 64, 64)`` float32 (decoded,
+:func:`zoo.geometry.views.decode_views`).
 """
 
 from __future__ import annotations
@@ -41,15 +53,19 @@ from zoo.datamodules.grasp_data import (
 from zoo.datamodules.split_data import SplitDataModule
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import MeshError
+from zoo.geometry.meshing import grid_to_mesh
 from zoo.geometry.occupancy import OccupancyOracle, occupancy_grid
+from zoo.geometry.prompts import grid_extents, shape_prompts, tokenize
 from zoo.geometry.shapes import FAMILIES
+from zoo.geometry.views import decode_views, encode_views, render_views
 from zoo.paths import cache_root
 from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 
 log = logging.getLogger("zoo")
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 3
+KEYS = ("grid", "family", "prompt", "views")
 
 
 class VoxelSplit:
@@ -78,21 +94,31 @@ class VoxelSplit:
 
 
 class VoxelDataset(Dataset):
-    """The items of one split: ``grid (R, R, R)`` bool, ``family ()``, ``index ()``. A key
-    may be an ``(epoch, index)`` pair (:class:`~zoo.datamodules.samplers.EpochShuffleSampler`)."""
+    """The items of one split (module docstring). A training key is an ``(epoch, index)`` pair
+    (:class:`~zoo.datamodules.samplers.EpochShuffleSampler`), whose prompt phrasing is drawn
+    from ``(seed, epoch, index)``; an evaluation key is the index, phrasing ``index % P``."""
 
-    def __init__(self, split: VoxelSplit) -> None:
+    def __init__(self, split: VoxelSplit, seed: int = 0) -> None:
         self.split = split
+        self.seed = seed
 
     def __len__(self) -> int:
         return len(self.split)
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
-        i = key[1] if isinstance(key, tuple) else key
+        arrays = self.split.arrays
+        n_phrasings = arrays["prompt"].shape[1]
+        if isinstance(key, tuple):
+            epoch, i = key
+            phrasing = int(np.random.default_rng((self.seed, 7, epoch, i)).integers(n_phrasings))
+        else:
+            i, phrasing = key, key % n_phrasings
         return {
             "grid": torch.from_numpy(self.split.grid(i)),
-            "family": torch.tensor(int(self.split.arrays["family"][i])),
+            "family": torch.tensor(int(arrays["family"][i])),
             "index": torch.tensor(i),
+            "prompt": torch.from_numpy(arrays["prompt"][i, phrasing].astype(np.int64)),
+            "views": torch.from_numpy(decode_views(arrays["views"][i])),
         }
 
 
@@ -116,21 +142,32 @@ def read_grid_file(path: str, resolution: int) -> np.ndarray:
     return grid.astype(bool)
 
 
-def voxelize(job: tuple[ShapeSpec, int, float, bool, bool]) -> np.ndarray:
-    """The packed grid of one shape (a worker's job: spec, resolution, margin, repair, is a
-    grid file)."""
+def voxelize(job: tuple[ShapeSpec, int, float, bool, bool]) -> dict[str, np.ndarray]:
+    """One shape's arrays of the module docstring, without the split axis (a worker's job:
+    spec, resolution, margin, repair, is a grid file)."""
     spec, resolution, margin, repair, is_grid = job
+    parameters: dict[str, object] = {"family": spec.family}
     if is_grid:
         grid = read_grid_file(spec.path, resolution)
+        mesh = grid_to_mesh(grid)  # the views' surface; None for an empty grid
+        oracle = None if mesh is None else OccupancyOracle(mesh)
     else:
         try:
             mesh = spec.mesh(margin, repair)
         except MeshError as exc:
             raise UsageError(str(exc)) from exc
-        grid = occupancy_grid(OccupancyOracle(mesh), resolution)
-    if not grid.any():
+        parameters.update(mesh.metadata.get("parameters", {}))
+        oracle = OccupancyOracle(mesh)
+        grid = occupancy_grid(oracle, resolution)
+    if oracle is None or not grid.any():
         raise UsageError(f"{spec.label}: an empty grid at resolution {resolution}")
-    return np.packbits(grid.reshape(-1))
+    extents = grid_extents(grid)
+    prompts = [tokenize(p)[0] for p in shape_prompts(parameters, extents)]
+    return {
+        "grid": np.packbits(grid.reshape(-1)),
+        "prompt": np.stack(prompts).astype(np.int16),
+        "views": encode_views(render_views(oracle)),
+    }
 
 
 @DATAMODULES.register("voxels")
@@ -231,11 +268,11 @@ class VoxelDataModule(SplitDataModule):
         ]
         log.info("data: voxelising %d shapes into %s", len(jobs), self.cache.folder)
         workers = self.prepare_workers or os.cpu_count() or 1
-        grids = iter(
+        shapes = iter(
             tqdm(
                 parallel_map(voxelize, jobs, workers),
                 total=len(jobs),
-                desc="voxelising shapes",
+                desc="voxelising and rendering shapes",
                 unit="shape",
                 disable=not progress,
             )
@@ -244,9 +281,12 @@ class VoxelDataModule(SplitDataModule):
         for split, split_specs in specs.items():
             if not split_specs:
                 continue
-            packed = np.stack([next(grids) for _ in split_specs])
-            family = np.asarray([families.index(s.family) for s in split_specs], dtype=np.int16)
-            writer.write_arrays(f"{split}.npz", {"grid": packed, "family": family})
+            records = [next(shapes) for _ in split_specs]
+            arrays = {k: np.stack([r[k] for r in records]) for k in records[0]}
+            arrays["family"] = np.asarray(
+                [families.index(s.family) for s in split_specs], dtype=np.int16
+            )
+            writer.write_arrays(f"{split}.npz", arrays)
             counts[split] = len(split_specs)
         writer.meta = {"config": c, "families": families, "counts": counts}
 
@@ -258,7 +298,7 @@ class VoxelDataModule(SplitDataModule):
         splits = {}
         for split, count in meta["counts"].items():
             arrays = cache.read_arrays(f"{split}.npz")
-            if set(arrays) != {"grid", "family"} or len(arrays["family"]) != count:
+            if set(arrays) != set(KEYS) or len(arrays["family"]) != count:
                 raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} grids")
             splits[split] = VoxelSplit(arrays, meta["families"], self.resolution)
         self.meta = meta
@@ -287,5 +327,15 @@ class VoxelDataModule(SplitDataModule):
         """Each shape's class ``(n,)`` int, in the order of ``split``."""
         return self._split(split).arrays["family"].astype(np.int64)
 
+    def prompts(self, split: str) -> np.ndarray:
+        """Each shape's prompt phrasings ``(n, P, L)`` int64 token ids, in the order of
+        ``split``."""
+        return self._split(split).arrays["prompt"].astype(np.int64)
+
+    def views(self, split: str, indices: Sequence[int] | None = None) -> np.ndarray:
+        """Encoded views ``(n, V, 4, 64, 64)`` uint8 of ``split`` (``None``: all)."""
+        views = self._split(split).arrays["views"]
+        return views if indices is None else views[np.asarray(indices, dtype=np.int64)]
+
     def dataset(self, split: str) -> VoxelDataset:
-        return VoxelDataset(self._split(split))
+        return VoxelDataset(self._split(split), self.config["seed"])

@@ -13,6 +13,12 @@ normalised into the cube [-0.5, 0.5]^3 by :func:`normalize_mesh`:
 Every parameter is drawn from a continuous range, so a few thousand random shapes hold no
 near-copies of a new one.
 
+Each mesh carries the generator's discrete choices in ``mesh.metadata["parameters"]``
+(:data:`PARAMETER_KEYS`): its ``kind`` (``"bottle"``, ``"box"``, ``"mug_with_handle"``, ...) and
+the parts and styles that were drawn. Recording them draws no random number, so the shapes are
+those of a generator without it; seed 001's prompts are made from them
+(:mod:`zoo.geometry.prompts`).
+
 Examples
 --------
 >>> import numpy as np
@@ -34,6 +40,27 @@ from scipy.spatial.transform import Rotation
 FAMILIES: tuple[str, ...] = ("revolution", "box", "superquadric", "composite")
 
 _MAX_ATTEMPTS = 8
+
+#: the keys of ``mesh.metadata["parameters"]``, and what each records
+PARAMETER_KEYS: dict[str, str] = {
+    "family": "the family (one of FAMILIES)",
+    "kind": "the generator's sub-kind: bottle, can, jar, vase, bowl, mug (revolution); box; "
+    "superquadric; mug_with_handle, bottle_with_neck, stack (composite)",
+    "elliptic": "a body of revolution squashed to an elliptic cross-section",
+    "style": "a box's edges: plain, rounded or chamfered",
+    "tapered": "narrower towards the top (boxes; superquadrics whose taper shrinks the top by "
+    "more than 10%)",
+    "roundness": "a superquadric's exponents: boxy (both < 0.6), round (both in 0.6-1.4), "
+    "pointed (any > 1.4), else soft",
+    "cap": "a bottle_with_neck has a cap",
+    "parts": "the number of parts of a stack (2 or 3)",
+}
+
+
+def _record(mesh: trimesh.Trimesh, **parameters: object) -> trimesh.Trimesh:
+    """``mesh`` with ``parameters`` merged into ``mesh.metadata["parameters"]``."""
+    mesh.metadata.setdefault("parameters", {}).update(parameters)
+    return mesh
 
 
 def normalize_mesh(mesh: trimesh.Trimesh, margin: float = 0.05) -> trimesh.Trimesh:
@@ -86,6 +113,7 @@ def make_shape(family: str, rng: np.random.Generator, margin: float = 0.05) -> t
     for _ in range(_MAX_ATTEMPTS):
         mesh = builder(rng)
         if mesh.is_watertight and mesh.is_volume:
+            _record(mesh, family=family)
             yaw = trimesh.transformations.rotation_matrix(rng.uniform(0.0, 2.0 * np.pi), [0, 0, 1])
             mesh.apply_transform(yaw)
             return normalize_mesh(mesh, margin)
@@ -236,9 +264,10 @@ def _revolution(rng: np.random.Generator, kind: str | None = None) -> trimesh.Tr
         knots = {"bottle": _bottle_knots, "can": _can_knots, "jar": _jar_knots}
         z, r = knots.get(kind, _vase_knots)(rng)
         mesh = _revolve(_solid_profile(rng, z, r), sections)
-    if rng.random() < 0.5:  # flattened bottles and tubs: an elliptic cross-section
+    elliptic = bool(rng.random() < 0.5)
+    if elliptic:  # flattened bottles and tubs: an elliptic cross-section
         mesh.apply_scale([rng.uniform(0.65, 1.0), 1.0, 1.0])
-    return mesh
+    return _record(mesh, kind=kind, elliptic=elliptic)
 
 
 # --------------------------------------------------------------------------- box
@@ -256,7 +285,8 @@ def _box_mesh(
     """Convex box (possibly tapered towards the top, rounded or chamfered), base on z = 0."""
     ex, ey, ez = extents
     style = ("plain", "rounded", "chamfered")[int(rng.integers(3))]
-    top_scale = rng.uniform(0.6, 1.0) if allow_taper and rng.random() < 0.35 else 1.0
+    tapered = bool(allow_taper and rng.random() < 0.35)
+    top_scale = rng.uniform(0.6, 1.0) if tapered else 1.0
     sx = np.array([-1.0, 1.0]) * ex / 2
     sy = np.array([-1.0, 1.0]) * ey / 2
     corners = []
@@ -276,7 +306,7 @@ def _box_mesh(
     else:
         offsets = np.eye(3)[None] * (inward[:, None, :] * radius)
         points = (corners[:, None, :] + offsets).reshape(-1, 3)
-    return trimesh.convex.convex_hull(points)
+    return _record(trimesh.convex.convex_hull(points), style=style, tapered=tapered)
 
 
 def _graspable_extents(rng: np.random.Generator, narrow: float = 0.65) -> np.ndarray:
@@ -297,7 +327,7 @@ def _graspable_extents(rng: np.random.Generator, narrow: float = 0.65) -> np.nda
 
 def _box(rng: np.random.Generator) -> trimesh.Trimesh:
     extents = _graspable_extents(rng)
-    return _box_mesh(rng, extents)
+    return _record(_box_mesh(rng, extents), kind="box")
 
 
 # --------------------------------------------------------------------------- superquadric
@@ -326,11 +356,24 @@ def _random_superquadric(rng: np.random.Generator, axes: np.ndarray) -> trimesh.
     e1 = rng.uniform(0.2, 1.8)
     e2 = rng.uniform(0.2, 1.8)
     taper = rng.uniform(-0.5, 0.5) if rng.random() < 0.4 else 0.0
-    return _superquadric_mesh(axes, e1, e2, taper)
+    return _record(
+        _superquadric_mesh(axes, e1, e2, taper), roundness=_roundness(e1, e2), tapered=taper < -0.1
+    )
+
+
+def _roundness(e1: float, e2: float) -> str:
+    """A superquadric's look from its exponents (``PARAMETER_KEYS["roundness"]``)."""
+    if max(e1, e2) < 0.6:
+        return "boxy"
+    if max(e1, e2) > 1.4:
+        return "pointed"
+    if min(e1, e2) >= 0.6:
+        return "round"
+    return "soft"
 
 
 def _superquadric(rng: np.random.Generator) -> trimesh.Trimesh:
-    return _random_superquadric(rng, _graspable_extents(rng) / 2)
+    return _record(_random_superquadric(rng, _graspable_extents(rng) / 2), kind="superquadric")
 
 
 # --------------------------------------------------------------------------- composite
@@ -364,7 +407,9 @@ def _mug_with_handle(rng: np.random.Generator) -> trimesh.Trimesh:
     handle.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
     handle.apply_translation([r_mid + major * rng.uniform(0.3, 0.6), 0.0, z_mid])
     body = _union([outer, handle])
-    return trimesh.boolean.difference([body, cavity], engine="manifold")
+    return _record(
+        trimesh.boolean.difference([body, cavity], engine="manifold"), kind="mug_with_handle"
+    )
 
 
 def _bottle_with_neck(rng: np.random.Generator) -> trimesh.Trimesh:
@@ -381,12 +426,13 @@ def _bottle_with_neck(rng: np.random.Generator) -> trimesh.Trimesh:
     neck = trimesh.creation.cylinder(neck_r, neck_h + 0.1, sections=32)
     neck.apply_translation([0, 0, body_h + neck_h / 2 - 0.05])
     parts = [body, neck]
-    if rng.random() < 0.6:
+    has_cap = bool(rng.random() < 0.6)
+    if has_cap:
         cap_h = rng.uniform(0.02, 0.06)
         cap = trimesh.creation.cylinder(neck_r * rng.uniform(1.1, 1.4), cap_h, sections=32)
         cap.apply_translation([0, 0, body_h + neck_h - cap_h / 2])
         parts.append(cap)
-    return _union(parts)
+    return _record(_union(parts), kind="bottle_with_neck", cap=has_cap)
 
 
 def _random_part(rng: np.random.Generator, size: float) -> trimesh.Trimesh:
@@ -422,7 +468,7 @@ def _random_stack(rng: np.random.Generator) -> trimesh.Trimesh:
         part = _random_part(rng, float(np.max(half)) * rng.uniform(0.4, 0.9))
         part.apply_translation(centre + where * half)
         parts.append(part)
-    return _union(parts)
+    return _record(_union(parts), kind="stack", parts=len(parts))
 
 
 def _composite(rng: np.random.Generator) -> trimesh.Trimesh:

@@ -15,16 +15,29 @@ name                       Table III rows                              module
 ``hand_config``            hand config                                  :mod:`.hand_config`
 =========================  ==========================================  =====================
 
-``class_label`` (:mod:`.class_label`) embeds a class, seed 001's class-conditional voxel
-diffusion: a pooled vector and one token.
+Seed 001's voxel diffusion reads a class, a prompt or views; each of these returns a pooled
+vector and tokens (with their mask):
+
+=========================  ==========================================  =====================
+name                       condition                                   module
+=========================  ==========================================  =====================
+``class_label``            the class (family): a learned embedding     :mod:`.class_label`
+``text``                   the prompt: a small transformer, trained    :mod:`.text`
+``text_clip``              the prompt: CLIP's text tower, frozen       :mod:`.pretrained`
+``image``                  depth+normal views: a small CNN, trained    :mod:`.image`
+``image_dinov2``           depth+normal views: DINOv2, frozen          :mod:`.pretrained`
+=========================  ==========================================  =====================
 """
 
 from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.conditioners.class_label import ClassEmbedding
 from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.conditioners.hand_config import HandConfigMLP
+from zoo.models.conditioners.image import ViewCNN
 from zoo.models.conditioners.linear import LinearFingertipEncoder
 from zoo.models.conditioners.pointnet import PointNetEncoder
+from zoo.models.conditioners.pretrained import CLIPTextEncoder, DINOv2ImageEncoder
+from zoo.models.conditioners.text import PromptTransformer
 from zoo.models.conditioners.vae_points import (
     LatentConditioner,
     VAEContactEncoder,
@@ -33,7 +46,9 @@ from zoo.models.conditioners.vae_points import (
 )
 
 __all__ = [
+    "CLIPTextEncoder",
     "ClassEmbedding",
+    "DINOv2ImageEncoder",
     "Condition",
     "ConditionSizes",
     "Conditioner",
@@ -41,9 +56,11 @@ __all__ = [
     "LatentConditioner",
     "LinearFingertipEncoder",
     "PointNetEncoder",
+    "PromptTransformer",
     "VAEContactEncoder",
     "VAEFingertipEncoder",
     "VAEPointEncoder",
+    "ViewCNN",
     "grasp_points",
     "point_keys",
 ]

@@ -1,24 +1,32 @@
 """Seed 001's voxel latent diffusion, ``task/voxel_ldm``: a thin specialisation of the generic
 core (:mod:`zoo.tasks.latent_generative`) over the frozen voxel VAE's ``(C, r, r, r)`` latents.
 
-Evaluation (val, and the held-out family, which has no class to condition on, unconditionally):
-PointFlow's MMD-CD, COV-CD and 1-NNA (:mod:`zoo.metrics.point_cloud_sets`) between the
-generated and the real shapes' surface clouds (marching cubes of the grids), the classifier
-stage's accuracy on the class-conditional samples, and the share of occupied voxels. Rows:
+The condition is a class (``class_label``), a text prompt (``text``, ``text_clip``) or
+depth+normal views (``image``, ``image_dinov2``), told apart by the conditioner's batch key
+(:data:`~zoo.tasks.voxels.evaluation.CONDITION_KINDS`). Evaluation on val and on the held-out
+family; the measures of each row are in :mod:`zoo.tasks.voxels.evaluation`. Rows:
 
-================  ===========================================================  =========
-row               what is compared with the real shapes                        splits
-================  ===========================================================  =========
-``flow_class``    class-conditional samples at ``guidance_scale`` (the         val
-                  objective's name first: ``ddpm_class``, ``edm_class``)
-``uncond``        unconditional samples (guidance scale 0)                     both
-``retrieval``     a random training shape of the asked class                   val
-``vae_recon``     the VAE's reconstruction of the real shape (the ceiling)     both
-================  ===========================================================  =========
+=================  =========================================================  ==============
+row                what is compared with the real shapes                      splits
+=================  =========================================================  ==============
+``flow_<kind>``    samples conditioned on the item's class, prompt or views   val (class);
+                   at ``guidance_scale`` (``ddpm_text``, ``edm_image``, ...)  both (others)
+``uncond``         unconditional samples (guidance scale 0)                   both
+``retrieval``      class: a random training shape of the class; text: the     val (class);
+                   training shape of the nearest prompt (bag of words);       both (others)
+                   image: of the nearest views (pixels); ties: a seeded
+                   random choice
+``vae_recon``      the VAE's reconstruction of the real shape (the ceiling)   both
+=================  =========================================================  ==============
+
+The held-out family has no class to condition on, so a class-conditional model is evaluated
+there unconditionally; a prompt or views exist for every shape, but the classifier knows only
+the training families (no ``accuracy`` there).
 """
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,11 +34,11 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
-from torchmetrics import MeanMetric
 
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.meshing import grid_surface_points
-from zoo.metrics import PointFlowMetrics
+from zoo.geometry.prompts import detokenize
+from zoo.geometry.views import decode_views, write_view_png
 from zoo.models.condition import Conditioner
 from zoo.models.denoisers import Denoiser
 from zoo.models.objectives import Objective
@@ -38,6 +46,15 @@ from zoo.models.voxel_vae import VoxelVAE
 from zoo.registry import TASKS, Factory
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
 from zoo.tasks.voxels.classifier import check_class_count
+from zoo.tasks.voxels.evaluation import (
+    CONDITION_KINDS,
+    RowMeasures,
+    VoxelRowMetrics,
+    nearest_with_ties,
+    prompt_heights,
+    view_features,
+    word_counts,
+)
 from zoo.tasks.voxels.vae import check_voxel_data
 
 HIGHER_IS_BETTER = {
@@ -45,56 +62,21 @@ HIGHER_IS_BETTER = {
     "cov_cd": True,
     "1nna_cd": None,  # 0.5 is best: below it the rows sit on their real shapes (vae_recon)
     "accuracy": True,
+    "attribute": True,
+    "iou": True,
+    "chamfer": False,
     "occupancy": None,
 }
-
-
-class VoxelRowMetrics(nn.Module):
-    """One row of the voxel evaluation: PointFlow's set metrics of the row's clouds against the
-    real ones, the share of occupied voxels, and (``scored``) the classifier's accuracy against
-    the asked class."""
-
-    def __init__(self, scored: bool) -> None:
-        super().__init__()
-        self.scored = scored
-        self.clouds = PointFlowMetrics()
-        self.occupancy = MeanMetric()
-        self.accuracy = MeanMetric() if scored else None
-
-    def update(
-        self,
-        clouds: torch.Tensor,
-        real_clouds: torch.Tensor,
-        grids: torch.Tensor,
-        correct: torch.Tensor | None = None,
-    ) -> None:
-        """``clouds (B, N, 3)`` of the row, ``real_clouds (B, N, 3)``, the row's grids
-        ``(B, R, R, R)`` bool and, for a scored row, ``correct (B,)`` bool."""
-        self.clouds.update(clouds, real_clouds)
-        self.occupancy.update(grids.flatten(1).float().mean(1))
-        if self.accuracy is not None:
-            self.accuracy.update(correct.float())
-
-    def reset(self) -> None:
-        for metric in (self.clouds, self.occupancy, self.accuracy):
-            if metric is not None:
-                metric.reset()
-
-    def compute(self) -> dict[str, torch.Tensor]:
-        out = dict(self.clouds.compute())
-        out["occupancy"] = self.occupancy.compute()
-        if self.accuracy is not None:
-            out["accuracy"] = self.accuracy.compute()
-        return out
 
 
 @TASKS.register("voxel_ldm")
 class VoxelLDMTask(LatentGenerativeTask):
     """Latent diffusion of occupancy grids through the frozen ``voxel_vae`` stage (seed 001).
 
-    The latents are the VAE's posterior means of the grids, standardised per channel. With the
-    ``class_label`` conditioner the model is class-conditional, and with ``p_uncond > 0`` it
-    learns the unconditional model too (classifier-free guidance, :mod:`zoo.models.guidance`).
+    The latents are the VAE's posterior means of the grids, standardised per channel. The
+    conditioner makes the model class-, text- or image-conditional (module docstring), and with
+    ``p_uncond > 0`` it learns the unconditional model too (classifier-free guidance,
+    :mod:`zoo.models.guidance`).
 
     Args:
         vae: the VAE node (link it: ``${requires.vae.task.vae}``); its weights come from the
@@ -102,7 +84,8 @@ class VoxelLDMTask(LatentGenerativeTask):
         denoiser: the denoiser node (``unet``); the task supplies the latent's shape and the
             condition's widths.
         objective: ``flow_matching``, ``ddpm`` or ``edm``.
-        conditioner: ``class_label`` (the task supplies ``n_classes``), or ``null``.
+        conditioner: ``class_label`` (the task supplies ``n_classes``), ``text``,
+            ``text_clip``, ``image``, ``image_dinov2``, or ``null``.
         n_classes: the data's classes (its families: 4 for the built-in ones).
         standardize: the latents' standardisation (``channel``, ``element``, ``none``).
         lr: AdamW learning rate.
@@ -110,8 +93,8 @@ class VoxelLDMTask(LatentGenerativeTask):
         sample_steps: sampler steps at evaluation.
         p_uncond: condition dropout of classifier-free guidance (0: no guidance; the recipe
             sets 0.1).
-        guidance_scale: the guidance scale of the class-conditional samples (evaluation-only;
-            the recipe sets 2).
+        guidance_scale: the guidance scale of the conditional samples (evaluation-only; the
+            recipes set 2).
         eval_shapes: shapes of each split evaluated (generated and real: the set metrics'
             100 and 100).
         eval_points: points sampled on each surface for the set metrics.
@@ -176,11 +159,24 @@ class VoxelLDMTask(LatentGenerativeTask):
         self.class_names: list[str] = []
         self.trained_classes: list[str] = []
         self._train_by_class: dict[int, np.ndarray] | None = None
+        self._train_features: torch.Tensor | None = None
+        if self.conditional and self.condition_kind is None:
+            raise RecipeError(
+                f"task/voxel_ldm reads a class, a prompt or views; the conditioner reads "
+                f"{list(self.conditioner.batch_keys)} (give one reading one of "
+                f"{', '.join(CONDITION_KINDS)})"
+            )
 
     # -- stages -----------------------------------------------------------------------------------
 
     def check_compatible(self, datamodule: object) -> None:
         check_voxel_data(datamodule, "voxel_ldm", self.vae.resolution)
+        reads = {"text": "prompts", "image": "views"}.get(self.condition_kind or "")
+        if reads and not hasattr(type(datamodule), reads):
+            raise RecipeError(
+                f"task/voxel_ldm with a {self.condition_kind} conditioner reads {reads}() of the "
+                f"data (datamodule/voxels); the data node's {type(datamodule).__name__} lacks it"
+            )
 
     def check_requirements(self, stages: set[str]) -> None:
         if "vae" not in stages:
@@ -224,8 +220,17 @@ class VoxelLDMTask(LatentGenerativeTask):
     def voxel_data(self) -> Any:
         return self.datamodule
 
+    @property
+    def condition_kind(self) -> str | None:
+        """``"class"``, ``"text"`` or ``"image"`` by the conditioner's batch key; ``None`` for an
+        unconditional model (or a conditioner of none of them)."""
+        if self.conditioner is None:
+            return None
+        kinds = [CONDITION_KINDS[k] for k in self.conditioner.batch_keys if k in CONDITION_KINDS]
+        return kinds[0] if len(kinds) == 1 else None
+
     def on_fit_start(self) -> None:
-        if self.conditional:
+        if self.condition_kind == "class":
             check_class_count(self.voxel_data, self.n_classes)
         self.class_names = list(self.voxel_data.families)
         trained = sorted(set(self.voxel_data.labels("train").tolist()))
@@ -273,25 +278,32 @@ class VoxelLDMTask(LatentGenerativeTask):
 
     @property
     def row_name(self) -> str:
-        """``<objective>_class`` for the class-conditional model (``flow_class``, ...),
-        ``<objective>_uncond`` for an unconditional one."""
-        return f"{self.objective.row_label}_{'class' if self.conditional else 'uncond'}"
+        """``<objective>_<kind>`` of the conditional model (``flow_class``, ``ddpm_text``,
+        ``edm_image``, ...), ``<objective>_uncond`` for an unconditional one."""
+        return f"{self.objective.row_label}_{self.condition_kind or 'uncond'}"
 
     @property
     def has_unconditional_row(self) -> bool:
         return self.conditional and self.null is not None
 
-    def split_rows(self, split: str) -> dict[str, bool]:
-        """The rows of ``split``, each with whether the classifier scores it."""
-        scored = "classifier" in self.scorers  # loaded by use_evaluation_requirements
-        rows: dict[str, bool] = {}
-        if split == "val" or not self.conditional:
-            rows[self.row_name] = scored and self.conditional
+    def split_rows(self, split: str) -> dict[str, RowMeasures]:
+        """The rows of ``split``, each with its measures (:mod:`.evaluation`)."""
+        kind = self.condition_kind
+        scored = "classifier" in self.scorers and split == "val"  # use_evaluation_requirements
+        conditioned = kind is not None and (kind != "class" or split == "val")
+        text, image = kind == "text", kind == "image"
+
+        def measures(accuracy: bool) -> RowMeasures:
+            return RowMeasures(accuracy=accuracy and scored, attribute=text, paired=image)
+
+        rows: dict[str, RowMeasures] = {}
+        if conditioned or not self.conditional:
+            rows[self.row_name] = measures(conditioned)
         if self.has_unconditional_row:
-            rows["uncond"] = False
-        if split == "val" and self.conditional:
-            rows["retrieval"] = scored
-        rows["vae_recon"] = scored and split == "val"
+            rows["uncond"] = measures(False)
+        if conditioned:
+            rows["retrieval"] = measures(True)
+        rows["vae_recon"] = measures(True)
         return rows
 
     def eval_rows(self) -> list[str]:
@@ -301,7 +313,7 @@ class VoxelLDMTask(LatentGenerativeTask):
         self.rows = nn.ModuleDict(
             {
                 split: nn.ModuleDict(
-                    {row: VoxelRowMetrics(scored) for row, scored in self.split_rows(split).items()}
+                    {row: VoxelRowMetrics(m) for row, m in self.split_rows(split).items()}
                 )
                 for split in splits
             }
@@ -312,6 +324,7 @@ class VoxelLDMTask(LatentGenerativeTask):
         for scorer in self.scorers.values():
             scorer.to(self.device)
         self._train_by_class = None
+        self._train_features = None
 
     def clouds(self, grids: torch.Tensor, seeds: Sequence[int]) -> torch.Tensor:
         """Surface clouds ``(B, eval_points, 3)`` of grids ``(B, R, R, R)`` (probabilities or
@@ -329,6 +342,34 @@ class VoxelLDMTask(LatentGenerativeTask):
         return classifier.net(grids).argmax(dim=1) == labels
 
     def _retrieved(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
+        """For each item the training grid of the retrieval baseline (module docstring), its
+        random choice from the item's own key."""
+        if self.condition_kind == "class":
+            return self._retrieved_of_class(batch, split)
+        u = self.item_random(batch, split, "retrieval").rand((len(batch["index"]),))
+        if self.condition_kind == "text":
+            if self._train_features is None:
+                self._train_features = word_counts(self.voxel_data.prompts("train"))  # (N, P, W)
+            query = word_counts(batch["prompt"])  # (B, W)
+            distances = torch.cdist(query, self._train_features.flatten(0, 1), p=1)
+            distances = distances.reshape(len(query), -1, self._train_features.shape[1]).amin(2)
+        else:
+            chosen = tuple(getattr(self.conditioner, "views", (0,)))
+            if self._train_features is None:
+                encoded = self.voxel_data.views("train")
+                self._train_features = torch.cat(
+                    [
+                        view_features(decode_views(encoded[i : i + 256]), chosen)
+                        for i in range(0, len(encoded), 256)
+                    ]
+                )
+            distances = torch.cdist(
+                view_features(batch["views"].cpu(), chosen), self._train_features
+            )
+        picks = nearest_with_ties(distances, u.cpu()).tolist()
+        return torch.from_numpy(self.voxel_data.grids("train", picks)).to(self.device)
+
+    def _retrieved_of_class(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
         """For each item a random training grid of its class, from the item's own key."""
         data = self.voxel_data
         if self._train_by_class is None:
@@ -361,12 +402,13 @@ class VoxelLDMTask(LatentGenerativeTask):
         seeds = self.item_random(batch, split, "surface").seeds
         real_clouds = self.clouds(real, seeds)
         rows = self.split_rows(split)
+        heights = prompt_heights(batch["prompt"]) if self.condition_kind == "text" else None
 
         def record(row: str, probs: torch.Tensor) -> None:
             grids = probs >= 0.5  # every cloud from a 0/1 grid, as the real ones
-            correct = self._correct(grids, labels) if rows[row] else None
+            correct = self._correct(grids, labels) if rows[row].accuracy else None
             self.metric_row(split, row).update(
-                self.clouds(grids, seeds), real_clouds, grids, correct
+                self.clouds(grids, seeds), real_clouds, grids, real, correct, heights
             )
 
         if self.row_name in rows:
@@ -384,19 +426,40 @@ class VoxelLDMTask(LatentGenerativeTask):
             self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
 
     @torch.no_grad()
-    def _write_pictures(self, folder: Path, per_class: int = 4) -> None:
+    def _write_pictures(self, folder: Path, per_row: int = 4) -> None:
+        """Samples of every trained class, or of the first val shapes' prompts or views (beside
+        the shape the views show; the views also as PNG files that ``zoo sample --image``
+        reads), and unconditional ones."""
         from zoo.viz.voxel_grids import plot_grid_rows
 
-        families = self.voxel_data.families
-        trained = sorted(set(self.voxel_data.labels("train").tolist()))
-        rows = {}
-        if self.conditional:
-            for label in trained:
-                rows[families[label]] = list(sample_grids(self, per_class, label=label))
+        data = self.voxel_data
+        kind = self.condition_kind
+        rows: dict[str, list[np.ndarray]] = {}
+        titles = None
+        if kind == "class":
+            for label in sorted(set(data.labels("train").tolist())):
+                condition = {"family": torch.tensor([label])}
+                rows[data.families[label]] = list(sample_grids(self, per_row, condition))
+        elif kind is not None:
+            val = data.dataset("val")
+            for i in range(min(per_row, len(val))):
+                item = val[i]
+                condition = {key: item[key][None] for key in self.conditioner.batch_keys}
+                samples = list(sample_grids(self, per_row - (kind == "image"), condition))
+                if kind == "text":
+                    prompt = detokenize(item["prompt"])
+                    rows["\n".join(textwrap.wrap(f"{i}: {prompt}", 22))] = samples
+                else:
+                    rows[f"val shape {i}"] = [item["grid"].numpy(), *samples]
+                    for view in getattr(self.conditioner, "views", (0,)):  # zoo sample --image
+                        write_view_png(
+                            item["views"][view].numpy(), folder / f"val_{i}_view{view}.png"
+                        )
+                    titles = ["the views' shape", *(f"sample {j}" for j in range(per_row - 1))]
         if not self.conditional or self.null is not None:
-            rows["unconditional"] = list(sample_grids(self, per_class))
+            rows["unconditional"] = list(sample_grids(self, per_row))
         path = plot_grid_rows(
-            rows, folder / "voxel_ldm_samples.png",
+            rows, folder / "voxel_ldm_samples.png", titles=titles,
             title=f"{self.row_name} samples, guidance scale {self.guidance_scale:g}",
         )  # fmt: skip
         log_image = getattr(self.logger, "log_image", None)
@@ -404,27 +467,64 @@ class VoxelLDMTask(LatentGenerativeTask):
             log_image(key="samples", images=[str(path)])
 
 
+def placeholder_condition(task: VoxelLDMTask, n: int) -> dict[str, torch.Tensor]:
+    """Inputs of the task's conditioner for ``n`` items that unconditional sampling replaces by
+    the null condition: class 0, an empty prompt, blank views."""
+    from zoo.geometry.prompts import MAX_TOKENS, PAD_ID
+    from zoo.geometry.views import VIEW_RESOLUTION
+
+    kind, device = task.condition_kind, task.device
+    if kind == "class":
+        return {"family": torch.zeros(n, dtype=torch.long, device=device)}
+    if kind == "text":
+        return {"prompt": torch.full((n, MAX_TOKENS), PAD_ID, device=device)}
+    n_views = max(getattr(task.conditioner, "views", (0,))) + 1
+    r = VIEW_RESOLUTION
+    return {"views": torch.zeros(n, n_views, 4, r, r, device=device)}
+
+
 @torch.no_grad()
 def sample_grids(
     task: VoxelLDMTask,
     n: int,
-    label: int | None = None,
+    condition: Mapping[str, torch.Tensor] | None = None,
     guidance: float | None = None,
     steps: int | None = None,
     seed: int = 0,
 ) -> np.ndarray:
-    """``n`` generated occupancy probability grids ``(n, R, R, R)``: of class ``label`` at the
-    guidance scale ``guidance`` (``None``: the task's), or unconditional (``label=None`` or
-    guidance 0). Sample ``i`` draws from the key ``(seed, "sample", i)``."""
-    if label is not None and not 0 <= label < task.n_classes:
-        raise ValueError(f"class {label} outside [0, {task.n_classes})")
-    if label is None and task.conditional:
+    """``n`` generated occupancy probability grids ``(n, R, R, R)``.
+
+    Args:
+        task: the fitted task.
+        n: samples.
+        condition: the conditioner's inputs for one item, each with a leading axis of 1 (a
+            class ``{"family": tensor([2])}``, a prompt ``{"prompt": (1, L)}`` token ids, views
+            ``{"views": (1, V, 4, 64, 64)}``), or ``None``: unconditional samples.
+        guidance: the guidance scale (``None``: the task's; 0: unconditional).
+        steps: sampler steps (``None``: the task's).
+        seed: sample ``i`` draws from the key ``(seed, "sample", i)``.
+    """
+    if condition is None and task.conditional:
         if task.null is None:
-            raise RecipeError("this model was trained without p_uncond: give it a class")
+            raise RecipeError("this model was trained without p_uncond: give it a condition")
         if guidance not in (None, 0):
-            raise ValueError(f"guidance {guidance} needs a class to guide towards")
+            raise ValueError(f"guidance {guidance} needs a condition to guide towards")
         guidance = 0.0
-    index = torch.arange(n, device=task.device)
-    batch = {"index": index, "family": torch.full((n,), label or 0, device=task.device)}
+    batch: dict[str, torch.Tensor] = {"index": torch.arange(n, device=task.device)}
+    if task.conditional:
+        if condition is None:
+            batch.update(placeholder_condition(task, n))
+        else:
+            for key in task.conditioner.batch_keys:
+                if key not in condition:
+                    raise ValueError(
+                        f"this model is conditioned on batch[{key!r}]; the condition lacks it"
+                    )
+                value = torch.as_tensor(condition[key]).to(task.device)
+                batch[key] = value.expand(n, *value.shape[1:])
+    if task.condition_kind == "class":
+        label = int(batch["family"][0])
+        if not 0 <= label < task.n_classes:
+            raise ValueError(f"class {label} outside [0, {task.n_classes})")
     z = task.generate(batch, steps=steps, split=f"user-{seed}", guidance=guidance)
     return task.decode_latents(z).cpu().numpy()
