@@ -84,7 +84,7 @@ def sample_condition(
         )
         stem = "_".join(re.findall(r"[a-z]+", prompt.lower()))[:60]
         return SampleCondition({"prompt": torch.from_numpy(ids)[None]}, stem, repr(prompt), notes)
-    chosen = tuple(getattr(task.conditioner, "views", (0,)))
+    chosen = task.chosen_views
     if len(images) != len(chosen):
         raise UsageError(
             f"{checkpoint} reads {len(chosen)} view(s) (views {list(chosen)}); give --image "

@@ -229,6 +229,11 @@ class VoxelLDMTask(LatentGenerativeTask):
         kinds = [CONDITION_KINDS[k] for k in self.conditioner.batch_keys if k in CONDITION_KINDS]
         return kinds[0] if len(kinds) == 1 else None
 
+    @property
+    def chosen_views(self) -> tuple[int, ...]:
+        """The data's views an image conditioner reads (its ``views``; ``(0,)`` otherwise)."""
+        return tuple(getattr(self.conditioner, "views", (0,)))
+
     def on_fit_start(self) -> None:
         if self.condition_kind == "class":
             check_class_count(self.voxel_data, self.n_classes)
@@ -354,7 +359,7 @@ class VoxelLDMTask(LatentGenerativeTask):
             distances = torch.cdist(query, self._train_features.flatten(0, 1), p=1)
             distances = distances.reshape(len(query), -1, self._train_features.shape[1]).amin(2)
         else:
-            chosen = tuple(getattr(self.conditioner, "views", (0,)))
+            chosen = self.chosen_views
             if self._train_features is None:
                 encoded = self.voxel_data.views("train")
                 self._train_features = torch.cat(
@@ -451,7 +456,7 @@ class VoxelLDMTask(LatentGenerativeTask):
                     rows["\n".join(textwrap.wrap(f"{i}: {prompt}", 22))] = samples
                 else:
                     rows[f"val shape {i}"] = [item["grid"].numpy(), *samples]
-                    for view in getattr(self.conditioner, "views", (0,)):  # zoo sample --image
+                    for view in self.chosen_views:  # zoo sample --image
                         write_view_png(
                             item["views"][view].numpy(), folder / f"val_{i}_view{view}.png"
                         )
@@ -478,7 +483,7 @@ def placeholder_condition(task: VoxelLDMTask, n: int) -> dict[str, torch.Tensor]
         return {"family": torch.zeros(n, dtype=torch.long, device=device)}
     if kind == "text":
         return {"prompt": torch.full((n, MAX_TOKENS), PAD_ID, device=device)}
-    n_views = max(getattr(task.conditioner, "views", (0,))) + 1
+    n_views = max(task.chosen_views) + 1
     r = VIEW_RESOLUTION
     return {"views": torch.zeros(n, n_views, 4, r, r, device=device)}
 
