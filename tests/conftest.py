@@ -41,12 +41,36 @@ TINY_VOXELS = [
     "data.resolution=16",
     "data.batch_size=4",
 ]
-TINY_DATA_BY_NAME = {"grasps": TINY_DATA, "voxels": TINY_VOXELS}
+# The same for the robot video (seed 003): 6 + 2 episodes of 12 steps.
+TINY_ROBOT_VIDEO = [
+    "data.n_episodes=6",
+    "data.n_heldout=2",
+    "data.val_fraction=0.34",
+    "data.steps=12",
+    "data.batch_size=4",
+]
+# A LeRobot recipe also needs a dataset: the test writes one (tests/lerobot_files.py) and
+# points data.root at it.
+TINY_LEROBOT = ["data.batch_size=4", "data.val_fraction=0.25", "task.action_dim=4"]
+TINY_DATA_BY_NAME = {
+    "grasps": TINY_DATA,
+    "voxels": TINY_VOXELS,
+    "robot_video": TINY_ROBOT_VIDEO,
+    "lerobot": TINY_LEROBOT,
+}
 # Task settings of a tiny stage beyond the data's, by task name.
 TINY_TASK = {
     "voxel_vae": ["task.vae.resolution=16", "task.vae.channels=[8,16,16]"],
     "voxel_ldm": ["task.eval_points=64", "task.sample_steps=2", "task.denoiser.channels=8"],
     "voxel_classifier": ["task.channels=[8,8]"],
+    "world_model": [
+        "task.denoiser.channels=8",
+        "task.conditioner.hidden=16",
+        "task.sample_steps=2",
+        "task.horizon=3",
+        "task.eval_rollouts=2",
+        "task.statistics_windows=16",
+    ],
 }
 
 # Task settings that switch a stage's pictures off, by task name.
@@ -55,6 +79,7 @@ NO_PICTURES = {
     "latent_flow": "task.pictures=0",
     "voxel_vae": "task.pictures=false",
     "voxel_ldm": "task.pictures=false",
+    "world_model": "task.pictures=false",
 }
 
 

@@ -181,7 +181,7 @@ def small_node(name: str, **choices) -> dict:
 
 
 # conditioners of other systems than seed 000's grasps, tested below on their own batches
-NOT_GRASP_CONDITIONERS = {"class_label", "text", "text_clip", "image", "image_dinov2"}
+NOT_GRASP_CONDITIONERS = {"class_label", "text", "text_clip", "image", "image_dinov2", "actions"}
 
 
 def variants():
@@ -223,6 +223,26 @@ def test_registered_conditioner_builds_runs_and_names_its_keys(name, choices):
     if isinstance(enc, LatentConditioner):  # the precomputed-latent path: the same condition
         torch.manual_seed(1)
         assert torch.allclose(enc.project(enc.latent(only)).pooled, out.pooled)
+
+
+def test_actions_stack_the_past_frames_and_encode_the_actions():
+    torch.manual_seed(0)
+    enc = CONDITIONERS.build(
+        {"name": "actions", "dim": 6, "hidden": 8}, context_frames=2, action_dim=3, channels=3
+    )
+    assert enc.sizes == ConditionSizes(pooled=6, concat=6) and enc.batch_keys == (
+        "context",
+        "actions",
+    )
+    context = torch.rand(2, 2, 3, 8, 8)
+    actions = torch.randn(2, 2, 3)
+    out = enc({"context": context, "actions": actions})
+    # frame k's channels sit at 3k..3k+2, in [-1, 1]
+    torch.testing.assert_close(out.concat[:, 3:6], context[:, 1] * 2 - 1)
+    moved = enc({"context": context, "actions": actions + 1})
+    assert torch.equal(moved.concat, out.concat) and not torch.allclose(moved.pooled, out.pooled)
+    with pytest.raises(ValueError, match=r"batch\['actions'\] must be \(B, 2, 3\)"):
+        enc({"context": context, "actions": actions[:, :1]})
 
 
 def test_class_label_embeds_each_class_as_the_pooled_vector_and_one_token():

@@ -26,11 +26,17 @@ def shared_home(tmp_path_factory) -> Path:
 
 
 @pytest.mark.parametrize("path", RECIPES, ids=str)
-def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch):
+def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
     # every component the recipes name (each encoding, denoiser, objective and conditioner of
     # seed 000's tables) trains a few steps and is evaluated
     monkeypatch.setenv("ZOO_HOME", str(shared_home))
-    recipe = load_recipe(path, tiny(path, pictures=False))
+    overrides = tiny(path, pictures=False)
+    if load_recipe(path).cfg["data"]["name"] == "lerobot":  # a dataset on disk: write one
+        from lerobot_files import CAMERA, write_lerobot_dataset
+
+        root = write_lerobot_dataset(tmp_path / "lerobot", "v3.0", [12, 13, 12, 14])
+        overrides += [f"data.root={root}", f"data.camera={CAMERA}"]
+    recipe = load_recipe(path, overrides)
     result = fit(recipe)
     assert result.run.finished
     assert result.metrics["metrics"], "the run reported no metrics"

@@ -36,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("show", help="print the resolved recipe and its hashes")
     _recipe_args(p)
 
-    p = sub.add_parser("prepare", help="prepare a recipe's dataset and picture a few shapes")
+    p = sub.add_parser(
+        "prepare", help="prepare a recipe's dataset and picture a few shapes or episodes"
+    )
     _recipe_args(p)
     p.add_argument(
         "--picture", type=Path, help="PNG to write (default: in the dataset's cache folder)"
@@ -86,13 +88,38 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "sample",
-        help="a shape from one grasp (flow checkpoint), or shapes of a class, a prompt or views "
-        "(voxel_ldm checkpoint)",
+        help="a shape from one grasp (flow checkpoint), shapes of a class, a prompt or views "
+        "(voxel_ldm checkpoint), or a rollout (world_model checkpoint)",
     )
-    p.add_argument("checkpoint", type=Path, help="a flow or voxel_ldm checkpoint (.ckpt)")
+    p.add_argument(
+        "checkpoint", type=Path, help="a flow, voxel_ldm or world_model checkpoint (.ckpt)"
+    )
     source = p.add_mutually_exclusive_group()
     source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
-    source.add_argument("--val-index", type=int, help="flow: use grasp 0 of this val shape")
+    source.add_argument(
+        "--val-index",
+        type=int,
+        help="flow: use grasp 0 of this val shape; world_model: roll out this val rollout",
+    )
+    source.add_argument(
+        "--lerobot",
+        type=Path,
+        help="world_model: a local LeRobot dataset to roll out an episode of",
+    )
+    p.add_argument("--episode", type=int, help="world_model --lerobot: the episode_index")
+    p.add_argument("--start", type=int, default=0, help="world_model --lerobot: the first step")
+    p.add_argument(
+        "--camera", help="world_model --lerobot: camera key (default: the model's data node's)"
+    )
+    p.add_argument(
+        "--action", help="world_model --lerobot: action key (default: the model's data node's)"
+    )
+    p.add_argument("--horizon", type=int, help="world_model: frames to roll out (default: 10)")
+    p.add_argument(
+        "--zero-actions",
+        action="store_true",
+        help="world_model: zero the actions (does the model follow them?)",
+    )
     p.add_argument(
         "--class", dest="class_name", help="voxel_ldm: the class to sample (default: unconditional)"
     )
@@ -106,7 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
         "per view the model reads",
     )
     p.add_argument(
-        "--guidance", type=float, help="voxel_ldm: guidance scale (default: the model's)"
+        "--guidance",
+        type=float,
+        help="voxel_ldm, world_model: guidance scale (default: the model's)",
     )
     p.add_argument("--seed", type=int, default=0, help="voxel_ldm: seed of the samples")
     p.add_argument(
@@ -258,8 +287,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_sample(args: argparse.Namespace) -> int:
     from zoo.checkpoint import load
     from zoo.tasks.voxels import VoxelLDMTask
+    from zoo.tasks.world_model import WorldModelTask
 
     task = load(args.checkpoint)
+    world_only = [args.lerobot, args.episode, args.camera, args.action, args.horizon]
+    if isinstance(task, WorldModelTask):
+        return _sample_world_model(task, args)
+    if any(v is not None for v in world_only) or args.zero_actions:
+        raise UsageError(
+            "--lerobot, --episode, --camera, --action, --horizon and --zero-actions are for "
+            "world_model checkpoints"
+        )
     if isinstance(task, VoxelLDMTask):
         from zoo.voxel_sampling import sample_condition, sample_voxels_to_files
 
@@ -294,6 +332,22 @@ def cmd_sample(args: argparse.Namespace) -> int:
         args.format,
         dense=args.dense,
     )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _sample_world_model(task, args: argparse.Namespace) -> int:
+    from zoo.video_sampling import sample_rollout
+
+    if args.grasp is not None or args.class_name or args.prompt or args.image:
+        raise UsageError("a world_model checkpoint rolls out --val-index N or --lerobot DIR")
+    paths, psnr = sample_rollout(
+        task, args.val_index, args.lerobot, args.episode, args.start, args.horizon, args.out,
+        args.zero_actions, args.guidance, args.steps, args.camera, args.action,
+    )  # fmt: skip
+    if psnr:
+        print("PSNR per step (dB): " + " ".join(f"{p:.2f}" for p in psnr))
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -342,6 +396,12 @@ def _picture(datamodule, split: str, count: int, out: Path) -> Path:
 
 def cmd_prepare(args: argparse.Namespace) -> int:
     datamodule = _datamodule(args)
+    if hasattr(datamodule, "write_preview"):  # robot video: a strip of frames
+        folder = datamodule.prepare_data()
+        counts = "; ".join(f"{k} {v}" for k, v in datamodule.describe().items())
+        print(f"prepared {folder} ({counts})")
+        print(f"picture: {datamodule.write_preview(args.picture or folder / 'preview.png')}")
+        return 0
     folder = datamodule.prepare_data()
     datamodule.setup()
     counts = ", ".join(f"{k} {len(v)}" for k, v in datamodule.splits.items())

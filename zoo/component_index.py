@@ -6,6 +6,7 @@ without importing them, and imports a component's module when its name is first 
 
 COMPONENTS: dict[str, dict[str, str]] = {
     "conditioner": {
+        "actions": "zoo.models.conditioners.actions:ActionConditioner",
         "class_label": "zoo.models.conditioners.class_label:ClassEmbedding",
         "hand_config": "zoo.models.conditioners.hand_config:HandConfigMLP",
         "image": "zoo.models.conditioners.image:ViewCNN",
@@ -19,6 +20,8 @@ COMPONENTS: dict[str, dict[str, str]] = {
     },
     "datamodule": {
         "grasps": "zoo.datamodules.grasps:GraspDataModule",
+        "lerobot": "zoo.datamodules.lerobot:LeRobotDataModule",
+        "robot_video": "zoo.datamodules.robot_video:RobotVideoDataModule",
         "voxels": "zoo.datamodules.voxels:VoxelDataModule",
     },
     "denoiser": {
@@ -60,6 +63,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "voxel_classifier": "zoo.tasks.voxels.classifier:VoxelClassifierTask",
         "voxel_ldm": "zoo.tasks.voxels.ldm:VoxelLDMTask",
         "voxel_vae": "zoo.tasks.voxels.vae:VoxelVAETask",
+        "world_model": "zoo.tasks.world_model.task:WorldModelTask",
     },
     "vae": {
         "occupancy": "zoo.models.vae:OccupancyVAE",

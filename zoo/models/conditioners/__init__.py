@@ -27,9 +27,19 @@ name                       condition                                   module
 ``image``                  depth+normal views: a small CNN, trained    :mod:`.image`
 ``image_dinov2``           depth+normal views: DINOv2, frozen          :mod:`.pretrained`
 =========================  ==========================================  =====================
+
+Seed 003's world model reads the past frames and the actions:
+
+=========================  ==========================================  =====================
+name                       condition                                   module
+=========================  ==========================================  =====================
+``actions``                K past frames (concat) and the K actions    :mod:`.actions`
+                           through an MLP (pooled, FiLM's scale)
+=========================  ==========================================  =====================
 """
 
 from zoo.models.condition import Condition, Conditioner, ConditionSizes
+from zoo.models.conditioners.actions import ActionConditioner
 from zoo.models.conditioners.class_label import ClassEmbedding
 from zoo.models.conditioners.grasp_points import grasp_points, point_keys
 from zoo.models.conditioners.hand_config import HandConfigMLP
@@ -46,6 +56,7 @@ from zoo.models.conditioners.vae_points import (
 )
 
 __all__ = [
+    "ActionConditioner",
     "CLIPTextEncoder",
     "ClassEmbedding",
     "DINOv2ImageEncoder",

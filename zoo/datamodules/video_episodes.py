@@ -1,0 +1,255 @@
+"""What the robot video datamodules share: episodes of frames and actions held per split, the
+training windows of K past frames, and the evaluation rollouts.
+
+An episode of ``n`` steps has ``n`` frames and ``n`` actions, action ``t`` taken at frame ``t``
+(the LeRobot convention: one row a step). A split stores its episodes one after the other,
+``frames (N, C, H, W)`` uint8 and ``actions (N, A)`` float32, with ``offsets (E + 1,)``: episode
+``e`` is rows ``offsets[e]:offsets[e + 1]``.
+
+- A **window** (training, validation loss) is ``context (K, C, H, W)`` float in [0, 1], frames
+  ``s .. s + K - 1`` of an episode, with ``actions (K, A)`` of the same steps and ``target (C, H,
+  W)``, frame ``s + K``: every ``s`` from 0 to ``n - K - 1`` of every episode.
+- A **rollout** (evaluation) starts from the same kind of context and runs ``H`` frames:
+  ``future (H, C, H, W)`` frames ``s + K .. s + K + H - 1``, ``actions (K + H - 1, A)`` of steps
+  ``s .. s + K + H - 2`` (prediction ``h`` reads ``actions[h : h + K]``), and
+  ``other_actions``, the same of another rollout of the split (the shuffled-actions check).
+  Rollouts start every ``H`` frames; the first ones of every episode come first, so that the
+  first ``n`` rollouts spread over the episodes.
+
+Actions are as stored (raw units); the task standardises them with the training split's
+statistics (:meth:`VideoDataModule.action_statistics`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from zoo.datamodules.samplers import ShardSampler
+from zoo.datamodules.split_data import SplitDataModule
+from zoo.errors import RecipeError, UsageError
+
+
+class EpisodeSplit:
+    """One split's episodes in memory (module docstring).
+
+    Args:
+        frames: ``(N, C, H, W)`` uint8.
+        actions: ``(N, A)`` float32.
+        offsets: ``(E + 1,)`` row offsets of the episodes.
+        episode_ids: ``(E,)`` each episode's id in its source (LeRobot's ``episode_index``).
+    """
+
+    def __init__(
+        self,
+        frames: np.ndarray,
+        actions: np.ndarray,
+        offsets: np.ndarray,
+        episode_ids: np.ndarray | None = None,
+    ) -> None:
+        if len(frames) != len(actions) or offsets[-1] != len(frames) or offsets[0] != 0:
+            raise ValueError(
+                f"{len(frames)} frames, {len(actions)} actions and episode offsets ending at "
+                f"{offsets[-1]} disagree"
+            )
+        self.frames = frames
+        self.actions = actions
+        self.offsets = np.asarray(offsets, dtype=np.int64)
+        n = len(self.offsets) - 1
+        self.episode_ids = np.arange(n) if episode_ids is None else np.asarray(episode_ids)
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.offsets) - 1
+
+    def __len__(self) -> int:
+        """The number of episodes."""
+        return self.n_episodes
+
+    def length(self, episode: int) -> int:
+        return int(self.offsets[episode + 1] - self.offsets[episode])
+
+    def episode(self, episode: int) -> tuple[np.ndarray, np.ndarray]:
+        """Frames ``(n, C, H, W)`` uint8 and actions ``(n, A)`` of ``episode``."""
+        a, b = self.offsets[episode], self.offsets[episode + 1]
+        return self.frames[a:b], self.actions[a:b]
+
+    def starts(self, span: int, stride: int = 1) -> np.ndarray:
+        """``(M, 2)`` (episode, first step) of every stretch of ``span`` steps, every ``stride``
+        steps, ordered first step first (the first stretch of every episode comes first)."""
+        pairs = [
+            (e, s)
+            for e in range(self.n_episodes)
+            for s in range(0, self.length(e) - span + 1, stride)
+        ]
+        if not pairs:
+            return np.zeros((0, 2), dtype=np.int64)
+        pairs.sort(key=lambda p: (p[1], p[0]))
+        return np.asarray(pairs, dtype=np.int64)
+
+
+def frames_to_float(frames: np.ndarray) -> torch.Tensor:
+    """uint8 frames ``(..., C, H, W)`` as float32 in [0, 1]."""
+    return torch.from_numpy(np.ascontiguousarray(frames)).float().div_(255.0)
+
+
+class WindowDataset(Dataset):
+    """Training windows of one split (module docstring); a key is an index or the
+    ``(epoch, index)`` pair of the training sampler."""
+
+    def __init__(self, split: EpisodeSplit, context: int) -> None:
+        self.split = split
+        self.context = context
+        self.windows = split.starts(context + 1)
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        i = key[1] if isinstance(key, tuple) else key
+        episode, start = self.windows[i]
+        frames, actions = self.split.episode(int(episode))
+        k = self.context
+        return {
+            "context": frames_to_float(frames[start : start + k]),
+            "actions": torch.from_numpy(actions[start : start + k].astype(np.float32)),
+            "target": frames_to_float(frames[start + k]),
+            "index": torch.tensor(i),
+        }
+
+
+class RolloutDataset(Dataset):
+    """Evaluation rollouts of one split (module docstring)."""
+
+    def __init__(self, split: EpisodeSplit, context: int, horizon: int) -> None:
+        if horizon < 1:
+            raise UsageError(f"the rollout horizon must be at least 1, got {horizon}")
+        self.split = split
+        self.context = context
+        self.horizon = horizon
+        self.rollouts = split.starts(context + horizon, stride=horizon)
+
+    def __len__(self) -> int:
+        return len(self.rollouts)
+
+    def _actions(self, i: int) -> np.ndarray:
+        episode, start = self.rollouts[i]
+        _, actions = self.split.episode(int(episode))
+        return actions[start : start + self.context + self.horizon - 1].astype(np.float32)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        episode, start = self.rollouts[i]
+        frames, _ = self.split.episode(int(episode))
+        k, h = self.context, self.horizon
+        other = (i + max(1, len(self) // 2)) % len(self)
+        return {
+            "context": frames_to_float(frames[start : start + k]),
+            "future": frames_to_float(frames[start + k : start + k + h]),
+            "actions": torch.from_numpy(self._actions(i)),
+            "other_actions": torch.from_numpy(self._actions(other)),
+            "index": torch.tensor(i),
+            "episode": torch.tensor(int(self.split.episode_ids[episode])),
+            "start": torch.tensor(int(start)),
+        }
+
+
+class VideoDataModule(SplitDataModule):
+    """Base of the robot video datamodules: a subclass fills ``self.splits`` with
+    :class:`EpisodeSplit` in :meth:`setup` and sets :attr:`action_dim`.
+
+    Args:
+        context_frames: ``K``, past frames a window holds.
+        horizon: frames a rollout runs (an evaluation setting: the task sets it from its own
+            ``horizon``).
+        batch_size: windows per batch.
+        num_workers: DataLoader worker processes.
+        seed: seed of the training order.
+    """
+
+    item_word = "episode"
+
+    def __init__(
+        self, context_frames: int, horizon: int, batch_size: int, num_workers: int, seed: int
+    ) -> None:
+        super().__init__(batch_size, num_workers, seed)
+        if context_frames < 1:
+            raise RecipeError(f"data.context_frames must be at least 1, got {context_frames}")
+        if horizon < 1:
+            raise UsageError(f"the rollout horizon must be at least 1, got {horizon}")
+        self.context_frames = context_frames
+        self.horizon = horizon
+        self.splits: dict[str, EpisodeSplit] = {}
+
+    #: values of an action (set by the subclass)
+    action_dim: int = 0
+    #: the frames' channels and side
+    channels: int = 3
+    frame_size: int = 64
+
+    def dataset(self, split: str) -> WindowDataset:
+        dataset = WindowDataset(self._split(split), self.context_frames)
+        if len(dataset) == 0:
+            raise RecipeError(
+                f"the {split} split has no episode longer than data.context_frames + 1 = "
+                f"{self.context_frames + 1} steps"
+            )
+        return dataset
+
+    def rollouts(self, split: str) -> RolloutDataset:
+        """The rollouts of ``split`` over :attr:`horizon` frames."""
+        return RolloutDataset(self._split(split), self.context_frames, self.horizon)
+
+    def test_dataloader(self) -> list[DataLoader]:
+        """The rollouts of val, then of the held-out split when there is one."""
+        self._check_every_process_has_an_item(self.eval_splits)
+        rank, world = self._process()
+        loaders = []
+        for split in self.eval_splits:
+            dataset = self.rollouts(split)
+            if len(dataset) == 0:
+                raise UsageError(
+                    f"no {split} episode has data.context_frames + horizon = "
+                    f"{self.context_frames + self.horizon} steps for a rollout; use a shorter "
+                    "horizon (task.horizon)"
+                )
+            sampler = ShardSampler(len(dataset), rank, world)
+            loaders.append(DataLoader(dataset, sampler=sampler, **self._loader_options()))
+        return loaders
+
+    def action_statistics(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and standard deviation ``(A,)`` of the training split's actions (a constant
+        value gets 1)."""
+        actions = self._split("train").actions.astype(np.float64)
+        std = actions.std(axis=0)
+        return actions.mean(axis=0).astype(np.float32), np.where(std > 1e-6, std, 1.0).astype(
+            np.float32
+        )
+
+    def write_preview(self, path: Path, episodes: int = 2, frames: int = 8) -> Path:
+        """A strip of every ``(n // frames)``-th frame of the first training episodes, one row an
+        episode and camera (:func:`zoo.viz.video.write_strip`)."""
+        from zoo.viz.video import write_strip
+
+        split = self._split("train")
+        rows, labels = [], []
+        for e in range(min(episodes, split.n_episodes)):
+            for camera, camera_frames in self.preview_cameras(split, e).items():
+                every = max(1, len(camera_frames) // frames)
+                rows.append(camera_frames[::every][:frames])
+                labels.append(f"episode {int(split.episode_ids[e])}, {camera}")
+        return write_strip(rows, labels, path)
+
+    def preview_cameras(self, split: EpisodeSplit, episode: int) -> dict[str, np.ndarray]:
+        """The frames ``(n, C, H, W)`` of ``episode`` from each camera the preview shows."""
+        return {"camera": split.episode(episode)[0]}
+
+    def describe(self) -> dict[str, Any]:
+        """Counts of episodes and steps a split, for ``zoo prepare``."""
+        self.setup()
+        return {
+            s: f"{v.n_episodes} episodes, {len(v.frames)} steps" for s, v in self.splits.items()
+        }

@@ -1,0 +1,96 @@
+"""The world model's rollout table: PSNR and SSIM per horizon step (torchmetrics), and how far a
+rollout moves when its actions change.
+
+A row holds, for each step ``h = 1 .. H`` of the rollouts, a
+:class:`~torchmetrics.image.PeakSignalNoiseRatio` (``data_range=1``, per image, then averaged
+over images) and a :class:`~torchmetrics.image.StructuralSimilarityIndexMeasure`
+(``data_range=1``), and, for the rows whose actions were zeroed or shuffled, the mean absolute
+pixel difference from the model's own rollout (``moved``, in [0, 1] units).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torchmetrics import MeanMetric
+from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
+
+HIGHER_IS_BETTER = {
+    "psnr": True,
+    "ssim": True,
+    "psnr_1": True,
+    "ssim_1": True,
+    "moved": None,  # a measure of action sensitivity: neither way is better in itself
+}
+
+
+def psnr_metric() -> PeakSignalNoiseRatio:
+    """PSNR of images in [0, 1], computed per image and averaged over images."""
+    return PeakSignalNoiseRatio(data_range=1.0, reduction="elementwise_mean", dim=(1, 2, 3))
+
+
+class RolloutMetrics(nn.Module):
+    """One row of the rollout table (module docstring).
+
+    Args:
+        horizon: ``H``, steps of the rollouts.
+        moved: whether the row also measures the distance from the model's rollout.
+
+    ``update(preds (B, H, C, H', W'), future (B, H, C, H', W'), reference=None)``, all in [0, 1];
+    ``reference``: the model's rollout, for ``moved``. ``compute()`` gives ``psnr`` and ``ssim``
+    averaged over the steps, at the first step (``psnr_1``, ``ssim_1``) and at the last
+    (``psnr_<H>``, ``ssim_<H>``), and ``moved``; :meth:`per_step` every step.
+    """
+
+    def __init__(self, horizon: int, moved: bool = False) -> None:
+        super().__init__()
+        self.horizon = horizon
+        self.psnr = nn.ModuleList(psnr_metric() for _ in range(horizon))
+        self.ssim = nn.ModuleList(
+            StructuralSimilarityIndexMeasure(data_range=1.0) for _ in range(horizon)
+        )
+        self.moved = MeanMetric() if moved else None
+
+    def update(
+        self, preds: torch.Tensor, future: torch.Tensor, reference: torch.Tensor | None = None
+    ) -> None:
+        if preds.shape != future.shape or preds.shape[1] != self.horizon:
+            raise ValueError(
+                f"rollouts {tuple(preds.shape)} and futures {tuple(future.shape)} must be equal "
+                f"(B, {self.horizon}, C, H, W)"
+            )
+        preds, future = preds.float(), future.float()
+        for h in range(self.horizon):
+            self.psnr[h].update(preds[:, h], future[:, h])
+            self.ssim[h].update(preds[:, h], future[:, h])
+        if self.moved is not None:
+            if reference is None:
+                raise ValueError("this row measures `moved`: give the model's rollout")
+            distance = (preds - reference.float()).abs().flatten(1).mean(1)
+            self.moved.update(distance, weight=torch.ones_like(distance))
+
+    def per_step(self) -> dict[str, list[float]]:
+        """``{"psnr": [H values], "ssim": [H values]}``."""
+        return {
+            "psnr": [float(m.compute()) for m in self.psnr],
+            "ssim": [float(m.compute()) for m in self.ssim],
+        }
+
+    def compute(self) -> dict[str, torch.Tensor]:
+        psnr = torch.stack([m.compute() for m in self.psnr])
+        ssim = torch.stack([m.compute() for m in self.ssim])
+        values = {
+            "psnr": psnr.mean(),
+            "ssim": ssim.mean(),
+            "psnr_1": psnr[0],
+            "ssim_1": ssim[0],
+            f"psnr_{self.horizon}": psnr[-1],
+            f"ssim_{self.horizon}": ssim[-1],
+        }
+        if self.moved is not None:
+            values["moved"] = self.moved.compute()
+        return values
+
+    def reset(self) -> None:
+        for metric in [*self.psnr, *self.ssim, *filter(None, [self.moved])]:
+            metric.reset()
