@@ -53,7 +53,7 @@ def diffusers_unet(task) -> torch.nn.Module:
     net = task.denoiser
     widths = [level.res[0].conv1.out_channels for level in net.down]
     attention = [not isinstance(level.self_attn[0], torch.nn.Identity) for level in net.down]
-    heads = next(lvl.self_attn[0].heads for lvl in net.down if attention[net.down.index(lvl)])
+    heads = next(lvl.self_attn[0].heads for lvl, a in zip(net.down, attention, strict=True) if a)
     down = ["AttnDownBlock2D" if a else "DownBlock2D" for a in attention]
     up = ["AttnUpBlock2D" if a else "UpBlock2D" for a in reversed(attention)]
     return UNet2DModel(

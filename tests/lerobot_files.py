@@ -41,6 +41,7 @@ def write_video(path: Path, frames: np.ndarray, codec: str = "libx264") -> None:
         stream = container.add_stream(codec, rate=FPS, options=options)
         stream.width, stream.height = frames.shape[2], frames.shape[1]
         stream.pix_fmt = pix_fmt
+        stream.codec_context.gop_size = 100  # one keyframe: a stretch's start must be sought
         for image in frames:
             frame = av.VideoFrame.from_ndarray(image, format="rgb24")
             for packet in stream.encode(frame):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +21,7 @@ from lerobot_files import (
 from zoo.datamodules.lerobot import (
     LeRobotDataModule,
     list_episodes,
-    read_actions,
-    read_frames,
+    read_episode,
     read_info,
     square_frame,
 )
@@ -29,23 +30,24 @@ from zoo.errors import UsageError
 LENGTHS = [7, 9, 8, 10]
 
 
-def read_episode(root, episode):
+def episode_of(root, episode):
     info = read_info(root)
     chosen = {e.index: e for e in list_episodes(root, info, [CAMERA])}[episode]
-    actions = read_actions(chosen, ACTION)
-    video, start, end = chosen.videos[CAMERA]
-    return read_frames(video, start, end, len(actions), 64, FPS), actions
+    return read_episode(chosen, CAMERA, ACTION, 64, FPS)
 
 
 @pytest.mark.parametrize("version", ["v3.0", "v2.1"])
-def test_episode_two_reads_back_as_written(tmp_path, version):
+def test_each_episode_reads_back_as_written(tmp_path, version):
+    # v3.0, two episodes a file: episodes 1 and 3 start inside their mp4 (at 0.7 s and 0.8 s),
+    # which has one keyframe only, so the reader must seek and decode up to the stretch
     root = write_lerobot_dataset(tmp_path / "ds", version, LENGTHS)
-    frames, actions = read_episode(root, 2)
-    np.testing.assert_array_equal(actions, episode_actions(2, LENGTHS[2]))
-    written = episode_frames(2, LENGTHS[2]).transpose(0, 3, 1, 2)
-    assert frames.shape == written.shape
-    # lossless H.264 up to the RGB <-> YUV rounding
-    assert np.abs(frames.astype(int) - written).max() <= 3
+    for episode in (2, 1, 3):
+        frames, actions = episode_of(root, episode)
+        np.testing.assert_array_equal(actions, episode_actions(episode, LENGTHS[episode]))
+        written = episode_frames(episode, LENGTHS[episode]).transpose(0, 3, 1, 2)
+        assert frames.shape == written.shape
+        # lossless H.264 up to the RGB <-> YUV rounding
+        assert np.abs(frames.astype(int) - written).max() <= 3, episode
 
 
 def test_v3_episodes_share_files_at_their_offsets(tmp_path):
@@ -61,7 +63,7 @@ def test_v3_episodes_share_files_at_their_offsets(tmp_path):
 @pytest.mark.parametrize("codec", ["libx265", "libsvtav1"])
 def test_hevc_and_av1_videos_decode(tmp_path, codec):
     root = write_lerobot_dataset(tmp_path / "ds", "v3.0", LENGTHS[:3], codec=codec)
-    frames, _ = read_episode(root, 2)
+    frames, _ = episode_of(root, 2)
     written = episode_frames(2, LENGTHS[2]).transpose(0, 3, 1, 2)
     # lossy AV1 smears a little; the step's grey (12 levels apart) is still told apart
     assert np.abs(frames.astype(int) - written).mean() < 3
@@ -130,10 +132,9 @@ def test_bad_datasets_are_one_line_exit_2_and_write_nothing(tmp_path, zoo_home, 
     assert result.returncode == 2, result.stderr
     error = [line for line in result.stderr.splitlines() if "zoo: error" in line]
     assert len(error) == 1 and expected in error[0], result.stderr
-    assert not (zoo_home / "runs").exists() or not list((zoo_home / "runs").rglob("*.ckpt"))
-    assert (
-        not list((zoo_home / "runs").rglob("recipe.yaml")) if (zoo_home / "runs").exists() else True
-    )
+    assert not list(zoo_home.rglob("*.ckpt")) and not list(zoo_home.rglob("recipe.yaml"))
+    cache = Path(os.environ["ZOO_CACHE"])
+    assert not list(cache.rglob("*.tmp-*")), "a half-written cache entry was left behind"
 
 
 def test_read_info_refuses_an_unknown_version(tmp_path):

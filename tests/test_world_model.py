@@ -107,6 +107,13 @@ def test_rollout_metrics_equal_torchmetrics_functional_forms():
     torch.testing.assert_close(values["moved"], (preds - future).abs().mean())
 
 
+def test_an_exact_copy_has_a_finite_psnr():
+    future = frames(2, 1, 3, 16, 16)
+    row = RolloutMetrics(horizon=1)
+    row.update(future.clone(), future)
+    assert row.compute()["psnr"] == pytest.approx(100.0)
+
+
 def test_guidance_over_actions_keeps_the_frames_and_is_conditional_at_scale_1():
     task = make_task("difference", p_uncond=0.1)
     torch.nn.init.normal_(task.null.pooled, std=1.0)

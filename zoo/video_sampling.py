@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 
-from zoo.datamodules.lerobot import check_keys, list_episodes, read_actions, read_frames, read_info
+from zoo.datamodules.lerobot import check_keys, list_episodes, read_episode, read_info
 from zoo.datamodules.video_episodes import RolloutDataset, frames_to_float
 from zoo.errors import UsageError
 from zoo.tasks.world_model import WorldModelTask
@@ -37,7 +37,8 @@ def _checked_horizon(task: WorldModelTask, horizon: int | None) -> int:
 
 
 def val_rollout(task: WorldModelTask, index: int, horizon: int) -> RolloutSource:
-    """Rollout ``index`` of the val split of the checkpoint's own data (as evaluated)."""
+    """Rollout ``index`` of the val split of the checkpoint's own data (the one evaluated, when
+    ``horizon`` is the evaluation's: rollouts start every ``horizon`` steps)."""
     from zoo.recipe import Recipe
     from zoo.registry import DATAMODULES
 
@@ -87,14 +88,12 @@ def lerobot_rollout(
         raise UsageError(f"{root} has no episode {episode}; it has {len(episodes)} episodes")
     chosen = episodes[episode]
     k = task.context_frames
-    actions = read_actions(chosen, action)
-    if start < 0 or start + k + horizon - 1 > len(actions):
+    if start < 0 or start + k + horizon - 1 > chosen.length:
         raise UsageError(
-            f"episode {episode} has {len(actions)} steps: a rollout of {horizon} frames from step "
-            f"{start} needs {start + k + horizon - 1}"
+            f"episode {episode} has {chosen.length} steps: a rollout of {horizon} frames from "
+            f"step {start} needs {start + k + horizon - 1}"
         )
-    video, begin, end = chosen.videos[camera]
-    frames = read_frames(video, begin, end, len(actions), task.frame_size, float(info["fps"]))
+    frames, actions = read_episode(chosen, camera, action, task.frame_size, float(info["fps"]))
     frames = frames_to_float(frames)
     return RolloutSource(
         frames[start : start + k],
@@ -117,7 +116,7 @@ def rollout_to_files(
 ) -> tuple[list[Path], list[float]]:
     """Roll the model out from ``source`` and write ``<out>/<name>.png`` and ``.gif``; returns
     the paths and the PSNR of every step that has a true frame."""
-    from zoo.tasks.world_model.evaluation import psnr_metric
+    from zoo.tasks.world_model.evaluation import image_psnr
 
     device = task.device
     actions = source.actions[None].to(device)
@@ -133,11 +132,7 @@ def rollout_to_files(
     )
     stem = out / (source.name + ("_zero_actions" if zero_actions else ""))
     paths = write_rollout(context[0, -1], future, {label: predicted}, stem)
-    psnr = []
-    for h in range(known):
-        metric = psnr_metric()
-        metric.update(predicted[h : h + 1].cpu(), source.future[h : h + 1])
-        psnr.append(float(metric.compute()))
+    psnr = image_psnr(predicted[:known].cpu(), source.future[:known]).tolist()
     return paths, psnr
 
 

@@ -23,6 +23,7 @@ modification times (a changed file prepares the data again).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import json
 import logging
@@ -136,6 +137,7 @@ def _episodes_v3(root: Path, info: dict[str, Any], cameras: list[str]) -> list[L
         rows = pq.read_table(file).to_pylist()
         for row in rows:
             try:
+                index, length = int(row["episode_index"]), int(row["length"])
                 data = root / info["data_path"].format(
                     chunk_index=row["data/chunk_index"], file_index=row["data/file_index"]
                 )
@@ -154,9 +156,7 @@ def _episodes_v3(root: Path, info: dict[str, Any], cameras: list[str]) -> list[L
                     )
             except KeyError as exc:
                 raise UsageError(f"{file}: episode rows lack the column {exc}") from exc
-            episodes.append(
-                LeRobotEpisode(int(row["episode_index"]), int(row["length"]), data, videos)
-            )
+            episodes.append(LeRobotEpisode(index, length, data, videos))
     return sorted(episodes, key=lambda e: e.index)
 
 
@@ -171,16 +171,29 @@ def _episodes_v2(root: Path, info: dict[str, Any], cameras: list[str]) -> list[L
     for line in path.read_text().splitlines():
         if not line.strip():
             continue
-        row = json.loads(line)
-        index = int(row["episode_index"])
+        try:
+            row = json.loads(line)
+            index, length = int(row["episode_index"]), int(row["length"])
+        except (ValueError, KeyError) as exc:
+            raise UsageError(f"{path}: a line without episode_index and length ({exc})") from exc
         names = {"episode_chunk": index // chunk_size, "episode_index": index}
         data = root / info["data_path"].format(**names)
         videos = {
             key: (root / info["video_path"].format(video_key=key, **names), 0.0, None)
             for key in cameras
         }
-        episodes.append(LeRobotEpisode(index, int(row["length"]), data, videos))
+        episodes.append(LeRobotEpisode(index, length, data, videos))
     return sorted(episodes, key=lambda e: e.index)
+
+
+@functools.lru_cache(maxsize=2)
+def _data_table(path: Path, modified: int, action: str) -> Any:
+    """The ``episode_index`` and ``action`` columns of a parquet file as of its modification
+    time ``modified`` (v3.0 episodes share one: it is read once for all of them, the episodes
+    being read in order)."""
+    import pyarrow.parquet as pq
+
+    return pq.read_table(path, columns=["episode_index", action])
 
 
 def read_actions(episode: LeRobotEpisode, action: str) -> np.ndarray:
@@ -190,13 +203,12 @@ def read_actions(episode: LeRobotEpisode, action: str) -> np.ndarray:
         UsageError: the file is missing, or holds another number of rows than ``length``.
     """
     import pyarrow.compute as pc
-    import pyarrow.parquet as pq
 
     if not episode.data_file.is_file():
         raise UsageError(f"episode {episode.index}: no data file {episode.data_file}")
-    table = pq.read_table(episode.data_file, columns=["episode_index", action])
-    rows = table.filter(pc.equal(table["episode_index"], episode.index))
-    values = np.asarray(rows[action].to_pylist(), dtype=np.float32)
+    table = _data_table(episode.data_file, episode.data_file.stat().st_mtime_ns, action)
+    rows = table.filter(pc.equal(table["episode_index"], episode.index))[action]
+    values = np.asarray(rows.to_pylist(), dtype=np.float32)
     values = values.reshape(len(values), -1)
     if len(values) != episode.length:
         raise UsageError(
@@ -204,6 +216,16 @@ def read_actions(episode: LeRobotEpisode, action: str) -> np.ndarray:
             f"says {episode.length}"
         )
     return values
+
+
+def read_episode(
+    episode: LeRobotEpisode, camera: str, action: str, size: int, fps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The episode's frames ``(n, 3, size, size)`` uint8 from ``camera`` and its actions
+    ``(n, A)`` float32 (:func:`read_frames`, :func:`read_actions`)."""
+    actions = read_actions(episode, action)
+    video, start, end = episode.videos[camera]
+    return read_frames(video, start, end, len(actions), size, fps), actions
 
 
 def square_frame(image: np.ndarray, size: int) -> np.ndarray:
@@ -235,21 +257,31 @@ def read_frames(
     if not Path(path).is_file():
         raise UsageError(f"no video file {path}")
     half_frame = 0.5 / fps
-    frames = []
+    frames: list[np.ndarray] = []
+    first = None
     try:
         with av.open(str(path)) as container:
+            if not container.streams.video:
+                raise UsageError(f"{path} has no video stream")
             stream = container.streams.video[0]
-            if start > 0:
+            if start > 0:  # to the keyframe at or before a second ahead of the stretch
                 container.seek(int(max(0.0, start - 1.0) / stream.time_base), stream=stream)
-            for frame in container.decode(stream):
-                time = float(frame.pts * stream.time_base) if frame.pts is not None else 0.0
+            for i, frame in enumerate(container.decode(stream)):
+                time = frame.time if frame.time is not None else i / fps
                 if time < start - half_frame:
                     continue
                 if (end is not None and time >= end - half_frame) or len(frames) == count:
                     break
+                if first is None:
+                    first = time
                 frames.append(square_frame(frame.to_ndarray(format="rgb24"), size))
     except av.error.FFmpegError as exc:
         raise UsageError(f"cannot decode {path}: {exc}") from exc
+    if first is not None and first > start + half_frame:
+        raise UsageError(
+            f"{path}: the first frame decoded for the stretch from {start:.3f} s is at "
+            f"{first:.3f} s; the video's timestamps do not match the episode index"
+        )
     if len(frames) < count:
         raise UsageError(
             f"{path} has {len(frames)} frames from {start:.3f} s, but its parquet index has "
@@ -327,10 +359,6 @@ class LeRobotDataModule(VideoDataModule):
         key = data_hash({"name": "lerobot", **self.config, "files": dataset_fingerprint(self.root)})
         return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
 
-    @property
-    def cache_dir(self) -> Path:
-        return self.cache.folder
-
     def split_episodes(self) -> dict[str, list[LeRobotEpisode]]:
         """The dataset's episodes by split (class docstring)."""
         c = self.config
@@ -341,6 +369,9 @@ class LeRobotDataModule(VideoDataModule):
             if missing:
                 raise UsageError(f"data.episodes: the dataset has no episode {sorted(missing)}")
             episodes = [e for e in episodes if e.index in wanted]
+        missing = set(c["heldout_episodes"]) - {e.index for e in episodes}
+        if missing:
+            raise UsageError(f"data.heldout_episodes: the dataset has no episode {sorted(missing)}")
         heldout = [e for e in episodes if e.index in set(c["heldout_episodes"])]
         rest = [e for e in episodes if e.index not in set(c["heldout_episodes"])]
         order = np.random.default_rng(c["seed"]).permutation(len(rest))
@@ -357,16 +388,11 @@ class LeRobotDataModule(VideoDataModule):
             splits["heldout"] = heldout
         return splits
 
-    def prepare_data(self, progress: bool = True) -> Path:
-        """Decode every episode's frames unless the cache has them; returns the folder."""
-        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
-            log.info("data: using decoded episodes %s", self.cache.folder)
-        return self.cache.folder
-
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         splits = self.split_episodes()
         fps = float(self.info["fps"])
         total = sum(len(v) for v in splits.values())
+        log.info("data: decoding %d episodes of %s into %s", total, self.root, self.cache.folder)
         counts = {}
         with tqdm(
             total=total, desc="decoding episodes", unit="episode", disable=not progress
@@ -374,9 +400,10 @@ class LeRobotDataModule(VideoDataModule):
             for split, episodes in splits.items():
                 frames, actions, lengths = [], [], []
                 for episode in episodes:
-                    acts = read_actions(episode, self.action)
-                    video, start, end = episode.videos[self.camera]
-                    frames.append(read_frames(video, start, end, len(acts), self.frame_size, fps))
+                    video, acts = read_episode(
+                        episode, self.camera, self.action, self.frame_size, fps
+                    )
+                    frames.append(video)
                     actions.append(acts)
                     lengths.append(len(acts))
                     bar.update()
@@ -406,13 +433,6 @@ class LeRobotDataModule(VideoDataModule):
                 arrays["frames"], arrays["actions"], arrays["offsets"], arrays["episodes"]
             )
         return splits
-
-    def setup(self, stage: str | None = None) -> None:
-        """Decode (unless cached) and load the splits, once."""
-        if self.splits:
-            return
-        self.prepare_data()
-        self.splits = self.cache.load(self._write, self._read)
 
     def episode_split(self, episode_index: int) -> tuple[str, int]:
         """``(split, position)`` of the dataset's episode ``episode_index``."""

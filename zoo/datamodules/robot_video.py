@@ -148,22 +148,12 @@ class RobotVideoDataModule(VideoDataModule):
         key = data_hash({"name": "robot_video", **self.config})
         return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
 
-    @property
-    def cache_dir(self):
-        return self.cache.folder
-
     def _counts(self) -> dict[str, int]:
         c = self.config
         counts = {"train": c["n_episodes"] - self.n_val, "val": self.n_val}
         if c["n_heldout"]:
             counts["heldout"] = c["n_heldout"]
         return counts
-
-    def prepare_data(self, progress: bool = True):
-        """Simulate and render every episode unless the cache has them; returns the folder."""
-        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
-            log.info("data: using rendered episodes %s", self.cache.folder)
-        return self.cache.folder
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         c = self.config
@@ -218,13 +208,6 @@ class RobotVideoDataModule(VideoDataModule):
                 k.removeprefix("frames_"): v for k, v in arrays.items() if k.startswith("frames_")
             }
         return splits
-
-    def setup(self, stage: str | None = None) -> None:
-        """Render (unless cached) and load the splits, once."""
-        if self.splits:
-            return
-        self.prepare_data()
-        self.splits = self.cache.load(self._write, self._read)
 
     def preview_cameras(self, split: EpisodeSplit, episode: int) -> dict[str, np.ndarray]:
         name = next(n for n, s in self.splits.items() if s is split)

@@ -7,7 +7,7 @@ how a split becomes a dataset (:meth:`dataset`); the loaders come from here.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import lightning as L
@@ -33,6 +33,8 @@ class SplitDataModule(L.LightningDataModule):
     zoo_kind = "datamodule"
     #: the word for one item in error messages
     item_word = "shape"
+    #: the settings that make a split larger, for error messages
+    size_settings = "data.n_shapes, data.val_fraction, data.n_heldout"
 
     def __init__(self, batch_size: int, num_workers: int, seed: int) -> None:
         super().__init__()
@@ -115,15 +117,22 @@ class SplitDataModule(L.LightningDataModule):
         self._check_every_process_has_an_item(self.eval_splits)
         return [self._eval_loader(s) for s in self.eval_splits]
 
-    def _check_every_process_has_an_item(self, splits: Sequence[str]) -> None:
+    def _check_every_process_has_an_item(
+        self, splits: Sequence[str], sizes: Mapping[str, int] | None = None
+    ) -> None:
         """Lightning skips the evaluation (and its metrics' synchronisation) of a process whose
         loaders are all empty, while the others wait for it: refuse that case.
+
+        Args:
+            splits: the splits of the loaders.
+            sizes: the loaders' item counts by split (default: the splits' lengths).
 
         Raises:
             RecipeError: no split has as many items as there are processes.
         """
         _, world = self._process()
-        sizes = {s: len(self._split(s)) for s in splits}
+        if sizes is None:
+            sizes = {s: len(self._split(s)) for s in splits}
         if world > 1 and max(sizes.values(), default=0) < world:
             raise RecipeError(
                 f"{world} processes but the {'/'.join(splits)} split(s) have "

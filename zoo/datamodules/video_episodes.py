@@ -22,6 +22,7 @@ statistics (:meth:`VideoDataModule.action_statistics`).
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -29,9 +30,12 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from zoo.datamodules.cache import CacheFolder, CacheWriter
 from zoo.datamodules.samplers import ShardSampler
 from zoo.datamodules.split_data import SplitDataModule
 from zoo.errors import RecipeError, UsageError
+
+log = logging.getLogger("zoo")
 
 
 class EpisodeSplit:
@@ -158,8 +162,9 @@ class RolloutDataset(Dataset):
 
 
 class VideoDataModule(SplitDataModule):
-    """Base of the robot video datamodules: a subclass fills ``self.splits`` with
-    :class:`EpisodeSplit` in :meth:`setup` and sets :attr:`action_dim`.
+    """Base of the robot video datamodules: a subclass says where its cache entry lies
+    (:attr:`cache`), how to fill it (``_write(writer, progress)``) and how to read it into
+    :class:`EpisodeSplit` (``_read(cache)``), and sets :attr:`action_dim`.
 
     Args:
         context_frames: ``K``, past frames a window holds.
@@ -170,7 +175,8 @@ class VideoDataModule(SplitDataModule):
         seed: seed of the training order.
     """
 
-    item_word = "episode"
+    item_word = "window"
+    size_settings = "data.n_episodes, data.val_fraction, data.n_heldout, or a shorter horizon"
 
     def __init__(
         self, context_frames: int, horizon: int, batch_size: int, num_workers: int, seed: int
@@ -178,8 +184,6 @@ class VideoDataModule(SplitDataModule):
         super().__init__(batch_size, num_workers, seed)
         if context_frames < 1:
             raise RecipeError(f"data.context_frames must be at least 1, got {context_frames}")
-        if horizon < 1:
-            raise UsageError(f"the rollout horizon must be at least 1, got {horizon}")
         self.context_frames = context_frames
         self.horizon = horizon
         self.splits: dict[str, EpisodeSplit] = {}
@@ -189,6 +193,38 @@ class VideoDataModule(SplitDataModule):
     #: the frames' channels and side
     channels: int = 3
     frame_size: int = 64
+
+    # -- preparation ------------------------------------------------------------------------------
+
+    @property
+    def cache(self) -> CacheFolder:
+        """The prepared episodes' entry in zoo's cache."""
+        raise NotImplementedError(f"{type(self).__name__} must define its cache entry")
+
+    @property
+    def cache_dir(self) -> Path:
+        return self.cache.folder
+
+    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
+        raise NotImplementedError(f"{type(self).__name__} must implement _write")
+
+    def _read(self, cache: CacheFolder) -> dict[str, EpisodeSplit]:
+        raise NotImplementedError(f"{type(self).__name__} must implement _read")
+
+    def prepare_data(self, progress: bool = True) -> Path:
+        """Prepare every episode unless the cache has them; returns the cache folder."""
+        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
+            log.info("data: using prepared episodes %s", self.cache.folder)
+        return self.cache.folder
+
+    def setup(self, stage: str | None = None) -> None:
+        """Prepare (unless cached) and load the splits, once."""
+        if self.splits:
+            return
+        self.prepare_data()
+        self.splits = self.cache.load(self._write, self._read)
+
+    # -- items ------------------------------------------------------------------------------------
 
     def dataset(self, split: str) -> WindowDataset:
         dataset = WindowDataset(self._split(split), self.context_frames)
@@ -203,22 +239,38 @@ class VideoDataModule(SplitDataModule):
         """The rollouts of ``split`` over :attr:`horizon` frames."""
         return RolloutDataset(self._split(split), self.context_frames, self.horizon)
 
-    def test_dataloader(self) -> list[DataLoader]:
-        """The rollouts of val, then of the held-out split when there is one."""
-        self._check_every_process_has_an_item(self.eval_splits)
-        rank, world = self._process()
-        loaders = []
+    def check_rollouts(self) -> None:
+        """Refuse a horizon that no episode of an evaluated split is long enough for (before
+        training, not after it).
+
+        Raises:
+            UsageError: naming the split and the steps a rollout needs.
+        """
         for split in self.eval_splits:
-            dataset = self.rollouts(split)
-            if len(dataset) == 0:
+            if len(self.rollouts(split)) == 0:
+                longest = max(self._split(split).length(e) for e in range(len(self._split(split))))
                 raise UsageError(
                     f"no {split} episode has data.context_frames + horizon = "
-                    f"{self.context_frames + self.horizon} steps for a rollout; use a shorter "
-                    "horizon (task.horizon)"
+                    f"{self.context_frames + self.horizon} steps for a rollout (the longest has "
+                    f"{longest}); use a shorter horizon (task.horizon)"
                 )
-            sampler = ShardSampler(len(dataset), rank, world)
-            loaders.append(DataLoader(dataset, sampler=sampler, **self._loader_options()))
-        return loaders
+
+    def val_dataloader(self) -> DataLoader:
+        self._check_every_process_has_an_item(["val"], {"val": len(self.dataset("val"))})
+        return self._eval_loader("val")
+
+    def test_dataloader(self) -> list[DataLoader]:
+        """The rollouts of val, then of the held-out split when there is one."""
+        self.check_rollouts()
+        datasets = {split: self.rollouts(split) for split in self.eval_splits}
+        self._check_every_process_has_an_item(
+            list(datasets), {s: len(d) for s, d in datasets.items()}
+        )
+        rank, world = self._process()
+        return [
+            DataLoader(d, sampler=ShardSampler(len(d), rank, world), **self._loader_options())
+            for d in datasets.values()
+        ]
 
     def action_statistics(self) -> tuple[np.ndarray, np.ndarray]:
         """Mean and standard deviation ``(A,)`` of the training split's actions (a constant
@@ -228,6 +280,8 @@ class VideoDataModule(SplitDataModule):
         return actions.mean(axis=0).astype(np.float32), np.where(std > 1e-6, std, 1.0).astype(
             np.float32
         )
+
+    # -- pictures ---------------------------------------------------------------------------------
 
     def write_preview(self, path: Path, episodes: int = 2, frames: int = 8) -> Path:
         """A strip of every ``(n // frames)``-th frame of the first training episodes, one row an

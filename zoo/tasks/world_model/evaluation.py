@@ -1,9 +1,10 @@
 """The world model's rollout table: PSNR and SSIM per horizon step (torchmetrics), and how far a
 rollout moves when its actions change.
 
-A row holds, for each step ``h = 1 .. H`` of the rollouts, a
-:class:`~torchmetrics.image.PeakSignalNoiseRatio` (``data_range=1``, per image, then averaged
-over images) and a :class:`~torchmetrics.image.StructuralSimilarityIndexMeasure`
+A row holds, for each step ``h = 1 .. H`` of the rollouts, the PSNR of every image
+(torchmetrics' ``peak_signal_noise_ratio``, ``data_range=1``, capped at :data:`MAX_PSNR` so that
+an exact copy, a static stretch of video under ``copy_last``, does not make the mean infinite),
+averaged over images, and a :class:`~torchmetrics.image.StructuralSimilarityIndexMeasure`
 (``data_range=1``), and, for the rows whose actions were zeroed or shuffled, the mean absolute
 pixel difference from the model's own rollout (``moved``, in [0, 1] units).
 """
@@ -13,7 +14,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 from torchmetrics import MeanMetric
-from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
+from torchmetrics.functional.image import peak_signal_noise_ratio
+from torchmetrics.image import StructuralSimilarityIndexMeasure
 
 HIGHER_IS_BETTER = {
     "psnr": True,
@@ -24,9 +26,24 @@ HIGHER_IS_BETTER = {
 }
 
 
-def psnr_metric() -> PeakSignalNoiseRatio:
-    """PSNR of images in [0, 1], computed per image and averaged over images."""
-    return PeakSignalNoiseRatio(data_range=1.0, reduction="elementwise_mean", dim=(1, 2, 3))
+#: the PSNR of an image equal to its target (dB): a mean squared error of 1e-10
+MAX_PSNR = 100.0
+
+
+def image_psnr(preds: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """PSNR ``(B,)`` of each image of ``preds (B, C, H, W)`` against ``target``, both in [0, 1],
+    capped at :data:`MAX_PSNR`."""
+    psnr = peak_signal_noise_ratio(preds, target, data_range=1.0, reduction="none", dim=(1, 2, 3))
+    return psnr.clamp(max=MAX_PSNR)
+
+
+class ImagePSNR(MeanMetric):
+    """The mean over images of :func:`image_psnr`: ``update(preds (B, C, H, W), target)``."""
+
+    higher_is_better = True
+
+    def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:  # type: ignore[override]
+        super().update(image_psnr(preds, target))
 
 
 class RolloutMetrics(nn.Module):
@@ -45,7 +62,7 @@ class RolloutMetrics(nn.Module):
     def __init__(self, horizon: int, moved: bool = False) -> None:
         super().__init__()
         self.horizon = horizon
-        self.psnr = nn.ModuleList(psnr_metric() for _ in range(horizon))
+        self.psnr = nn.ModuleList(ImagePSNR() for _ in range(horizon))
         self.ssim = nn.ModuleList(
             StructuralSimilarityIndexMeasure(data_range=1.0) for _ in range(horizon)
         )

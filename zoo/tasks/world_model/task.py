@@ -23,11 +23,16 @@ fed back as the newest past frame) from the start of val and held-out rollouts
 row                   rollout
 ====================  =============================================================
 ``flow_difference``   the model with the episode's actions (``<objective>_<target>``)
-``zero_actions``      the same, the actions zeroed (same noise): ``moved`` says how
-                      far the prediction moves
-``shuffled_actions``  the same, with another rollout's actions
+``zero_actions``      the same, the actions zeroed in the data's units (same noise):
+                      ``moved`` says how far the prediction moves
+``shuffled_actions``  the same, with another rollout's actions (a split of one
+                      rollout has no other: its own)
 ``copy_last``         the last past frame repeated (the baseline to beat)
 ====================  =============================================================
+
+Zeroed actions are zeros in the data's own units: for joint velocities (the built-in data,
+DROID's) the arm holding still, a plausible input; for actions that are absolute positions
+they would be out of the training distribution, and ``moved`` would measure that instead.
 """
 
 from __future__ import annotations
@@ -155,8 +160,8 @@ class WorldModelTask(LatentGenerativeTask):
     def check_compatible(self, datamodule: object) -> None:
         """The data must be robot video (the methods of ``VideoDataModule``, read by name: the
         tasks do not import the datamodules) of this task's sizes."""
-        needed = ("rollouts", "action_statistics", "dataset", "eval_splits")
-        if not all(hasattr(datamodule, name) for name in needed):
+        needed = ("rollouts", "check_rollouts", "action_statistics", "dataset", "eval_splits")
+        if not all(hasattr(type(datamodule), name) for name in needed):  # nothing prepared
             raise RecipeError(
                 f"task/world_model reads robot video (datamodule/robot_video or "
                 f"datamodule/lerobot), not {type(datamodule).__name__}"
@@ -175,7 +180,10 @@ class WorldModelTask(LatentGenerativeTask):
                 )
 
     def on_fit_start(self) -> None:
-        """The actions' and the target's statistics, from the training split."""
+        """Check that the evaluation's rollouts fit the episodes (before training, not after),
+        then take the actions' and the target's statistics from the training split."""
+        self.datamodule.horizon = self.horizon
+        self.datamodule.check_rollouts()
         mean, std = self.datamodule.action_statistics()
         self.action_mean.copy_(torch.from_numpy(mean))
         self.action_std.copy_(torch.from_numpy(std))
