@@ -2,7 +2,7 @@
 # itself as the flow-matching target instead of its difference to the last past frame. The
 # seed found that this model largely ignores the actions; the rollout table's zero_actions and
 # shuffled_actions rows (how far the rollout moves, how much worse it gets) measure that here.
-# CPU size: about 12 minutes here (the data is shared with world_model_diff.yaml).
+# CPU size: about 11 minutes here once world_model_diff.yaml rendered the (shared) data.
 base: [world_model_diff.yaml]
 description: action-conditioned next-frame prediction (flow matching, 2D UNet, FiLM), next-frame target, CPU size
 task:

@@ -152,3 +152,14 @@ def test_zoo_prepare_writes_a_preview_strip(zoo_home, tmp_path):
     from PIL import Image
 
     assert Image.open(picture).size[0] > 500
+
+
+def test_a_damaged_cache_entry_is_rendered_again():
+    data = RobotVideoDataModule(**TINY)
+    data.setup()
+    first = data.splits["val"].frames.copy()
+    (data.cache.folder / "val.npz").write_bytes(b"not an npz")
+    again = RobotVideoDataModule(**TINY)
+    with pytest.warns(UserWarning, match="broken"):
+        again.setup()
+    np.testing.assert_array_equal(again.splits["val"].frames, first)

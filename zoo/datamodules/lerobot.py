@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
+from zoo.datamodules.cache import CacheFolder, CacheWriter
 from zoo.datamodules.video_episodes import EpisodeSplit, VideoDataModule
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
@@ -419,20 +419,14 @@ class LeRobotDataModule(VideoDataModule):
                 counts[split] = len(episodes)
         writer.meta = {"config": self.config, "counts": counts}
 
-    def _read(self, cache: CacheFolder) -> dict[str, EpisodeSplit]:
-        meta = cache.read_meta()
-        if not isinstance(meta.get("counts"), dict):
-            raise BrokenCacheError(cache.folder, "meta.json lacks counts")
-        cache.verify(meta)
-        splits = {}
-        for split, count in meta["counts"].items():
-            arrays = cache.read_arrays(f"{split}.npz")
-            if len(arrays.get("episodes", ())) != count:
-                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} episodes")
-            splits[split] = EpisodeSplit(
-                arrays["frames"], arrays["actions"], arrays["offsets"], arrays["episodes"]
-            )
-        return splits
+    def _episodes_of(
+        self, split: str, arrays: dict[str, np.ndarray], count: int
+    ) -> EpisodeSplit | None:
+        if len(arrays.get("episodes", ())) != count:
+            return None
+        return EpisodeSplit(
+            arrays["frames"], arrays["actions"], arrays["offsets"], arrays["episodes"]
+        )
 
     def episode_split(self, episode_index: int) -> tuple[str, int]:
         """``(split, position)`` of the dataset's episode ``episode_index``."""

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
+from zoo.datamodules.cache import CacheFolder, CacheWriter, parallel_map
 from zoo.datamodules.video_episodes import EpisodeSplit, VideoDataModule
 from zoo.errors import RecipeError
 from zoo.geometry.tabletop import HELDOUT_COLOURS, POLICIES, TRAIN_COLOURS, simulate_episode
@@ -192,22 +192,16 @@ class RobotVideoDataModule(VideoDataModule):
         """Blocks of episode ``index`` of ``split``: 2 to ``max_blocks``, alternating."""
         return 2 + (index % (self.config["max_blocks"] - 1))
 
-    def _read(self, cache: CacheFolder) -> dict[str, EpisodeSplit]:
-        meta = cache.read_meta()
-        if not isinstance(meta.get("counts"), dict):
-            raise BrokenCacheError(cache.folder, "meta.json lacks counts")
-        cache.verify(meta)
-        splits = {}
-        for split, count in meta["counts"].items():
-            arrays = cache.read_arrays(f"{split}.npz")
-            key = f"frames_{self.camera}"
-            if key not in arrays or len(arrays.get("offsets", ())) != count + 1:
-                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} episodes")
-            splits[split] = EpisodeSplit(arrays[key], arrays["actions"], arrays["offsets"])
-            self._cameras_of[split] = {
-                k.removeprefix("frames_"): v for k, v in arrays.items() if k.startswith("frames_")
-            }
-        return splits
+    def _episodes_of(
+        self, split: str, arrays: dict[str, np.ndarray], count: int
+    ) -> EpisodeSplit | None:
+        key = f"frames_{self.camera}"
+        if key not in arrays or len(arrays.get("offsets", ())) != count + 1:
+            return None
+        self._cameras_of[split] = {
+            k.removeprefix("frames_"): v for k, v in arrays.items() if k.startswith("frames_")
+        }
+        return EpisodeSplit(arrays[key], arrays["actions"], arrays["offsets"])
 
     def preview_cameras(self, split: EpisodeSplit, episode: int) -> dict[str, np.ndarray]:
         name = next(n for n, s in self.splits.items() if s is split)

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from zoo.datamodules.cache import CacheFolder, CacheWriter
+from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.datamodules.samplers import ShardSampler
 from zoo.datamodules.split_data import SplitDataModule
 from zoo.errors import RecipeError, UsageError
@@ -208,8 +208,26 @@ class VideoDataModule(SplitDataModule):
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         raise NotImplementedError(f"{type(self).__name__} must implement _write")
 
+    def _episodes_of(
+        self, split: str, arrays: dict[str, np.ndarray], count: int
+    ) -> EpisodeSplit | None:
+        """The split of the arrays of ``<split>.npz``, or ``None`` when they do not hold its
+        ``count`` episodes (the entry is broken)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _episodes_of")
+
     def _read(self, cache: CacheFolder) -> dict[str, EpisodeSplit]:
-        raise NotImplementedError(f"{type(self).__name__} must implement _read")
+        """Every split of the cache entry, its files checked against ``meta.json`` first."""
+        meta = cache.read_meta()
+        if not isinstance(meta.get("counts"), dict):
+            raise BrokenCacheError(cache.folder, "meta.json lacks counts")
+        cache.verify(meta)
+        splits = {}
+        for split, count in meta["counts"].items():
+            episodes = self._episodes_of(split, cache.read_arrays(f"{split}.npz"), count)
+            if episodes is None:
+                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} episodes")
+            splits[split] = episodes
+        return splits
 
     def prepare_data(self, progress: bool = True) -> Path:
         """Prepare every episode unless the cache has them; returns the cache folder."""
