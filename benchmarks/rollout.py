@@ -11,8 +11,10 @@ multiplicative embedding; diffusers: ``class_embed_type="identity"``, added to t
 embedding). diffusers' GroupNorm gets 8 groups (its default 32 does not divide 16 channels),
 and its attention heads zoo's width.
 
-Timed in one process, the two alternating each round, the median over ``--rounds``; batch 1
-and batch 16 rollouts (frames/s counts every frame of the batch). ``--sizes`` also times zoo's
+diffusers' UNet at the same configuration is larger (its up path has a block more a level), so
+it is also timed at about zoo's parameter count (level-0 channels a multiple of 4, 4 GroupNorm
+groups). Timed in one process, the two alternating each round, the median over ``--rounds``;
+batch 1 and batch 16 rollouts (frames/s counts every frame of the batch). ``--sizes`` also times zoo's
 model at wider level-0 channels, batch 1, CFG off: which size keeps a rollout one can watch
 (at least 2 frames/s).
 
@@ -46,12 +48,18 @@ def zoo_task(channels: int | None = None, guidance: float = 1.0):
     return compose(load_recipe(RECIPE, overrides)).task.eval()
 
 
-def diffusers_unet(task) -> torch.nn.Module:
-    """diffusers' UNet2DModel at the configuration of ``task``'s UNet (module docstring)."""
+def diffusers_unet(task, base: int | None = None) -> torch.nn.Module:
+    """diffusers' UNet2DModel at the configuration of ``task``'s UNet (module docstring), or
+    with ``base`` times zoo's channel multipliers (4 GroupNorm groups then, so that any
+    multiple of 4 divides)."""
     from diffusers import UNet2DModel
 
     net = task.denoiser
     widths = [level.res[0].conv1.out_channels for level in net.down]
+    groups = 8
+    if base is not None:
+        widths = [base * w // widths[0] for w in widths]
+        groups = 4
     attention = [not isinstance(level.self_attn[0], torch.nn.Identity) for level in net.down]
     heads = next(lvl.self_attn[0].heads for lvl, a in zip(net.down, attention, strict=True) if a)
     down = ["AttnDownBlock2D" if a else "DownBlock2D" for a in attention]
@@ -60,7 +68,7 @@ def diffusers_unet(task) -> torch.nn.Module:
         sample_size=task.frame_size, in_channels=net.shape[0] + net.concat_channels,
         out_channels=net.shape[0], block_out_channels=tuple(widths),
         layers_per_block=len(net.down[0].res), down_block_types=tuple(down),
-        up_block_types=tuple(up), norm_num_groups=8, attention_head_dim=widths[-1] // heads,
+        up_block_types=tuple(up), norm_num_groups=groups, attention_head_dim=widths[-1] // heads,
         class_embed_type="identity",
     ).eval()  # fmt: skip
 
@@ -116,33 +124,38 @@ def main() -> None:
     torch.manual_seed(0)
     plain, guided = zoo_task(), zoo_task(guidance=2.0)
     guided.load_state_dict(plain.state_dict())
-    theirs = diffusers_unet(plain)
+    same_config = diffusers_unet(plain)
+    # the diffusers UNet whose parameter count is closest to zoo's (level-0 channels a multiple of 4)
+    same_size = min((diffusers_unet(plain, c) for c in range(4, 33, 4)),
+                    key=lambda n: abs(parameters(n) - parameters(plain.denoiser)))  # fmt: skip
     print(f"threads: {torch.get_num_threads()}, frames of a rollout: {args.horizon}, "
           f"Euler steps a frame: {args.steps}")  # fmt: skip
     print(f"parameters: zoo UNet {parameters(plain.denoiser):,} (+ action encoder "
-          f"{parameters(plain.conditioner):,}), diffusers UNet2DModel {parameters(theirs):,} "
-          f"(channels {theirs.config.block_out_channels})")  # fmt: skip
-    print(
-        f"\n{'CFG':<4} {'batch':>5} {'zoo frames/s':>13} {'diffusers frames/s':>19} {'zoo / diffusers':>16}"
-    )
-    for cfg, task in (("off", plain), ("on", guided)):
-        for batch in (1, 16):
-            frames = batch * args.horizon
-            zoo_seconds(task, batch, 1, 2)  # warm-up
-            diffusers_seconds(theirs, task, batch, 1, 2, cfg == "on")
-            times = {"zoo": [], "diffusers": []}
-            for r in range(args.rounds):
-                pair = ["zoo", "diffusers"] if r % 2 == 0 else ["diffusers", "zoo"]
-                for kind in pair:
-                    if kind == "zoo":
-                        seconds = zoo_seconds(task, batch, args.horizon, args.steps)
-                    else:
-                        seconds = diffusers_seconds(
-                            theirs, task, batch, args.horizon, args.steps, cfg == "on"
-                        )
-                    times[kind].append(frames / seconds)
-            z, d = statistics.median(times["zoo"]), statistics.median(times["diffusers"])
-            print(f"{cfg:<4} {batch:>5} {z:>13.2f} {d:>19.2f} {z / d:>15.2f}x")
+          f"{parameters(plain.conditioner):,}); diffusers UNet2DModel at the same configuration "
+          f"{parameters(same_config):,} (channels {same_config.config.block_out_channels}), at "
+          f"about the same size {parameters(same_size):,} "
+          f"(channels {same_size.config.block_out_channels})")  # fmt: skip
+    print(f"\n{'diffusers':<12} {'CFG':<4} {'batch':>5} {'zoo frames/s':>13} "
+          f"{'diffusers frames/s':>19} {'zoo / diffusers':>16}")  # fmt: skip
+    peers = {"same config": same_config, "same size": same_size}
+    for peer, theirs in peers.items():
+        for cfg, task in (("off", plain), ("on", guided)):
+            for batch in (1, 16):
+                frames = batch * args.horizon
+                zoo_seconds(task, batch, 1, 2)  # warm-up
+                diffusers_seconds(theirs, task, batch, 1, 2, cfg == "on")
+                times: dict[str, list[float]] = {"zoo": [], "diffusers": []}
+                for r in range(args.rounds):
+                    for kind in ["zoo", "diffusers"][:: 1 if r % 2 == 0 else -1]:
+                        if kind == "zoo":
+                            seconds = zoo_seconds(task, batch, args.horizon, args.steps)
+                        else:
+                            seconds = diffusers_seconds(
+                                theirs, task, batch, args.horizon, args.steps, cfg == "on"
+                            )
+                        times[kind].append(frames / seconds)
+                z, d = statistics.median(times["zoo"]), statistics.median(times["diffusers"])
+                print(f"{peer:<12} {cfg:<4} {batch:>5} {z:>13.2f} {d:>19.2f} {z / d:>15.2f}x")
     if args.sizes:
         print(f"\nzoo at wider level-0 channels, batch 1, CFG off ({args.horizon} frames):")
         for channels in (16, 32, 48, 64):

@@ -114,7 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--action", help="world_model --lerobot: action key (default: the model's data node's)"
     )
-    p.add_argument("--horizon", type=int, help="world_model: frames to roll out (default: 10)")
+    p.add_argument(
+        "--horizon", type=int, help="world_model: frames to roll out (default: the task's horizon)"
+    )
     p.add_argument(
         "--zero-actions",
         action="store_true",
