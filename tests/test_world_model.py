@@ -288,3 +288,24 @@ def test_zoo_eval_rolls_out_another_horizon_without_training(fitted, tmp_path):
     # the first step is the same rollout step as in the fit's evaluation (same noise keys)
     first = result.metrics["metrics"]["val/flow_difference/psnr_1"]
     assert metrics["val/flow_difference/psnr_1"] == pytest.approx(first, rel=1e-5)
+
+
+def test_a_rollout_does_not_depend_on_its_batch(fitted):
+    """Each item's noise comes from its own key: alone or batched, the same rollouts (so the
+    table does not depend on the batch size or on the number of processes)."""
+    from zoo.checkpoint import load
+    from zoo.datamodules.robot_video import RobotVideoDataModule
+
+    _, result = fitted
+    task = load(result.run.best_checkpoint).eval()
+    recipe = load_recipe(REPO / "recipes/world_model_diff.yaml", TINY)
+    data = RobotVideoDataModule(**{k: v for k, v in recipe.cfg["data"].items() if k != "name"})
+    data.horizon = task.horizon
+    data.setup()
+    items = [data.rollouts("val")[i] for i in range(2)]
+    batch = {k: torch.stack([it[k] for it in items]) for k in items[0]}
+    together = task.item_rollouts(batch, "val")
+    for i, item in enumerate(items):
+        alone = task.item_rollouts({k: v[None] for k, v in item.items()}, "val")
+        for row in together:
+            torch.testing.assert_close(alone[row][0], together[row][i], atol=1e-5, rtol=1e-5)
