@@ -202,3 +202,16 @@ def test_zoo_sample_refuses_bad_input_writing_nothing(
     assert done.returncode == 2, done.stderr[-2000:]
     assert message in done.stderr.strip().splitlines()[-1]
     assert not out.exists()
+
+
+def test_zoo_prepare_of_a_voxel_recipe_pictures_grids_by_family(zoo_home, tmp_path):
+    picture = tmp_path / "grids.png"
+    result = run_zoo(
+        zoo_home, "prepare", "recipes/voxel_vae.yaml", *tiny("recipes/voxel_vae.yaml"),
+        "--picture", str(picture),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "train 6 shapes" in result.stdout
+    from PIL import Image
+
+    assert Image.open(picture).size[1] > 300  # a row a family

@@ -398,7 +398,7 @@ def _picture(datamodule, split: str, count: int, out: Path) -> Path:
 
 def cmd_prepare(args: argparse.Namespace) -> int:
     datamodule = _datamodule(args)
-    if hasattr(datamodule, "write_preview"):  # robot video: a strip of frames
+    if hasattr(datamodule, "write_preview"):  # voxel grids, robot video: their own picture
         folder = datamodule.prepare_data()
         counts = "; ".join(f"{k} {v}" for k, v in datamodule.describe().items())
         print(f"prepared {folder} ({counts})")

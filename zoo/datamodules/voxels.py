@@ -339,3 +339,20 @@ class VoxelDataModule(SplitDataModule):
 
     def dataset(self, split: str) -> VoxelDataset:
         return VoxelDataset(self._split(split), self.config["seed"])
+
+    def describe(self) -> dict[str, str]:
+        """Shapes a split, for ``zoo prepare``."""
+        self.setup()
+        return {s: f"{len(v)} shapes" for s, v in self.splits.items()}
+
+    def write_preview(self, path: Path, per_family: int = 4) -> Path:
+        """A picture of the first ``per_family`` training grids of every family, a row each."""
+        from zoo.viz.voxel_grids import plot_grid_rows
+
+        labels = self.labels("train")
+        rows = {
+            name: list(self.grids("train", np.flatnonzero(labels == c)[:per_family].tolist()))
+            for c, name in enumerate(self.families)
+            if (labels == c).any()
+        }
+        return plot_grid_rows(rows, path, title="training grids by family")
