@@ -51,8 +51,8 @@ SPLIT_CODES = {"train": 0, "val": 1, "heldout": 2}
 
 def episode_arrays(job: tuple[int, str, int, int, int, tuple[str, ...], int]) -> dict[str, Any]:
     """One episode's frames and actions (a worker's job: seed, split, index, steps, blocks,
-    cameras, frame size). It runs one action more than it keeps, so that the last frame kept
-    has its action."""
+    cameras, frame size). ``steps`` actions lead to ``steps + 1`` states; the last state is
+    dropped, so that every frame kept has its action."""
     seed, split, index, steps, n_blocks, cameras, size = job
     colours = tuple(HELDOUT_COLOURS if split == "heldout" else TRAIN_COLOURS)
     blocks = min(n_blocks, len(colours))
