@@ -190,15 +190,22 @@ class LatentGenerativeTask(Task):
         units (before standardisation); computed once a split (:meth:`split_latents`)."""
         raise NotImplementedError(f"{type(self).__name__} must implement encode_split(split)")
 
-    def new_metric_row(self) -> nn.Module:
-        """A fresh row of the evaluation table: a module with ``update(...)``, ``reset()`` and
-        ``compute() -> {metric: value}`` whose states are torchmetrics states
+    def new_metric_row(self, split: str, row: str) -> nn.Module:
+        """A fresh row ``row`` of ``split``'s evaluation table: a module with ``update(...)``,
+        ``reset()`` and ``compute() -> {metric: value}`` whose states are torchmetrics states
         (:meth:`build_metric_rows` makes one per split and row)."""
-        raise NotImplementedError(f"{type(self).__name__} must implement new_metric_row()")
+        raise NotImplementedError(
+            f"{type(self).__name__} must implement new_metric_row(split, row)"
+        )
 
     def eval_rows(self) -> list[str]:
         """The rows of the evaluation table: this model's and each compared stage's."""
         return [self.row_name, *(other.row_name for other in self.compared.values())]
+
+    def split_eval_rows(self, split: str) -> list[str]:
+        """The rows of ``split``'s table (by default :meth:`eval_rows`, the same for every
+        split)."""
+        return self.eval_rows()
 
     @property
     def source_name(self) -> str:
@@ -399,14 +406,18 @@ class LatentGenerativeTask(Task):
 
     def build_metric_rows(self, splits: Sequence[str]) -> None:
         """Make the evaluation table, a fresh :meth:`new_metric_row` for every split and every
-        row of :meth:`eval_rows`, on the task's device.
+        row of :meth:`split_eval_rows`, on the task's device.
 
         Every process makes every row, whatever shapes it sees, so that all of them compute
         and synchronise the same metrics in the same order.
         """
-        rows = self.eval_rows()
         self.rows = nn.ModuleDict(
-            {split: nn.ModuleDict({row: self.new_metric_row() for row in rows}) for split in splits}
+            {
+                split: nn.ModuleDict(
+                    {row: self.new_metric_row(split, row) for row in self.split_eval_rows(split)}
+                )
+                for split in splits
+            }
         ).to(self.device)
 
     def setup(self, stage: str) -> None:

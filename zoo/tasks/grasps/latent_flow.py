@@ -234,7 +234,7 @@ class LatentFlowTask(LatentGenerativeTask):
 
     # -- evaluation -------------------------------------------------------------------------------
 
-    def new_metric_row(self) -> nn.Module:
+    def new_metric_row(self, split: str, row: str) -> nn.Module:
         return ShapeRowMetrics(self.chamfer_points, shapes=self.conditional)
 
     def eval_rows(self) -> list[str]:

@@ -314,15 +314,11 @@ class VoxelLDMTask(LatentGenerativeTask):
     def eval_rows(self) -> list[str]:
         return list(self.split_rows("val"))
 
-    def build_metric_rows(self, splits: Sequence[str]) -> None:
-        self.rows = nn.ModuleDict(
-            {
-                split: nn.ModuleDict(
-                    {row: VoxelRowMetrics(m) for row, m in self.split_rows(split).items()}
-                )
-                for split in splits
-            }
-        ).to(self.device)
+    def split_eval_rows(self, split: str) -> list[str]:
+        return list(self.split_rows(split))
+
+    def new_metric_row(self, split: str, row: str) -> nn.Module:
+        return VoxelRowMetrics(self.split_rows(split)[row])
 
     def on_test_epoch_start(self) -> None:
         super().on_test_epoch_start()

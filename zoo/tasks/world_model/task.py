@@ -299,18 +299,8 @@ class WorldModelTask(LatentGenerativeTask):
     def eval_rows(self) -> list[str]:
         return [self.row_name, *ACTION_ROWS, "copy_last"]
 
-    def build_metric_rows(self, splits: Sequence[str]) -> None:
-        self.rows = nn.ModuleDict(
-            {
-                split: nn.ModuleDict(
-                    {
-                        row: RolloutMetrics(self.horizon, row in ACTION_ROWS)
-                        for row in self.eval_rows()
-                    }
-                )
-                for split in splits
-            }
-        ).to(self.device)
+    def new_metric_row(self, split: str, row: str) -> nn.Module:
+        return RolloutMetrics(self.horizon, moved=row in ACTION_ROWS)
 
     def setup(self, stage: str) -> None:
         datamodule = self.trainer.datamodule if self._trainer is not None else None
