@@ -73,6 +73,14 @@ TINY_TASK = {
     ],
 }
 
+# Denoiser settings of a tiny stage, by denoiser name, where the task's above do not apply.
+TINY_DENOISER = {
+    "resnet_unet": ["task.denoiser.decoder_channels=[8,8,8,8,8]"],
+}
+# A tiny cascade: two stages (the second trains on the first's predictions), a few windows.
+TINY_CASCADE = ["cascade.stages=2", "task.cascade_windows=16"]
+TINY_TASK["frame_denoiser"] = ["task.batch_size=4"]
+
 # Task settings that switch a stage's pictures off, by task name.
 NO_PICTURES = {
     "vae": "task.pictures=false",
@@ -96,17 +104,23 @@ def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
     def stage_overrides(recipe) -> list[str]:
         extra = [] if pictures else [NO_PICTURES.get(recipe.task_name, "")]
         extra += TINY_TASK.get(recipe.task_name, [])
+        denoiser = (recipe.cfg["task"].get("denoiser") or {}).get("name")
+        if denoiser in TINY_DENOISER:  # another architecture's sizes than the task's default
+            extra = [e for e in extra if not e.startswith("task.denoiser.")]
+            extra += TINY_DENOISER[denoiser]
         return [*TINY_TRAIN, *(e for e in extra if e)]
 
     def walk(recipe, prefix: str) -> None:
         for stage, sub in recipe.requires.items():
-            if stage in seen:
-                continue  # stages are shared by name
+            if stage in seen or (stage == "previous" and "cascade" in recipe.cfg):
+                continue  # stages are shared by name; a cascade's stages take the top's
             seen.add(stage)
             overrides.extend(f"{prefix}requires.{stage}.{o}" for o in stage_overrides(sub))
             walk(sub, f"{prefix}requires.{stage}.")
 
     overrides += stage_overrides(top)[len(TINY_TRAIN) :]
+    if "cascade" in top.cfg:
+        overrides += TINY_CASCADE
     walk(top, "")
     return overrides
 

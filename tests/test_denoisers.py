@@ -9,8 +9,9 @@ from zoo.models.denoisers import MLP, DiT, ResMLP, UNet1D
 from zoo.registry import DENOISERS
 
 ZOO_DENOISERS = sorted(e.name for e in DENOISERS.entries() if e.source == "zoo")
-# the MLP family of vector latents; denoiser/unet (spatial latents) has tests/test_unet_attention.py
-VECTOR_DENOISERS = [n for n in ZOO_DENOISERS if n != "unet"]
+# the MLP family of vector latents; denoiser/unet (spatial latents) has tests/test_unet_attention.py,
+# denoiser/resnet_unet tests/test_cascade.py
+VECTOR_DENOISERS = [n for n in ZOO_DENOISERS if n not in ("unet", "resnet_unet")]
 
 # Tiny sizes per registered name, so that the tests stay fast on a CPU.
 TINY = {
@@ -37,7 +38,7 @@ def build(name: str, dim: int = 32, cond_dim: int = 0, **overrides):
 
 
 def test_importing_the_package_registers_all_of_table_two():
-    assert ZOO_DENOISERS == ["dit", "mlp", "resmlp", "unet", "unet1d"]
+    assert ZOO_DENOISERS == ["dit", "mlp", "resmlp", "resnet_unet", "unet", "unet1d"]
     assert set(TINY) == set(VECTOR_DENOISERS)
 
 

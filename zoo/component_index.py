@@ -28,6 +28,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "dit": "zoo.models.denoisers.dit:DiT",
         "mlp": "zoo.models.denoisers.mlp:MLP",
         "resmlp": "zoo.models.denoisers.resmlp:ResMLP",
+        "resnet_unet": "zoo.models.denoisers.resnet_unet:ResNetUNet",
         "unet": "zoo.models.denoisers.unet:UNet",
         "unet1d": "zoo.models.denoisers.unet1d:UNet1D",
     },
@@ -58,6 +59,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "regression": "zoo.models.objectives.regression:Regression",
     },
     "task": {
+        "frame_denoiser": "zoo.tasks.world_model.frame_denoiser:FrameDenoiserTask",
         "latent_flow": "zoo.tasks.grasps.latent_flow:LatentFlowTask",
         "vae": "zoo.tasks.vae:VAETask",
         "voxel_classifier": "zoo.tasks.voxels.classifier:VoxelClassifierTask",

@@ -5,6 +5,7 @@ A recipe is read by OmegaConf. Its top-level sections are::
     name: vae_occupancy          # the run folder's name (default: the file's stem)
     base: [recipes/other.yaml]   # recipes this one extends, merged in order, this file last
     requires: {vae: recipes/vae_occupancy.yaml}   # stages fitted (or reused) before this one
+    cascade: {stages: 3}         # this recipe is the last of a chain of stages (below)
     seed: 0
     data: {name: grasps, ...}    # a datamodule node
     task: {name: vae, ...}       # a task node (a LightningModule) with its model nodes inside
@@ -20,6 +21,13 @@ and resolved before anything is built. Nothing in a recipe runs code: components
 names, and interpolations are links (``${path}``) or one of :data:`ALLOWED_RESOLVERS`; any other
 resolver (``oc.env``, ``oc.decode``, one another library registered) is refused before anything
 resolves.
+
+A ``cascade: {stages: N}`` section makes the recipe a chain of N stages of itself: stage ``i``
+is the recipe with ``cascade.stage = i`` (link it where it matters: ``task: {cascade_stage:
+${cascade.stage}}``), named ``<name>_stage<i>``, and stage ``i > 1`` requires stage ``i - 1``
+as ``requires.previous``. The recipe loaded is stage N; fitting it fits the others first.
+``cascade.stages`` is in no hash, so stage ``i`` of a chain of 5 is stage ``i`` of a chain of
+3, reused. Overrides (``cascade.stages=5``, ``trainer.max_steps=10``) apply to every stage.
 
 Each artifact is keyed by the hash of the part of the recipe that determines it
 (:func:`artifact_hash`): settings that do not change results (logger, devices, progress bars)
@@ -51,6 +59,7 @@ SECTIONS = (
     "description",
     "base",
     "requires",
+    "cascade",
     "seed",
     "data",
     "task",
@@ -75,6 +84,7 @@ NON_DETERMINING = {
     "description": None,
     "logger": None,
     "checkpoint_every": None,
+    "cascade": ("stages",),
     "data": ("num_workers", "prepare_workers"),
     "trainer": (
         "accelerator",
@@ -164,6 +174,75 @@ def load_recipe(
         raise RecipeError("required stages loop: " + " -> ".join(str(p) for p in (*_chain, file)))
     node = _compose(file, file.parent, chain=())
     own, per_stage = _split_overrides([_follow_links(node, item) for item in overrides])
+    stages = _cascade_length(node, own, file)
+    if stages is None:
+        return _load_stage(file, Path(path), node, own, per_stage, shared, _chain)
+    if CASCADE_PREVIOUS in per_stage:
+        raise RecipeError(
+            f"override of requires.{CASCADE_PREVIOUS}: in a cascade every stage gets the same "
+            "overrides; write them without the requires.previous. prefix"
+        )
+    own = [item for item in own if not item.startswith("cascade.")]
+    previous: Recipe | None = None
+    for stage in range(1, stages + 1):
+        staged = copy.deepcopy(node)
+        staged.cascade = {"stages": stages, "stage": stage}
+        staged.name = f"{node.name}_stage{stage}"
+        loaded = _load_stage(file, Path(path), staged, own, per_stage, shared, _chain, previous)
+        if previous is not None and _unstaged(loaded.cfg) == _unstaged(previous.cfg):
+            raise RecipeError(
+                f"{file}: cascade.stage is linked nowhere, so its stages are all alike; link it "
+                "where the stage's index matters (task: {cascade_stage: ${cascade.stage}})"
+            )
+        previous = loaded
+    assert previous is not None
+    return previous
+
+
+def _unstaged(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """A stage's resolved recipe without what every stage of a cascade has of its own."""
+    return {k: v for k, v in cfg.items() if k not in ("name", "cascade", "requires")}
+
+
+#: the stage name under which a cascade's stage requires the one before it
+CASCADE_PREVIOUS = "previous"
+#: the most stages a cascade may have (a guard against a typo such as 300)
+MAX_CASCADE = 32
+
+
+def _cascade_length(node: DictConfig, own: Sequence[str], file: Path) -> int | None:
+    """N of a ``cascade: {stages: N}`` section (after this recipe's ``cascade.`` overrides), or
+    ``None`` when the recipe is no cascade."""
+    cascade = node.get("cascade")
+    overridden = [item for item in own if item.startswith("cascade.")]
+    if cascade is None and not overridden:
+        return None
+    probe = _apply_overrides(OmegaConf.create({"cascade": cascade or {}}), overridden)
+    section = OmegaConf.to_container(probe.cascade, resolve=False)
+    if not isinstance(section, dict) or set(section) - {"stages"}:
+        raise RecipeError(
+            f"{file}: `cascade:` takes one key, stages: N (cascade.stage is set by zoo)"
+        )
+    stages = section.get("stages")
+    if not isinstance(stages, int) or isinstance(stages, bool) or not 1 <= stages <= MAX_CASCADE:
+        raise RecipeError(
+            f"{file}: cascade.stages must be an integer from 1 to {MAX_CASCADE}, got {stages!r}"
+        )
+    return stages
+
+
+def _load_stage(
+    file: Path,
+    path: Path,
+    node: DictConfig,
+    own: Sequence[str],
+    per_stage: Mapping[str, list[str]],
+    shared: Mapping[str, Recipe] | None,
+    _chain: tuple[Path, ...],
+    previous: Recipe | None = None,
+) -> Recipe:
+    """The rest of :func:`load_recipe` for one composed node: its required stages (and a
+    cascade's ``previous`` one), its own overrides, resolution and checks."""
     requires: dict[str, Recipe] = {}
     refs = node.pop("requires", None) or {}
     if not isinstance(refs, (DictConfig, dict)):
@@ -186,6 +265,13 @@ def load_recipe(
             sub_shared,
             (*_chain, file),
         )
+    if previous is not None:
+        if CASCADE_PREVIOUS in requires:
+            raise RecipeError(
+                f"{file}: a cascade's stage requires the one before it as "
+                f"requires.{CASCADE_PREVIOUS}; name the recipe's own stage otherwise"
+            )
+        requires[CASCADE_PREVIOUS] = previous
     unknown = sorted(set(per_stage) - set(requires))
     if unknown:
         raise RecipeError(
@@ -206,7 +292,7 @@ def load_recipe(
         raise RecipeError(f"{file}: {_omegaconf_message(exc)}") from exc
     assert isinstance(cfg, dict)
     _check_sections(cfg, file)
-    return Recipe(cfg, Path(path), requires)
+    return Recipe(cfg, path, requires)
 
 
 _LINK = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")

@@ -18,22 +18,32 @@ An episode of ``n`` steps has ``n`` frames and ``n`` actions, action ``t`` taken
 
 Actions are as stored (raw units); the task standardises them with the training split's
 statistics (:meth:`VideoDataModule.action_statistics`).
+
+A stage of a cascade trains on windows whose last ``m`` context frames were predicted by the
+stage before it (:meth:`VideoDataModule.predict_context`): the previous stage rolls ``m`` frames
+forward from the ground-truth window ``m`` steps earlier, feeding back its own predictions, and
+those frames replace the window's last ``m``; the target stays the true next frame. The
+predictions live in the shared cache (``$ZOO_CACHE/predictions/<key>``), keyed by the previous
+stage's hash and the episodes.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
+from tqdm.auto import tqdm
 
 from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.datamodules.samplers import ShardSampler
 from zoo.datamodules.split_data import SplitDataModule
 from zoo.errors import RecipeError, UsageError
+from zoo.paths import cache_root
 
 log = logging.getLogger("zoo")
 
@@ -126,6 +136,47 @@ class WindowDataset(Dataset):
         }
 
 
+class PredictedWindowDataset(WindowDataset):
+    """The windows ``picks`` of a split with their last ``m`` context frames replaced by a
+    previous stage's predictions (module docstring); ``index`` stays the window's own.
+
+    Args:
+        split: the split's episodes.
+        context: ``K``.
+        picks: ``(M,)`` indices into the split's windows (:class:`WindowDataset`).
+        predicted: ``(M, m, C, H, W)`` uint8, the predicted last ``m`` frames of each pick.
+    """
+
+    def __init__(
+        self, split: EpisodeSplit, context: int, picks: np.ndarray, predicted: np.ndarray
+    ) -> None:
+        super().__init__(split, context)
+        if len(picks) != len(predicted) or (len(picks) and picks.max() >= len(self.windows)):
+            raise ValueError(
+                f"{len(picks)} picked windows of {len(self.windows)} and {len(predicted)} "
+                "predictions disagree"
+            )
+        self.picks = np.asarray(picks, dtype=np.int64)
+        self.predicted = predicted
+
+    def __len__(self) -> int:
+        return len(self.picks)
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        j = key[1] if isinstance(key, tuple) else key
+        item = super().__getitem__(int(self.picks[j]))
+        m = self.predicted.shape[1]
+        item["context"][-m:] = frames_to_float(self.predicted[j])
+        return item
+
+
+#: a rollout function of :meth:`VideoDataModule.predict_context`: ``(context (B, K, C, H, W),
+#: actions (B, K + m - 1, A), index (B,), split) -> (B, m, C, H, W)`` frames in [0, 1]
+ContextRollout = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, str], torch.Tensor]
+#: the layout of a predictions cache entry
+PREDICTIONS_FORMAT = 1
+
+
 class RolloutDataset(Dataset):
     """Evaluation rollouts of one split (module docstring)."""
 
@@ -187,6 +238,8 @@ class VideoDataModule(SplitDataModule):
         self.context_frames = context_frames
         self.horizon = horizon
         self.splits: dict[str, EpisodeSplit] = {}
+        #: split -> (picked windows (M,), predicted last frames (M, m, C, H, W) uint8)
+        self.predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     #: values of an action (set by the subclass)
     action_dim: int = 0
@@ -245,6 +298,11 @@ class VideoDataModule(SplitDataModule):
     # -- items ------------------------------------------------------------------------------------
 
     def dataset(self, split: str) -> WindowDataset:
+        """The training windows of ``split``; those of a cascade's stage once
+        :meth:`predict_context` ran."""
+        if split in self.predicted:
+            picks, frames = self.predicted[split]
+            return PredictedWindowDataset(self._split(split), self.context_frames, picks, frames)
         dataset = WindowDataset(self._split(split), self.context_frames)
         if len(dataset) == 0:
             raise RecipeError(
@@ -252,6 +310,117 @@ class VideoDataModule(SplitDataModule):
                 f"{self.context_frames + 1} steps"
             )
         return dataset
+
+    def predict_context(
+        self,
+        key: str,
+        frames: int,
+        rollout: ContextRollout,
+        windows: int,
+        batch_size: int = 256,
+        progress: bool = True,
+    ) -> Path:
+        """Make the training and validation windows a cascade's stage: their last ``frames``
+        context frames predicted by ``rollout`` (the previous stage), read from the cache entry
+        ``predictions/<key>-<episodes>-m<frames>-w<windows>`` (``episodes``: this datamodule's
+        own entry) or computed into it. Returns the entry.
+
+        Args:
+            key: what determines the predictions besides ``frames`` and ``windows``: the
+                previous stage's hash (its recipe holds its data, model and sampler).
+            frames: ``m``, at most ``K``; windows that start fewer than ``m`` steps into their
+                episode have no ``m`` frames to roll from and are left out.
+            rollout: the previous stage's rollout (:data:`ContextRollout`); item ``i``'s random
+                numbers must come from ``(split, index[i])``, not from its batch.
+            windows: training windows picked, evenly spread over the split's (all when it has
+                fewer); val gets an eighth of them.
+            batch_size: windows rolled at a time.
+        """
+        if not 1 <= frames <= self.context_frames:
+            raise RecipeError(
+                f"a cascade's stage predicts 1 to data.context_frames = {self.context_frames} "
+                f"context frames, not {frames}"
+            )
+        if windows < 1:
+            raise RecipeError(f"task.cascade_windows must be at least 1, got {windows}")
+        self.setup()
+        splits = [s for s in ("train", "val") if s in self.splits]
+        entry = f"{key}-{self.cache.folder.name}-m{frames}-w{windows}"  # and these episodes
+        cache = CacheFolder(cache_root("predictions") / entry, PREDICTIONS_FORMAT)
+
+        def fill(writer: CacheWriter) -> None:
+            counts = {}
+            for split in splits:
+                wanted = windows if split == "train" else max(1, windows // 8)
+                picks, predicted = self._predict_split(
+                    split, frames, rollout, wanted, batch_size, progress
+                )
+                writer.write_arrays(f"{split}.npz", {"picks": picks, "frames": predicted})
+                counts[split] = len(picks)
+            writer.meta = {"counts": counts, "frames": frames, "key": key}
+
+        def read(entry: CacheFolder) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+            meta = entry.read_meta()
+            entry.verify(meta)
+            out = {}
+            for split, count in (meta.get("counts") or {}).items():
+                arrays = entry.read_arrays(f"{split}.npz")
+                picks, predicted = arrays.get("picks"), arrays.get("frames")
+                if picks is None or predicted is None or len(picks) != count:
+                    raise BrokenCacheError(entry.folder, f"{split}.npz does not hold {count}")
+                out[split] = (picks, predicted)
+            return out
+
+        if cache.complete:
+            log.info("data: using the previous stage's predictions %s", cache.folder)
+        self.predicted = cache.load(fill, read)
+        return cache.folder
+
+    def _predict_split(
+        self,
+        split: str,
+        m: int,
+        rollout: ContextRollout,
+        wanted: int,
+        batch_size: int,
+        progress: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The picked windows ``(M,)`` of ``split`` and their predicted last ``m`` frames."""
+        episodes = self._split(split)
+        base = WindowDataset(episodes, self.context_frames)
+        usable = np.flatnonzero(base.windows[:, 1] >= m)
+        if len(usable) == 0:
+            raise RecipeError(
+                f"no {split} window starts {m} steps into its episode: a cascade's stage needs "
+                f"episodes of at least data.context_frames + {m + 1} steps"
+            )
+        picks = usable[np.unique(np.linspace(0, len(usable) - 1, wanted).round().astype(int))]
+        k = self.context_frames
+        shape = (len(picks), m, *episodes.frames.shape[1:])
+        predicted = np.zeros(shape, dtype=np.uint8)
+        chunks = range(0, len(picks), batch_size)
+        for a in tqdm(chunks, desc=f"previous stage's predictions ({split})", disable=not progress):
+            chunk = picks[a : a + batch_size]
+            contexts, actions = [], []
+            for w in chunk:
+                episode, start = base.windows[w]
+                ep_frames, ep_actions = episodes.episode(int(episode))
+                first = int(start) - m
+                contexts.append(ep_frames[first : first + k])
+                actions.append(ep_actions[first : first + k + m - 1])
+            out = rollout(
+                frames_to_float(np.stack(contexts)),
+                torch.from_numpy(np.stack(actions).astype(np.float32)),
+                torch.from_numpy(chunk),
+                split,
+            )
+            if tuple(out.shape) != (len(chunk), *shape[1:]):
+                raise ValueError(
+                    f"the previous stage's rollout gave {tuple(out.shape)}, expected "
+                    f"{(len(chunk), *shape[1:])}"
+                )
+            predicted[a : a + len(chunk)] = (out.float().clamp(0, 1) * 255).round().byte().numpy()
+        return picks, predicted
 
     def rollouts(self, split: str) -> RolloutDataset:
         """The rollouts of ``split`` over :attr:`horizon` frames."""

@@ -14,6 +14,8 @@ resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the seed'
 unet1d     :class:`~.unet1d.UNet1D`            1D conv UNet over the latent dimensions
 dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim or flat tokens
 unet       :class:`~.unet.UNet`                2D/3D UNet of spatial latents (seeds 001, 003)
+resnet_    :class:`~.resnet_unet.ResNetUNet`   2D UNet with a ResNet-34 encoder (seed 003's
+unet                                           pretrained option)
 =========  ==================================  =============================================
 
 Importing this package registers all of them.
@@ -23,6 +25,7 @@ from zoo.models.denoisers.base import Denoiser, TimeCondEmbedding, VectorDenoise
 from zoo.models.denoisers.dit import DiT
 from zoo.models.denoisers.mlp import MLP
 from zoo.models.denoisers.resmlp import ResMLP
+from zoo.models.denoisers.resnet_unet import ResNetUNet
 from zoo.models.denoisers.unet import UNet
 from zoo.models.denoisers.unet1d import UNet1D
 
@@ -31,6 +34,7 @@ __all__ = [
     "Denoiser",
     "DiT",
     "ResMLP",
+    "ResNetUNet",
     "TimeCondEmbedding",
     "UNet",
     "UNet1D",

@@ -11,6 +11,8 @@ pixel difference from the model's own rollout (``moved``, in [0, 1] units).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 from torch import nn
 from torchmetrics import MeanMetric
@@ -20,10 +22,14 @@ from torchmetrics.image import StructuralSimilarityIndexMeasure
 HIGHER_IS_BETTER = {
     "psnr": True,
     "ssim": True,
-    "psnr_1": True,
-    "ssim_1": True,
     "moved": None,  # a measure of action sensitivity: neither way is better in itself
 }
+
+
+def higher_is_better(report_steps: Sequence[int]) -> dict[str, bool | None]:
+    """:data:`HIGHER_IS_BETTER` with the per-step columns of ``report_steps``."""
+    steps = {f"{m}_{h}": True for h in report_steps for m in ("psnr", "ssim")}
+    return {**HIGHER_IS_BETTER, **steps}
 
 
 #: the PSNR of an image equal to its target (dB): a mean squared error of 1e-10
@@ -51,17 +57,21 @@ class RolloutMetrics(nn.Module):
 
     Args:
         horizon: ``H``, steps of the rollouts.
-        moved: whether the row also measures the distance from the model's rollout.
+        moved: whether the row also measures the distance from a reference rollout.
+        report_steps: steps (from 1) reported besides the means; the last is always reported.
 
     ``update(preds (B, H, C, H', W'), future (B, H, C, H', W'), reference=None)``, all in [0, 1];
-    ``reference``: the model's rollout, for ``moved``. ``compute()`` gives ``psnr`` and ``ssim``
-    averaged over the steps, at the first step (``psnr_1``, ``ssim_1``) and at the last
-    (``psnr_<H>``, ``ssim_<H>``), and ``moved``; :meth:`per_step` every step.
+    ``reference``: the rollout ``moved`` is measured from. ``compute()`` gives ``psnr`` and
+    ``ssim`` averaged over the steps and at each reported step ``h`` (``psnr_<h>``,
+    ``ssim_<h>``), and ``moved``; :meth:`per_step` every step.
     """
 
-    def __init__(self, horizon: int, moved: bool = False) -> None:
+    def __init__(
+        self, horizon: int, moved: bool = False, report_steps: Sequence[int] = (1,)
+    ) -> None:
         super().__init__()
         self.horizon = horizon
+        self.report_steps = sorted({h for h in report_steps if 1 <= h <= horizon} | {horizon})
         self.psnr = nn.ModuleList(ImagePSNR() for _ in range(horizon))
         self.ssim = nn.ModuleList(
             StructuralSimilarityIndexMeasure(data_range=1.0) for _ in range(horizon)
@@ -96,14 +106,9 @@ class RolloutMetrics(nn.Module):
     def compute(self) -> dict[str, torch.Tensor]:
         psnr = torch.stack([m.compute() for m in self.psnr])
         ssim = torch.stack([m.compute() for m in self.ssim])
-        values = {
-            "psnr": psnr.mean(),
-            "ssim": ssim.mean(),
-            "psnr_1": psnr[0],
-            "ssim_1": ssim[0],
-            f"psnr_{self.horizon}": psnr[-1],
-            f"ssim_{self.horizon}": ssim[-1],
-        }
+        values = {"psnr": psnr.mean(), "ssim": ssim.mean()}
+        for h in self.report_steps:
+            values[f"psnr_{h}"], values[f"ssim_{h}"] = psnr[h - 1], ssim[h - 1]
         if self.moved is not None:
             values["moved"] = self.moved.compute()
         return values

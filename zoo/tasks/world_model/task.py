@@ -30,6 +30,20 @@ row                   rollout
 ``copy_last``         the last past frame repeated (the baseline to beat)
 ====================  =============================================================
 
+The model's own row also has ``moved``: how far its rollout is from the zeroed-action one (the
+same value as ``zero_actions``' own), so that a table of several models shows each one's action
+sensitivity beside its PSNR.
+
+**Cascades** (the seed's Section 3.4; ``recipes/world_model_cascade.yaml``). Stage ``i`` of a
+cascade (``cascade_stage: i``, from the recipe's ``cascade:`` section) requires stage ``i - 1``
+as ``requires.previous``. Before it trains, stage ``i - 1`` rolls ``m = min(i - 1, K)`` frames
+forward from a ground-truth window of the training (and validation) episodes, feeding back its
+own predictions, and those frames become the last ``m`` of stage ``i``'s context, the rest
+ground truth; the target is the next true frame, and the difference target is taken against the
+last context frame, predicted, exactly as in a rollout
+(:meth:`~zoo.datamodules.video_episodes.VideoDataModule.predict_context`, cached by the previous
+stage's hash). The last stage is the one that samples.
+
 Zeroed actions are zeros in the data's own units: for joint velocities (the built-in data,
 DROID's) the arm holding still, a plausible input; for actions that are absolute positions
 they would be out of the training distribution, and ``moved`` would measure that instead.
@@ -52,7 +66,7 @@ from zoo.models.denoisers import Denoiser
 from zoo.models.objectives import Objective
 from zoo.registry import TASKS, Factory
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
-from zoo.tasks.world_model.evaluation import HIGHER_IS_BETTER, RolloutMetrics
+from zoo.tasks.world_model.evaluation import HIGHER_IS_BETTER, RolloutMetrics, higher_is_better
 
 Target = Literal["frame", "difference"]
 #: the rows whose actions were changed, and what they were changed to
@@ -86,6 +100,17 @@ class WorldModelTask(LatentGenerativeTask):
         statistics_windows: training windows the target's statistics are taken from.
         pictures: after the evaluation, strips and GIFs of the first rollouts.
         batch_size: this stage's batch size (``null``: the data node's).
+        report_steps: the rollout steps whose PSNR and SSIM the table reports besides their
+            means (``psnr_5``, ...; the last step always), those beyond ``horizon`` dropped.
+        cascade_stage: ``i``, this model's place in a cascade (module docstring; link it:
+            ``${cascade.stage}``); 1 trains on ground-truth windows only.
+        cascade_windows: training windows a stage ``i > 1`` trains on (their context partly
+            predicted by stage ``i - 1``, which costs ``m`` sampled frames each); val gets an
+            eighth as many.
+        pretrained_stage: a required stage (``task/frame_denoiser``) whose denoiser's encoder
+            starts this one's before training (``denoiser/resnet_unet``; ``null``: none).
+        cascade_init: where a stage ``i > 1`` starts: ``scratch`` (the seed's cascade, a new
+            network) or ``previous`` (stage ``i - 1``'s weights, fine-tuned on its predictions).
     """
 
     stage = "world_model"
@@ -113,6 +138,11 @@ class WorldModelTask(LatentGenerativeTask):
         statistics_windows: int = 1024,
         pictures: bool = True,
         batch_size: int | None = None,
+        report_steps: Sequence[int] = (1, 5, 10),
+        cascade_stage: int = 1,
+        cascade_windows: int = 2048,
+        pretrained_stage: str | None = None,
+        cascade_init: Literal["scratch", "previous"] = "scratch",
     ) -> None:
         if target not in ("frame", "difference"):
             raise RecipeError(f"task.target must be 'frame' or 'difference', got {target!r}")
@@ -120,6 +150,17 @@ class WorldModelTask(LatentGenerativeTask):
             raise UsageError(f"task.horizon must be at least 1, got {horizon}")
         if eval_rollouts < 1 or statistics_windows < 2:
             raise RecipeError("task.eval_rollouts must be >= 1 and statistics_windows >= 2")
+        if cascade_stage < 1 or cascade_windows < 1:
+            raise RecipeError(
+                f"task.cascade_stage and task.cascade_windows must be at least 1, got "
+                f"{cascade_stage} and {cascade_windows}"
+            )
+        if cascade_init not in ("scratch", "previous"):
+            raise RecipeError(
+                f"task.cascade_init must be 'scratch' or 'previous', got {cascade_init!r}"
+            )
+        if any(step < 1 for step in report_steps):
+            raise RecipeError(f"task.report_steps count from 1, got {list(report_steps)}")
         super().__init__(
             latent_shape=(channels, frame_size, frame_size),
             denoiser=denoiser,
@@ -152,6 +193,18 @@ class WorldModelTask(LatentGenerativeTask):
         self.eval_rollouts = eval_rollouts
         self.statistics_windows = statistics_windows
         self.pictures = pictures
+        self.report_steps = sorted({int(h) for h in report_steps if h <= horizon} | {horizon})
+        self.higher_is_better = higher_is_better(self.report_steps)
+        self.cascade_stage = cascade_stage
+        self.cascade_windows = cascade_windows
+        self.pretrained_stage = pretrained_stage
+        self.cascade_init = cascade_init
+        if pretrained_stage and not hasattr(self.denoiser, "load_encoder"):
+            raise RecipeError(
+                f"task.pretrained_stage starts the denoiser's encoder from {pretrained_stage!r}, "
+                f"but denoiser/{type(self.denoiser).__name__} has no pretrained encoder: use "
+                "denoiser: {name: resnet_unet}"
+            )
         self.register_buffer("action_mean", torch.zeros(action_dim))
         self.register_buffer("action_std", torch.ones(action_dim))
 
@@ -179,11 +232,133 @@ class WorldModelTask(LatentGenerativeTask):
                     f"task.{name}={value} (or link it to the data node)"
                 )
 
+    # -- cascades ---------------------------------------------------------------------------------
+
+    @property
+    def predicted_frames(self) -> int:
+        """``m = min(i - 1, K)``: the context frames of a training window that the previous
+        stage of the cascade predicted (0 for a first stage)."""
+        return min(self.cascade_stage - 1, self.context_frames)
+
+    def check_requirements(self, stages: set[str]) -> None:
+        if self.cascade_stage > 1 and "previous" not in stages:
+            raise RecipeError(
+                f"task.cascade_stage is {self.cascade_stage}: the stage trains on the "
+                "predictions of the one before it, `requires: {previous: <stage recipe>}`; "
+                "write the recipe as a cascade (`cascade: {stages: N}`, "
+                "recipes/world_model_cascade.yaml)"
+            )
+        if self.pretrained_stage and self.pretrained_stage not in stages:
+            raise RecipeError(
+                f"task.pretrained_stage is {self.pretrained_stage!r} but requires: has no such "
+                "stage; add `requires: {encoder: world_model_encoder.yaml}`"
+            )
+        super().check_requirements(stages)
+
+    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        """Start the denoiser's encoder from :attr:`pretrained_stage`'s (before training)."""
+        super().use_requirements(checkpoints)
+        if self.pretrained_stage:
+            from zoo.checkpoint import read_checkpoint
+
+            path = checkpoints[self.pretrained_stage]
+            prefix = "denoiser.encoder."
+            state = {
+                k[len(prefix) :]: v
+                for k, v in read_checkpoint(path)["state_dict"].items()
+                if k.startswith(prefix)
+            }
+            if not state:
+                raise RecipeError(
+                    f"requires.{self.pretrained_stage} ({path}) has no denoiser encoder to start "
+                    "from: is it a frame_denoiser stage with denoiser: {name: resnet_unet}?"
+                )
+            self.denoiser.load_encoder(state, str(path))
+        if self.cascade_stage > 1 and self.cascade_init == "previous":
+            self.start_from_previous(checkpoints["previous"])
+
+    def start_from_previous(self, path: Path) -> None:
+        """Take every weight of the previous stage (``cascade_init: previous``); the target's
+        statistics are taken again from this stage's own windows when training starts."""
+        from zoo.checkpoint import read_checkpoint
+
+        state = read_checkpoint(path)["state_dict"]
+        own = self.state_dict()
+        differ = [k for k in own if k not in state or state[k].shape != own[k].shape]
+        if differ:
+            raise RecipeError(
+                f"task.cascade_init: previous, but requires.previous ({path}) has another "
+                f"network (first difference: {differ[0]!r}); the stages must share the denoiser "
+                "and conditioner nodes"
+            )
+        self.load_state_dict({k: state[k] for k in own})
+
+    def previous_stage(self) -> WorldModelTask:
+        """The cascade's previous stage, loaded from its checkpoint and checked."""
+        from zoo.checkpoint import load
+        from zoo.recipe import Recipe, data_hash
+
+        previous = load(self.required_checkpoints["previous"])
+        if not isinstance(previous, WorldModelTask):
+            raise RecipeError(
+                f"requires.previous is a {type(previous).__name__} stage, not a world model"
+            )
+        if previous.cascade_stage != self.cascade_stage - 1:
+            raise RecipeError(
+                f"requires.previous is stage {previous.cascade_stage} of a cascade; stage "
+                f"{self.cascade_stage} trains on stage {self.cascade_stage - 1}'s predictions"
+            )
+        mine, theirs = (
+            Recipe.from_yaml(y).cfg["data"] for y in (self.recipe_yaml, previous.recipe_yaml)
+        )
+        if self.recipe_yaml and previous.recipe_yaml and data_hash(mine) != data_hash(theirs):
+            raise RecipeError(
+                "a cascade's stages share their data: requires.previous was trained on another "
+                "data node than this stage's"
+            )
+        return previous
+
+    def predict_context(self) -> None:
+        """Give the datamodule's training and validation windows the previous stage's
+        predictions as their last :attr:`predicted_frames` context frames (cached by its hash;
+        the previous stage is loaded only when they are not cached)."""
+        m = self.predicted_frames
+        loaded: list[WorldModelTask] = []
+
+        def rollout(
+            context: torch.Tensor, actions: torch.Tensor, index: torch.Tensor, split: str
+        ) -> torch.Tensor:
+            if not loaded:
+                loaded.append(self.previous_stage().to(self.device))
+            previous, device = loaded[0], self.device
+            frames = previous.rollout(
+                context.to(device), actions.to(device), index.to(device), split, horizon=m
+            )
+            return frames.cpu()
+
+        key = self.previous_hash()
+        self.datamodule.predict_context(key, m, rollout, self.cascade_windows)
+
+    def previous_hash(self) -> str:
+        """The previous stage's run hash, read from its checkpoint."""
+        from zoo.checkpoint import read_checkpoint
+
+        path = self.required_checkpoints["previous"]
+        found = read_checkpoint(path).get("zoo", {}).get("hash")
+        if not found:
+            raise RecipeError(f"{path} carries no recipe hash: refit the previous stage")
+        return str(found)
+
+    # -- training ---------------------------------------------------------------------------------
+
     def on_fit_start(self) -> None:
         """Check that the evaluation's rollouts fit the episodes (before training, not after),
-        then take the actions' and the target's statistics from the training split."""
+        give a cascade's stage its predicted contexts, then take the actions' and the
+        target's statistics from the training split."""
         self.datamodule.horizon = self.horizon
         self.datamodule.check_rollouts()
+        if self.cascade_stage > 1:
+            self.predict_context()
         mean, std = self.datamodule.action_statistics()
         self.action_mean.copy_(torch.from_numpy(mean))
         self.action_std.copy_(torch.from_numpy(std))
@@ -300,7 +475,8 @@ class WorldModelTask(LatentGenerativeTask):
         return [self.row_name, *ACTION_ROWS, "copy_last"]
 
     def new_metric_row(self, split: str, row: str) -> nn.Module:
-        return RolloutMetrics(self.horizon, moved=row in ACTION_ROWS)
+        moved = row in ACTION_ROWS or row == self.row_name
+        return RolloutMetrics(self.horizon, moved=moved, report_steps=self.report_steps)
 
     def setup(self, stage: str) -> None:
         datamodule = self.trainer.datamodule if self._trainer is not None else None
@@ -335,8 +511,9 @@ class WorldModelTask(LatentGenerativeTask):
         future = batch["future"][:, : self.horizon]
         rollouts = self.item_rollouts(batch, split)
         model = rollouts[self.row_name]
+        references = {self.row_name: rollouts["zero_actions"]}
         for row, frames in rollouts.items():
-            reference = model if row in ACTION_ROWS else None
+            reference = model if row in ACTION_ROWS else references.get(row)
             self.metric_row(split, row).update(frames, future, reference)
 
     def on_test_epoch_end(self) -> None:
