@@ -2,7 +2,8 @@
 # denoising autoencoding of single training frames (task/frame_denoiser), the frames of
 # world_model_cascade.yaml's data (32x32 wrist camera). world_model_cascade_pretrained.yaml
 # starts every stage's encoder from this one's; with torchvision's ImageNet file on your disk,
-# set the world model's denoiser.weights instead (README, "Seed 003"). About 2 minutes here.
+# run world_model_cascade_resnet.yaml with task.denoiser.weights instead (README, "Seed 003").
+# About 3 minutes here.
 description: ResNet-34 UNet as a denoising autoencoder of the training frames (encoder pretraining), CPU size
 seed: 0
 data:

@@ -19,6 +19,12 @@ from zoo.tasks.world_model import WorldModelTask
 CASCADE = REPO / "recipes/world_model_cascade.yaml"
 
 
+def load_and_compose(path, overrides):
+    from zoo.runs import compose
+
+    return compose(load_recipe(path, overrides))
+
+
 def chain(recipe):
     """The stages of a cascade, first to last."""
     stages = [recipe]
@@ -137,9 +143,11 @@ def test_predictions_are_cached_by_the_previous_stages_hash_and_reused(cascade, 
     windows = dict(o.split("=") for o in TINY_CASCADE if "windows" in o)["task.cascade_windows"]
     comp = stage_data(stages[-1], home, monkeypatch)
     episodes = comp.datamodule.cache.folder.name
-    assert entries == sorted(
-        f"{stages[i].hash}-{episodes}-m{i + 1}-w{windows}" for i in range(len(stages) - 1)
-    )
+    # <previous hash>-<its checkpoint's digest>-<episodes>-m<frames>-w<windows>
+    assert len(entries) == len(stages) - 1
+    for i, entry in enumerate(sorted(entries, key=lambda e: e.split("-m")[1])):
+        assert entry.startswith(f"{stages[i].hash}-")
+        assert entry.endswith(f"-{episodes}-m{i + 1}-w{windows}")
 
     def refuse(self):
         raise AssertionError("the previous stage was loaded again: the cache was not reused")
@@ -203,6 +211,20 @@ def test_a_torchvision_weight_file_loads_its_rgb_kernel_spread_over_the_frames(t
             assert torch.allclose(a, b, atol=1e-4)
 
 
+def test_an_old_weight_file_without_batch_counters_or_of_grey_frames_loads(tmp_path):
+    source = ResNet34Encoder(in_channels=3).eval()
+    # torchvision's ImageNet files predate BatchNorm's num_batches_tracked
+    state = {k: v for k, v in source.state_dict().items() if "num_batches_tracked" not in k}
+    grey = ResNet34Encoder(in_channels=4).eval()  # a grey noisy frame and 3 grey past frames
+    load_resnet_weights(grey, state, "resnet34-b627a593.pth")
+    image = torch.rand(2, 1, 32, 32)
+    with torch.no_grad():  # four copies of a grey image: the RGB network's features of it
+        for a, b in zip(
+            grey(image.repeat(1, 4, 1, 1)), source(image.repeat(1, 3, 1, 1)), strict=True
+        ):
+            assert torch.allclose(a, b, atol=1e-4)
+
+
 def test_a_missing_or_wrong_weight_file_is_one_line(tmp_path):
     with pytest.raises(UsageError, match="resnet34-b627a593.pth") as missing:
         read_weight_file(tmp_path / "nowhere.pth")
@@ -210,6 +232,11 @@ def test_a_missing_or_wrong_weight_file_is_one_line(tmp_path):
     torch.save({"conv1.weight": torch.zeros(64, 3, 7, 7)}, tmp_path / "other.pth")
     with pytest.raises(UsageError, match="lacks the ResNet-34 parameter 'bn1.weight'"):
         load_resnet_weights(ResNet34Encoder(), read_weight_file(tmp_path / "other.pth"), "x")
+    # a recipe naming a missing file stops when it is composed, before anything is fitted
+    path = REPO / "recipes/world_model_cascade_pretrained.yaml"
+    with pytest.raises(UsageError, match="not found") as composed:
+        load_and_compose(path, [f"task.denoiser.weights={tmp_path / 'nowhere.pth'}"])
+    assert "\n" not in str(composed.value)
 
 
 def test_a_pretrained_cascade_starts_each_stage_from_the_frame_denoisers_encoder(zoo_home):
@@ -242,9 +269,11 @@ def test_the_resnet_unet_denoises_frames_with_its_condition_and_refuses_other_si
         net(torch.randn(2, 3, 32, 32), torch.rand(2), None)
     with pytest.raises(ValueError, match="multiples of 32"):
         ResNetUNet(shape=(3, 48, 48))
-    # weights: a torchvision file on the disk starts the encoder
+    # weights: a torchvision file on the disk starts the encoder when a fit starts, not before
     torch.save(ResNet34Encoder().state_dict(), tmp_path / "resnet34.pth")
     loaded = ResNetUNet(shape=(3, 32, 32), weights=str(tmp_path / "resnet34.pth"))
+    loaded.check_weight_file()
+    loaded.load_weight_file()
     assert torch.equal(
         loaded.encoder.layer1[0].conv1.weight,
         torch.load(tmp_path / "resnet34.pth")["layer1.0.conv1.weight"],
@@ -271,3 +300,10 @@ def test_a_stage_may_start_from_the_previous_stages_weights(zoo_home):
         mine = {**second.denoiser.state_dict(), **second.conditioner.state_dict()}
         assert torch.equal(mine[name], weight), name
     assert not torch.equal(second.latent_std, first.latent_std)
+
+
+def test_a_stage_trains_the_same_whether_its_predictions_were_cached_or_not(zoo_home):
+    recipe = load_recipe(CASCADE, tiny(CASCADE, pictures=False))
+    first = fit(recipe).metrics["metrics"]
+    again = fit(recipe, fresh=True).metrics["metrics"]  # the predictions come from the cache now
+    assert first == again

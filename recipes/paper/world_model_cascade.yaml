@@ -7,5 +7,5 @@ cascade:
   stages: 5
 task:
   cascade_stage: ${cascade.stage}
-  cascade_windows: 100000     # every training window (about 68,000)
+  cascade_windows: 100000     # every training window (1,800 episodes x 35, fewer the first m)
   report_steps: [1, 5, 10]

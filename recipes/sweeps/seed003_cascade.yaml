@@ -19,5 +19,5 @@ points:
   - {label: "cascade of 3, each stage started from the previous", set: {cascade.stages: 3, task.cascade_init: previous}}
   - {label: "pretrained encoder, single", recipe: ../world_model_cascade_pretrained.yaml, set: {cascade.stages: 1}}
   - {label: "pretrained encoder, cascade of 3", recipe: ../world_model_cascade_pretrained.yaml, set: {cascade.stages: 3}}
-  - {label: "ResNet-34 from scratch, single", recipe: ../world_model_cascade_pretrained.yaml, set: {cascade.stages: 1, task.pretrained_stage: null}}
-  - {label: "ResNet-34 from scratch, cascade of 3", recipe: ../world_model_cascade_pretrained.yaml, set: {cascade.stages: 3, task.pretrained_stage: null}}
+  - {label: "ResNet-34 from scratch, single", recipe: ../world_model_cascade_resnet.yaml, set: {cascade.stages: 1}}
+  - {label: "ResNet-34 from scratch, cascade of 3", recipe: ../world_model_cascade_resnet.yaml, set: {cascade.stages: 3}}

@@ -24,7 +24,8 @@ stage before it (:meth:`VideoDataModule.predict_context`): the previous stage ro
 forward from the ground-truth window ``m`` steps earlier, feeding back its own predictions, and
 those frames replace the window's last ``m``; the target stays the true next frame. The
 predictions live in the shared cache (``$ZOO_CACHE/predictions/<key>``), keyed by the previous
-stage's hash and the episodes.
+stage's checkpoint and the episodes. They are stored as uint8, like the frames: a context
+differs from a live rollout's by the rounding, at most half a grey level.
 """
 
 from __future__ import annotations
@@ -327,7 +328,8 @@ class VideoDataModule(SplitDataModule):
 
         Args:
             key: what determines the predictions besides ``frames`` and ``windows``: the
-                previous stage's hash (its recipe holds its data, model and sampler).
+                previous stage's hash (its recipe holds its data, model and sampler) and its
+                checkpoint's digest.
             frames: ``m``, at most ``K``; windows that start fewer than ``m`` steps into their
                 episode have no ``m`` frames to roll from and are left out.
             rollout: the previous stage's rollout (:data:`ContextRollout`); item ``i``'s random

@@ -124,20 +124,30 @@ def load_resnet_weights(
 ) -> None:
     """Load a ResNet-34 state dict (torchvision's names; ``fc.*`` ignored) into ``encoder``.
 
-    A first-convolution kernel of other input channels (3 for ImageNet's RGB) is tiled over the
-    encoder's channels and scaled so that a stack of identical images gives the same response:
-    ``W'[:, j] = W[:, j mod c] * c / in_channels``.
+    A first-convolution kernel of other input channels (3 for ImageNet's RGB) is spread over the
+    encoder's ``n`` channels so that a stack of identical images gives the same response: tiled
+    colour by colour, ``W'[:, j] = W[:, j mod c] * c / n``, when ``c`` divides ``n`` (a noisy
+    frame and K past frames: ``3 (K + 1)``), else summed over its colours and shared evenly,
+    ``W'[:, j] = sum_i W[:, i] / n`` (exact for grey images). BatchNorm's ``num_batches_tracked``
+    counters, absent from torchvision's older weight files (ImageNet's among them), are kept
+    as they are.
 
     Raises:
         UsageError: naming ``source`` and the first missing or misshapen parameter.
     """
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
     kernel = state.get("conv1.weight")
-    if kernel is not None and kernel.shape[1] != encoder.in_channels:
+    n = encoder.in_channels
+    if kernel is not None and kernel.dim() == 4 and kernel.shape[1] != n:
         c = kernel.shape[1]
-        index = torch.arange(encoder.in_channels) % c
-        state["conv1.weight"] = kernel[:, index] * (c / encoder.in_channels)
+        if n % c == 0:
+            state["conv1.weight"] = kernel[:, torch.arange(n) % c] * (c / n)
+        else:
+            state["conv1.weight"] = kernel.sum(1, keepdim=True).expand(-1, n, -1, -1) / n
     own = encoder.state_dict()
+    for key in own:
+        if key.endswith("num_batches_tracked"):
+            state.setdefault(key, own[key])
     missing = [k for k in own if k not in state]
     misshapen = [k for k in own if k in state and state[k].shape != own[k].shape]
     if missing or misshapen:

@@ -7,13 +7,15 @@ in every residual block of the decoder (``denoiser/unet``'s :class:`ResBlock`), 
 back to the input's size through the encoder's five feature maps and one of the input itself.
 
 Its encoder starts from ImageNet (``weights:``, torchvision's ``resnet34-b627a593.pth`` on the
-disk) or from another stage's encoder (a world model's ``pretrained_stage``, through
-:meth:`ResNetUNet.load_encoder`); otherwise from scratch.
+disk, read when a fit starts: :meth:`ResNetUNet.load_weight_file`) or from another stage's
+encoder (a world model's ``pretrained_stage``, through :meth:`ResNetUNet.load_encoder`);
+otherwise from scratch. A trained checkpoint carries its weights and never reads the file again.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F
@@ -45,7 +47,8 @@ class ResNetUNet(Denoiser):
         embedding: ``multiplicative`` (seed 003's ``h' = FC(a) h + FC(t)``) or ``scale_shift``.
         time_dim: width of the sinusoidal time features; the embedding is ``emb_dim``.
         emb_dim: width of the time and condition embeddings.
-        weights: a torchvision ResNet-34 weight file to start the encoder from (``null``: none).
+        weights: a torchvision ResNet-34 weight file to start the encoder from when a fit starts
+            (``null``: none); checked when the recipe is composed.
         cond_dim: width of the condition's pooled vector (supplied; 0: none).
         concat_channels: channels of the condition's ``concat`` (supplied; 0: none).
 
@@ -86,8 +89,7 @@ class ResNetUNet(Denoiser):
         self.concat_channels = concat_channels
         self.embedding = embedding
         self.encoder = ResNet34Encoder(shape[0] + concat_channels)
-        if weights:
-            self.load_encoder(read_weight_file(weights), str(weights))
+        self.weights = weights
         self.time = nn.Sequential(
             SinusoidalTimeEmbedding(time_dim),
             nn.Linear(time_dim, emb_dim),
@@ -115,6 +117,16 @@ class ResNetUNet(Denoiser):
             width = w
         self.norm_out = nn.GroupNorm(_groups(width), width)
         self.conv_out = zero_init(nn.Conv2d(width, shape[0], 3, padding=1))
+
+    def check_weight_file(self) -> None:
+        """Raise a one-line :class:`~zoo.errors.UsageError` when :attr:`weights` names no file."""
+        if self.weights and not Path(self.weights).expanduser().is_file():
+            read_weight_file(self.weights)  # raises, saying where to put the file
+
+    def load_weight_file(self) -> None:
+        """Start the encoder from :attr:`weights`, when set (a task calls it before training)."""
+        if self.weights:
+            self.load_encoder(read_weight_file(self.weights), str(self.weights))
 
     def load_encoder(self, state: Mapping[str, torch.Tensor], source: str) -> None:
         """Start the encoder from a ResNet-34 state dict (torchvision's names; a first kernel

@@ -14,6 +14,9 @@ Evaluation: per split, the PSNR of the denoised frames and of the noisy input at
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -24,6 +27,7 @@ from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.registry import TASKS, Factory
 from zoo.tasks.base import Task
 from zoo.tasks.world_model.evaluation import ImagePSNR
+from zoo.tasks.world_model.task import check_weight_file, load_weight_file
 
 ROWS = ("denoised", "noisy")
 
@@ -84,6 +88,13 @@ class FrameDenoiserTask(Task):
                 f"task/frame_denoiser was built for frames {self.shape} but the data has {size}: "
                 "link task.frame_size to ${data.frame_size}"
             )
+
+    def check_requirements(self, stages: set[str]) -> None:
+        check_weight_file(self.denoiser)
+
+    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
+        super().use_requirements(checkpoints)
+        load_weight_file(self.denoiser)  # an ImageNet start, when the denoiser names a file
 
     def denoise(self, noisy: torch.Tensor, sigma: torch.Tensor) -> torch.Tensor:
         """The clean ``x`` predicted from ``noisy (B, C, H, W)`` at levels ``sigma (B,)``."""

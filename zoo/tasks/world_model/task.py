@@ -40,9 +40,10 @@ as ``requires.previous``. Before it trains, stage ``i - 1`` rolls ``m = min(i - 
 forward from a ground-truth window of the training (and validation) episodes, feeding back its
 own predictions, and those frames become the last ``m`` of stage ``i``'s context, the rest
 ground truth; the target is the next true frame, and the difference target is taken against the
-last context frame, predicted, exactly as in a rollout
-(:meth:`~zoo.datamodules.video_episodes.VideoDataModule.predict_context`, cached by the previous
-stage's hash). The last stage is the one that samples.
+last context frame, predicted, as in a rollout (up to the predictions' uint8 rounding;
+:meth:`~zoo.datamodules.video_episodes.VideoDataModule.predict_context`, cached by the previous
+stage's hash and checkpoint). The last stage is the one that samples. ``cascade_init:
+previous`` starts each stage from the previous one's weights instead of a new network.
 
 Zeroed actions are zeros in the data's own units: for joint velocities (the built-in data,
 DROID's) the arm holding still, a plausible input; for actions that are absolute positions
@@ -251,13 +252,16 @@ class WorldModelTask(LatentGenerativeTask):
         if self.pretrained_stage and self.pretrained_stage not in stages:
             raise RecipeError(
                 f"task.pretrained_stage is {self.pretrained_stage!r} but requires: has no such "
-                "stage; add `requires: {encoder: world_model_encoder.yaml}`"
+                f"stage; add `requires: {{{self.pretrained_stage}: world_model_encoder.yaml}}`"
             )
+        check_weight_file(self.denoiser)
         super().check_requirements(stages)
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        """Start the denoiser's encoder from :attr:`pretrained_stage`'s (before training)."""
+        """Start the denoiser's encoder from its weight file or from :attr:`pretrained_stage`'s,
+        and a stage of ``cascade_init: previous`` from the previous one (before training)."""
         super().use_requirements(checkpoints)
+        load_weight_file(self.denoiser)
         if self.pretrained_stage:
             from zoo.checkpoint import read_checkpoint
 
@@ -294,34 +298,20 @@ class WorldModelTask(LatentGenerativeTask):
         self.load_state_dict({k: state[k] for k in own})
 
     def previous_stage(self) -> WorldModelTask:
-        """The cascade's previous stage, loaded from its checkpoint and checked."""
+        """The cascade's previous stage, loaded from its checkpoint."""
         from zoo.checkpoint import load
-        from zoo.recipe import Recipe, data_hash
 
         previous = load(self.required_checkpoints["previous"])
         if not isinstance(previous, WorldModelTask):
             raise RecipeError(
                 f"requires.previous is a {type(previous).__name__} stage, not a world model"
             )
-        if previous.cascade_stage != self.cascade_stage - 1:
-            raise RecipeError(
-                f"requires.previous is stage {previous.cascade_stage} of a cascade; stage "
-                f"{self.cascade_stage} trains on stage {self.cascade_stage - 1}'s predictions"
-            )
-        mine, theirs = (
-            Recipe.from_yaml(y).cfg["data"] for y in (self.recipe_yaml, previous.recipe_yaml)
-        )
-        if self.recipe_yaml and previous.recipe_yaml and data_hash(mine) != data_hash(theirs):
-            raise RecipeError(
-                "a cascade's stages share their data: requires.previous was trained on another "
-                "data node than this stage's"
-            )
         return previous
 
     def predict_context(self) -> None:
         """Give the datamodule's training and validation windows the previous stage's
-        predictions as their last :attr:`predicted_frames` context frames (cached by its hash;
-        the previous stage is loaded only when they are not cached)."""
+        predictions as their last :attr:`predicted_frames` context frames (cached by its
+        checkpoint; the previous stage is loaded only when they are not cached)."""
         m = self.predicted_frames
         loaded: list[WorldModelTask] = []
 
@@ -336,18 +326,44 @@ class WorldModelTask(LatentGenerativeTask):
             )
             return frames.cpu()
 
-        key = self.previous_hash()
-        self.datamodule.predict_context(key, m, rollout, self.cascade_windows)
+        self.datamodule.predict_context(self.previous_key(), m, rollout, self.cascade_windows)
 
-    def previous_hash(self) -> str:
-        """The previous stage's run hash, read from its checkpoint."""
+    def previous_key(self) -> str:
+        """``<hash>-<digest>`` of the previous stage's checkpoint (its run hash, and the first
+        12 hex digits of its file's sha256: a refit of the same recipe with other weights is
+        other predictions), after checking that it is stage ``i - 1`` of the same data.
+
+        Raises:
+            RecipeError: the checkpoint is another stage, of other data, or has no hash.
+        """
+        import hashlib
+
         from zoo.checkpoint import read_checkpoint
+        from zoo.recipe import Recipe, data_hash
 
-        path = self.required_checkpoints["previous"]
-        found = read_checkpoint(path).get("zoo", {}).get("hash")
-        if not found:
-            raise RecipeError(f"{path} carries no recipe hash: refit the previous stage")
-        return str(found)
+        path = Path(self.required_checkpoints["previous"])
+        saved = read_checkpoint(path).get("zoo", {})
+        if not saved.get("hash") or not saved.get("recipe"):
+            raise RecipeError(f"{path} carries no recipe and hash: refit the previous stage")
+        theirs = Recipe.from_yaml(saved["recipe"]).cfg
+        stage = int(theirs.get("task", {}).get("cascade_stage", 1))
+        if stage != self.cascade_stage - 1:
+            raise RecipeError(
+                f"requires.previous is stage {stage} of a cascade; stage {self.cascade_stage} "
+                f"trains on stage {self.cascade_stage - 1}'s predictions"
+            )
+        if self.recipe_yaml:
+            mine = Recipe.from_yaml(self.recipe_yaml).cfg
+            if data_hash(mine["data"]) != data_hash(theirs["data"]):
+                raise RecipeError(
+                    "a cascade's stages share their data: requires.previous was trained on "
+                    "another data node than this stage's"
+                )
+        digest = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                digest.update(chunk)
+        return f"{saved['hash']}-{digest.hexdigest()[:12]}"
 
     # -- training ---------------------------------------------------------------------------------
 
@@ -568,6 +584,21 @@ class WorldModelTask(LatentGenerativeTask):
                 log_image(key=key, images=images)
             if log_video is not None and videos:
                 log_video(key=f"{key}_gif", videos=videos, format=["gif"] * len(videos))
+
+
+def check_weight_file(denoiser: nn.Module) -> None:
+    """The denoiser's pretrained weight file exists, if it names one (``resnet_unet``)."""
+    check = getattr(denoiser, "check_weight_file", None)
+    if check is not None:
+        check()
+
+
+def load_weight_file(denoiser: nn.Module) -> None:
+    """Start the denoiser from its pretrained weight file, if it names one (``resnet_unet``):
+    a fit's start only, so that a trained checkpoint never needs the file again."""
+    load = getattr(denoiser, "load_weight_file", None)
+    if load is not None:
+        load()
 
 
 def write_step_table(
