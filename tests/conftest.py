@@ -13,6 +13,10 @@ from pathlib import Path
 
 import pytest
 
+# Tiny tensors: one intra-op thread is faster than a pool's overhead (about a fifth of the fast
+# suite on 2 cores), here and in the `zoo` processes the tests start. Set before torch loads.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 REPO = Path(__file__).resolve().parents[1]
 
 # Overrides that make any recipe on the built-in grasp data run in seconds.

@@ -8,7 +8,7 @@
 # shuffled-action rollouts) are the first row's. The exterior camera has its own table
 # (recipes/sweeps/seed003_exterior.yaml), beside its own copy-last-frame.
 # Run:   zoo sweep recipes/sweeps/seed003_cascade.yaml
-# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/seed003_cascade
+# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/seed003_cascade_table
 description: "Seed 003: frame and difference targets, cascades of 1, 3 and 5, a pretrained encoder (CPU size)"
 recipe: ../world_model_cascade.yaml
 points:

@@ -56,7 +56,7 @@ def write_strip(
     fig.subplots_adjust(left=1.5 / (n_cols * size + 1.6), right=0.99, wspace=0.04, hspace=0.06)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight")  # the column titles stay in the picture
     plt.close(fig)
     return path
 

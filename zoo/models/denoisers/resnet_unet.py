@@ -24,14 +24,13 @@ from torch import nn
 from zoo.models.attention import _groups
 from zoo.models.condition import Condition
 from zoo.models.denoisers.base import Denoiser, zero_init
-from zoo.models.denoisers.unet import Embedding, Level
+from zoo.models.denoisers.unet import Embedding, Level, embedding_mlps
 from zoo.models.resnet import (
     RESNET34_WIDTHS,
     ResNet34Encoder,
     load_resnet_weights,
     read_weight_file,
 )
-from zoo.models.time_embedding import SinusoidalTimeEmbedding
 from zoo.registry import DENOISERS
 
 
@@ -87,20 +86,9 @@ class ResNetUNet(Denoiser):
         self.shape = shape
         self.cond_dim = cond_dim
         self.concat_channels = concat_channels
-        self.embedding = embedding
         self.encoder = ResNet34Encoder(shape[0] + concat_channels)
         self.weights = weights
-        self.time = nn.Sequential(
-            SinusoidalTimeEmbedding(time_dim),
-            nn.Linear(time_dim, emb_dim),
-            nn.SiLU(),
-            nn.Linear(emb_dim, emb_dim),
-        )
-        self.film = (
-            nn.Sequential(nn.Linear(cond_dim, emb_dim), nn.SiLU(), nn.Linear(emb_dim, emb_dim))
-            if cond_dim
-            else None
-        )
+        self.time, self.film = embedding_mlps(time_dim, emb_dim, cond_dim)
         bottleneck = RESNET34_WIDTHS[-1]
         # FiLM right after the bottleneck, h' = (1 + FC(c)) h + FC(t), the scale zero-initialised
         self.bottleneck_shift = nn.Linear(emb_dim, bottleneck)

@@ -36,6 +36,26 @@ def conv_nd(dims: int, *args, **kwargs) -> nn.Module:
     return (nn.Conv2d if dims == 2 else nn.Conv3d)(*args, **kwargs)
 
 
+def embedding_mlps(
+    time_dim: int, emb_dim: int, cond_dim: int
+) -> tuple[nn.Module, nn.Module | None]:
+    """The UNets' embeddings: ``t (B,) -> (B, emb_dim)`` through sinusoidal features and an MLP,
+    and the pooled condition ``(B, cond_dim) -> (B, emb_dim)`` through an MLP (FiLM's input;
+    ``None`` when ``cond_dim`` is 0)."""
+    time = nn.Sequential(
+        SinusoidalTimeEmbedding(time_dim),
+        nn.Linear(time_dim, emb_dim),
+        nn.SiLU(),
+        nn.Linear(emb_dim, emb_dim),
+    )
+    film = (
+        nn.Sequential(nn.Linear(cond_dim, emb_dim), nn.SiLU(), nn.Linear(emb_dim, emb_dim))
+        if cond_dim
+        else None
+    )
+    return time, film
+
+
 class ResBlock(nn.Module):
     """``skip(h) + conv(drop(act(mod(norm(conv(act(norm(h))))))))`` with the modulation
     ``mod`` of the embedding:
@@ -203,17 +223,7 @@ class UNet(Denoiser):
         self.token_dim = token_dim
         self.concat_channels = concat_channels
         emb_dim = 4 * channels
-        self.time = nn.Sequential(
-            SinusoidalTimeEmbedding(time_dim),
-            nn.Linear(time_dim, emb_dim),
-            nn.SiLU(),
-            nn.Linear(emb_dim, emb_dim),
-        )
-        self.film = (
-            nn.Sequential(nn.Linear(cond_dim, emb_dim), nn.SiLU(), nn.Linear(emb_dim, emb_dim))
-            if cond_dim
-            else None
-        )
+        self.time, self.film = embedding_mlps(time_dim, emb_dim, cond_dim)
         widths = [channels * m for m in channel_mult]
         self.conv_in = conv_nd(dims, shape[0] + concat_channels, widths[0], 3, padding=1)
         common = {"emb_dim": emb_dim, "embedding": embedding, "dropout": dropout, "heads": heads}
