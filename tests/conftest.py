@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-# Tiny tensors: one intra-op thread is faster than a pool's overhead (about a fifth of the fast
-# suite on 2 cores), here and in the `zoo` processes the tests start. Set before torch loads.
+# Tiny tensors: one intra-op thread spares a pool's overhead (the fast suite ran 9.6 minutes
+# instead of 10.2 on 2 cores), here and in the `zoo` processes the tests start. Set before
+# torch loads; a value in the environment wins.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 REPO = Path(__file__).resolve().parents[1]
