@@ -68,6 +68,7 @@ TINY_TASK = {
     "voxel_vae": ["task.vae.resolution=16", "task.vae.channels=[8,16,16]"],
     "voxel_ldm": ["task.eval_points=64", "task.sample_steps=2", "task.denoiser.channels=8"],
     "voxel_classifier": ["task.channels=[8,8]"],
+    "frame_denoiser": ["task.batch_size=4"],
     "world_model": [
         "task.denoiser.channels=8",
         "task.conditioner.hidden=16",
@@ -84,7 +85,6 @@ TINY_DENOISER = {
 }
 # A tiny cascade: two stages (the second trains on the first's predictions), a few windows.
 TINY_CASCADE = ["cascade.stages=2", "task.cascade_windows=16"]
-TINY_TASK["frame_denoiser"] = ["task.batch_size=4"]
 
 # Task settings that switch a stage's pictures off, by task name.
 NO_PICTURES = {

@@ -26,6 +26,12 @@ HIGHER_IS_BETTER = {
 }
 
 
+def reported_steps(report_steps: Sequence[int], horizon: int) -> list[int]:
+    """The steps a table of ``horizon``-step rollouts reports: ``report_steps`` within 1 to
+    ``horizon``, and the last step, in order."""
+    return sorted({int(h) for h in report_steps if 1 <= h <= horizon} | {horizon})
+
+
 def higher_is_better(report_steps: Sequence[int]) -> dict[str, bool | None]:
     """:data:`HIGHER_IS_BETTER` with the per-step columns of ``report_steps``."""
     steps = {f"{m}_{h}": True for h in report_steps for m in ("psnr", "ssim")}
@@ -71,7 +77,7 @@ class RolloutMetrics(nn.Module):
     ) -> None:
         super().__init__()
         self.horizon = horizon
-        self.report_steps = sorted({h for h in report_steps if 1 <= h <= horizon} | {horizon})
+        self.report_steps = reported_steps(report_steps, horizon)
         self.psnr = nn.ModuleList(ImagePSNR() for _ in range(horizon))
         self.ssim = nn.ModuleList(
             StructuralSimilarityIndexMeasure(data_range=1.0) for _ in range(horizon)

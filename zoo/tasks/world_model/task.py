@@ -67,7 +67,12 @@ from zoo.models.denoisers import Denoiser
 from zoo.models.objectives import Objective
 from zoo.registry import TASKS, Factory
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
-from zoo.tasks.world_model.evaluation import HIGHER_IS_BETTER, RolloutMetrics, higher_is_better
+from zoo.tasks.world_model.evaluation import (
+    HIGHER_IS_BETTER,
+    RolloutMetrics,
+    higher_is_better,
+    reported_steps,
+)
 
 Target = Literal["frame", "difference"]
 #: the rows whose actions were changed, and what they were changed to
@@ -194,7 +199,7 @@ class WorldModelTask(LatentGenerativeTask):
         self.eval_rollouts = eval_rollouts
         self.statistics_windows = statistics_windows
         self.pictures = pictures
-        self.report_steps = sorted({int(h) for h in report_steps if h <= horizon} | {horizon})
+        self.report_steps = reported_steps(report_steps, horizon)
         self.higher_is_better = higher_is_better(self.report_steps)
         self.cascade_stage = cascade_stage
         self.cascade_windows = cascade_windows
