@@ -57,11 +57,21 @@ TINY_ROBOT_VIDEO = [
 # A LeRobot recipe also needs a dataset: the test writes one (tests/lerobot_files.py) and
 # points data.root at it.
 TINY_LEROBOT = ["data.batch_size=4", "data.val_fraction=0.25", "task.action_dim=4"]
+# The same for the surfaces (seed 002): 10 + 4 materials of 16x16 pixels at three angles.
+TINY_SURFACES = [
+    "data.n_materials=10",
+    "data.n_heldout=4",
+    "data.val_fraction=0.3",
+    "data.image_size=16",
+    "data.view_angles=[-45,-40,-10]",
+    "data.batch_size=4",
+]
 TINY_DATA_BY_NAME = {
     "grasps": TINY_DATA,
     "voxels": TINY_VOXELS,
     "robot_video": TINY_ROBOT_VIDEO,
     "lerobot": TINY_LEROBOT,
+    "surfaces": TINY_SURFACES,
 }
 # Task settings of a tiny stage beyond the data's, by task name.
 TINY_TASK = {
@@ -69,6 +79,8 @@ TINY_TASK = {
     "voxel_ldm": ["task.eval_points=64", "task.sample_steps=2", "task.denoiser.channels=8"],
     "voxel_classifier": ["task.channels=[8,8]"],
     "frame_denoiser": ["task.batch_size=4"],
+    "code_features": ["task.encoder.channels=[8,8]", "task.encoder.features=8"],
+    "tactile_regression": ["task.channels=[8,8]"],
     "world_model": [
         "task.denoiser.channels=8",
         "task.conditioner.hidden=16",
@@ -93,6 +105,7 @@ NO_PICTURES = {
     "voxel_vae": "task.pictures=false",
     "voxel_ldm": "task.pictures=false",
     "world_model": "task.pictures=false",
+    "tactile_regression": "task.pictures=0",
 }
 
 

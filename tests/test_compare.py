@@ -102,3 +102,13 @@ def test_runs_without_common_metrics_are_a_one_line_error(tmp_path, zoo_home):
 def test_a_folder_that_is_no_run_is_refused(tmp_path, zoo_home):
     with pytest.raises(UsageError, match="not a run folder nor a sweep"):
         compare([tmp_path], tmp_path / "t")
+
+
+def test_metric_patterns_keep_only_the_matching_columns(tmp_path, zoo_home):
+    runs = [fake_run(zoo_home, "fm", d, 0, flow_metrics(0.3, 0.08)) for d in (32, 64)]
+    (table,) = compare(runs, tmp_path / "t", metrics=["ch*"])[0]
+    assert table.metrics == ["chamfer"]
+    with pytest.raises(
+        UsageError, match="--metric fid matches none of val's metrics: iou, chamfer"
+    ):
+        compare(runs, tmp_path / "t", metrics=["fid"])

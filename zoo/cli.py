@@ -83,23 +83,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--group", help="add the runs of this wandb group (offline runs included)")
     p.add_argument("--split", action="append", help="only this split (repeatable)")
     p.add_argument(
+        "--metric",
+        action="append",
+        help="only the metrics matching this pattern, e.g. 'mean_*' (repeatable)",
+    )
+    p.add_argument(
         "--out", type=Path, default=Path("comparison"), help="path stem of the .md/.csv/.png"
     )
 
     p = sub.add_parser(
         "sample",
         help="a shape from one grasp (flow checkpoint), shapes of a class, a prompt or views "
-        "(voxel_ldm checkpoint), or a rollout (world_model checkpoint)",
+        "(voxel_ldm checkpoint), a rollout (world_model checkpoint), or the tactile properties "
+        "of a surface image (tactile_regression checkpoint)",
     )
     p.add_argument(
-        "checkpoint", type=Path, help="a flow, voxel_ldm or world_model checkpoint (.ckpt)"
+        "checkpoint",
+        type=Path,
+        help="a flow, voxel_ldm, world_model or tactile_regression checkpoint (.ckpt)",
     )
     source = p.add_mutually_exclusive_group()
     source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
     source.add_argument(
         "--val-index",
         type=int,
-        help="flow: use grasp 0 of this val shape; world_model: roll out this val rollout",
+        help="flow: use grasp 0 of this val shape; world_model: roll out this val rollout; "
+        "tactile_regression: estimate this val material",
     )
     source.add_argument(
         "--lerobot",
@@ -132,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         help="voxel_ldm (image): a 64x64 view, an RGBA depth+normal PNG or a depth PNG; once "
-        "per view the model reads",
+        "per view the model reads; tactile_regression: a photograph of a surface",
     )
     p.add_argument(
         "--guidance",
@@ -277,8 +286,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError("give run folders, sweeps or --group NAME to compare")
     words = [*map(str, args.sources), *(["--group", args.group] if args.group else [])]
     words += [w for split in args.split or [] for w in ("--split", split)]
+    words += [w for metric in args.metric or [] for w in ("--metric", repr(metric))]
     command = " ".join(["zoo compare", *words, "--out", str(args.out)])
-    tables, paths = compare(args.sources, args.out, args.group, args.split, command)
+    tables, paths = compare(args.sources, args.out, args.group, args.split, command, args.metric)
     for table in tables:
         print(table.markdown() + "\n")
     for path in paths:
@@ -295,6 +305,10 @@ def cmd_sample(args: argparse.Namespace) -> int:
     world_only = [args.lerobot, args.episode, args.camera, args.action, args.horizon]
     if isinstance(task, WorldModelTask):
         return _sample_world_model(task, args)
+    from zoo.tasks.tactile import TactileRegressionTask
+
+    if isinstance(task, TactileRegressionTask):
+        return _sample_tactile(task, args)
     if any(v is not None for v in world_only) or args.zero_actions:
         raise UsageError(
             "--lerobot, --episode, --camera, --action, --horizon and --zero-actions are for "
@@ -334,6 +348,21 @@ def cmd_sample(args: argparse.Namespace) -> int:
         args.format,
         dense=args.dense,
     )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _sample_tactile(task, args: argparse.Namespace) -> int:
+    from zoo.tactile_sampling import estimate_to_files
+
+    if args.grasp is not None or args.class_name or args.prompt or args.guidance is not None:
+        raise UsageError("a tactile_regression checkpoint estimates --image FILE or --val-index N")
+    if len(args.image) > 1:
+        raise UsageError("a tactile_regression checkpoint estimates one --image at a time")
+    image = args.image[0] if args.image else None
+    values, paths = estimate_to_files(task, image, args.val_index, args.out)
+    print("  ".join(f"{p} {v:.1f}" for p, v in values.items()))
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -474,10 +503,15 @@ def cmd_runs(args: argparse.Namespace) -> int:
     return 0
 
 
+#: a table with more metrics than this prints one metric a line, the rows across
+WIDE_TABLE = 10
+
+
 def format_metrics(result: dict) -> str:
     """A run's metrics: a table per split for ``split/row/metric`` keys (the seed's Table III),
     else aligned ``key value`` lines; columns are marked ↑ or ↓ by the run's
-    ``higher_is_better``."""
+    ``higher_is_better``. A table of more than :data:`WIDE_TABLE` metrics (seed 002's per
+    property) is printed with the metrics down and the rows across."""
     higher_is_better = result.get("higher_is_better") or {}
     metrics = result.get("metrics", {})
     lines = [f"{result.get('recipe')} ({result.get('stage')}, {result.get('hash')})"]
@@ -491,12 +525,19 @@ def format_metrics(result: dict) -> str:
             flat[key] = value
     width = max((len(k) for k in flat), default=10)
     lines += [f"  {k:<{width}}  {_number(v)}" for k, v in sorted(flat.items())]
+    arrows = {True: " ↑", False: " ↓", None: ""}  # None: a measure, neither way better
     for split, rows in tables.items():
         columns = list(dict.fromkeys(m for row in rows.values() for m in row))
-        arrows = {True: " ↑", False: " ↓", None: ""}  # None: a measure, neither way better
         head = [f"{c}{arrows[higher_is_better.get(c, True)]}" for c in columns]
-        name_width = max(len(r) for r in rows)
         lines.append(f"\n{split}:")
+        if len(columns) > WIDE_TABLE:  # many metrics (per property): they run down the page
+            width = max(len(h) for h in head)
+            lines.append("  " + " " * width + "".join(f"{r:>12}" for r in rows))
+            for c, h in zip(columns, head, strict=True):
+                cells = "".join(f"{_number(values.get(c)):>12}" for values in rows.values())
+                lines.append(f"  {h:<{width}}{cells}")
+            continue
+        name_width = max(len(r) for r in rows)
         lines.append("  " + " " * name_width + "".join(f"{h:>12}" for h in head))
         for row, values in rows.items():
             lines.append(

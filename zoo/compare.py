@@ -17,6 +17,7 @@ that setting, one line per model.
 from __future__ import annotations
 
 import csv
+import fnmatch
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -304,12 +305,16 @@ class Table:
 
 
 def make_tables(
-    rows: Sequence[Row], directions: Mapping[str, bool], splits: Iterable[str] | None = None
+    rows: Sequence[Row],
+    directions: Mapping[str, bool],
+    splits: Iterable[str] | None = None,
+    metrics: Sequence[str] | None = None,
 ) -> list[Table]:
-    """One table per split that every model row has, with the metrics they all have.
+    """One table per split that every model row has, with the metrics they all have (only those
+    matching one of the ``metrics`` patterns, fnmatch style, when given).
 
     Raises:
-        UsageError: the runs share no metric.
+        UsageError: the runs share no metric, or none matches the patterns.
     """
     models = [r for r in rows if not r.baseline]
     all_splits = list(dict.fromkeys(s for r in models for s in r.values))
@@ -319,9 +324,17 @@ def make_tables(
         raise UsageError(f"split {unknown[0]!r} is in no run; splits: {', '.join(all_splits)}")
     tables = []
     for split in wanted:
-        metrics = common_metrics(rows, split)
+        names = common_metrics(rows, split)
         if metrics:
-            tables.append(Table(split, metrics, list(rows), dict(directions)))
+            shared = names
+            names = [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in metrics)]
+            if shared and not names:
+                raise UsageError(
+                    f"--metric {' '.join(metrics)} matches none of {split}'s metrics: "
+                    f"{', '.join(shared)}"
+                )
+        if names:
+            tables.append(Table(split, names, list(rows), dict(directions)))
     if not tables:
         raise UsageError("the runs have no metric in common: compare runs of the same kind of task")
     return tables
@@ -403,9 +416,11 @@ def compare(
     group: str | None = None,
     splits: Sequence[str] | None = None,
     command: str = "",
+    metrics: Sequence[str] | None = None,
 ) -> tuple[list[Table], list[Path]]:
-    """Collect, tabulate and write: the whole of ``zoo compare``."""
+    """Collect, tabulate and write: the whole of ``zoo compare`` (``metrics``: fnmatch patterns
+    of the columns to keep)."""
     results, axis = collect(sources, group)
     rows, directions = build_rows(results)
-    tables = make_tables(rows, directions, splits)
+    tables = make_tables(rows, directions, splits, metrics)
     return tables, write_outputs(tables, out, command, axis)

@@ -22,6 +22,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "grasps": "zoo.datamodules.grasps:GraspDataModule",
         "lerobot": "zoo.datamodules.lerobot:LeRobotDataModule",
         "robot_video": "zoo.datamodules.robot_video:RobotVideoDataModule",
+        "surfaces": "zoo.datamodules.surfaces:SurfaceDataModule",
         "voxels": "zoo.datamodules.voxels:VoxelDataModule",
     },
     "denoiser": {
@@ -37,6 +38,10 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "learnable": "zoo.models.encodings:LearnableEncoding",
         "none": "zoo.models.encodings:IdentityEncoding",
         "sinusoidal": "zoo.models.encodings:SinusoidalEncoding",
+    },
+    "feature_extractor": {
+        "code_encoder": "zoo.models.feature_extractors.gasf_encoder:CodeEncoder",
+        "inception": "zoo.models.feature_extractors.inception:InceptionFeatures",
     },
     "metric": {
         "chamfer_distance": "zoo.metrics.chamfer:ChamferDistance",
@@ -58,9 +63,14 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "flow_matching": "zoo.models.objectives.flow_matching:FlowMatching",
         "regression": "zoo.models.objectives.regression:Regression",
     },
+    "tactile_code": {
+        "gasf": "zoo.models.tactile_codes.gasf:GASF",
+    },
     "task": {
+        "code_features": "zoo.tasks.tactile.code_features:CodeFeatureTask",
         "frame_denoiser": "zoo.tasks.world_model.frame_denoiser:FrameDenoiserTask",
         "latent_flow": "zoo.tasks.grasps.latent_flow:LatentFlowTask",
+        "tactile_regression": "zoo.tasks.tactile.regression:TactileRegressionTask",
         "vae": "zoo.tasks.vae:VAETask",
         "voxel_classifier": "zoo.tasks.voxels.classifier:VoxelClassifierTask",
         "voxel_ldm": "zoo.tasks.voxels.ldm:VoxelLDMTask",

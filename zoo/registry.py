@@ -259,6 +259,10 @@ CONDITIONERS = Registry("conditioner", "zoo.models.condition:Conditioner")
 TASKS = Registry("task", "zoo.tasks.base:Task")
 DATAMODULES = Registry("datamodule", "lightning.pytorch:LightningDataModule")
 METRICS = Registry("metric", "torchmetrics:Metric")
+FEATURE_EXTRACTORS = Registry(
+    "feature_extractor", "zoo.models.feature_extractors.base:FeatureExtractor"
+)
+TACTILE_CODES = Registry("tactile_code", "zoo.models.tactile_codes.base:TactileCode")
 
 
 def registry(kind: str) -> Registry:

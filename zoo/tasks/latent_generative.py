@@ -36,7 +36,7 @@ from zoo.models.guidance import GuidedDenoiser, NullCondition
 from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
-from zoo.tasks.base import Task
+from zoo.tasks.evaluation_table import EvaluationTableTask
 
 Standardize = Literal["channel", "element", "none"]
 
@@ -80,7 +80,7 @@ def batch_size(batch: Mapping[str, Any]) -> int:
     return len(next(iter(batch.values())))
 
 
-class LatentGenerativeTask(Task):
+class LatentGenerativeTask(EvaluationTableTask):
     """Generate latents ``(B, *latent_shape)`` from a condition with a denoiser and an objective.
 
     A specialisation passes ``latent_shape`` (from its autoencoder) and implements
@@ -179,8 +179,6 @@ class LatentGenerativeTask(Task):
         self.compared: dict[str, LatentGenerativeTask] = {}
         self._latents: dict[str, torch.Tensor] = {}
         self._val_loss = MeanMetric()
-        #: the evaluation table's rows, ``rows[split][row]`` (:meth:`build_metric_rows`)
-        self.rows = nn.ModuleDict()
         self._lent_datamodule: Any = None
 
     # -- what a specialisation provides -----------------------------------------------------------
@@ -190,22 +188,9 @@ class LatentGenerativeTask(Task):
         units (before standardisation); computed once a split (:meth:`split_latents`)."""
         raise NotImplementedError(f"{type(self).__name__} must implement encode_split(split)")
 
-    def new_metric_row(self, split: str, row: str) -> nn.Module:
-        """A fresh row ``row`` of ``split``'s evaluation table: a module with ``update(...)``,
-        ``reset()`` and ``compute() -> {metric: value}`` whose states are torchmetrics states
-        (:meth:`build_metric_rows` makes one per split and row)."""
-        raise NotImplementedError(
-            f"{type(self).__name__} must implement new_metric_row(split, row)"
-        )
-
     def eval_rows(self) -> list[str]:
         """The rows of the evaluation table: this model's and each compared stage's."""
         return [self.row_name, *(other.row_name for other in self.compared.values())]
-
-    def split_eval_rows(self, split: str) -> list[str]:
-        """The rows of ``split``'s table (by default :meth:`eval_rows`, the same for every
-        split)."""
-        return self.eval_rows()
 
     @property
     def source_name(self) -> str:
@@ -399,48 +384,8 @@ class LatentGenerativeTask(Task):
         label = self.objective.row_label
         return label if self.objective.deterministic else f"{label}_{self.source_name}"
 
-    def eval_split(self, dataloader_idx: int) -> str:
-        """The split of the test dataloader ``dataloader_idx``: the datamodule's
-        ``eval_splits[dataloader_idx]``."""
-        return self.datamodule.eval_splits[dataloader_idx]
-
-    def build_metric_rows(self, splits: Sequence[str]) -> None:
-        """Make the evaluation table, a fresh :meth:`new_metric_row` for every split and every
-        row of :meth:`split_eval_rows`, on the task's device.
-
-        Every process makes every row, whatever shapes it sees, so that all of them compute
-        and synchronise the same metrics in the same order.
-        """
-        self.rows = nn.ModuleDict(
-            {
-                split: nn.ModuleDict(
-                    {row: self.new_metric_row(split, row) for row in self.split_eval_rows(split)}
-                )
-                for split in splits
-            }
-        ).to(self.device)
-
-    def setup(self, stage: str) -> None:
-        """Before a test, make the evaluation rows (before Lightning moves the task to its
-        device, so that the rows move with it)."""
-        datamodule = self.trainer.datamodule if self._trainer is not None else None
-        if stage == "test" and datamodule is not None:
-            self.build_metric_rows(datamodule.eval_splits)
-
-    def metric_row(self, split: str, row: str) -> nn.Module:
-        """The evaluation row ``row`` of ``split`` (:meth:`build_metric_rows` made it)."""
-        if split not in self.rows or row not in self.rows[split]:
-            raise KeyError(
-                f"no evaluation row {split}/{row}; the rows are "
-                f"{[f'{s}/{r}' for s in self.rows for r in self.rows[s]]} "
-                "(add it to eval_rows())"
-            )
-        return self.rows[split][row]
-
     def on_test_epoch_start(self) -> None:
-        for split_rows in self.rows.values():
-            for row in split_rows.values():
-                row.reset()
+        super().on_test_epoch_start()
         for other in self.compared.values():
             other.to(self.device)
             other._lent_datamodule = self.datamodule
@@ -448,13 +393,6 @@ class LatentGenerativeTask(Task):
     def on_test_end(self) -> None:
         for other in self.compared.values():  # lent for this evaluation only
             other._lent_datamodule = None
-
-    def on_test_epoch_end(self) -> None:
-        """Log every row's metrics as ``<split>/<row>/<metric>``."""
-        for split, split_rows in self.rows.items():
-            for row, metrics in split_rows.items():
-                for name, value in metrics.compute().items():
-                    self.log(f"{split}/{row}/{name}", value, add_dataloader_idx=False)
 
 
 def _statistics_shape(shape: tuple[int, ...], standardize: Standardize) -> tuple[int, ...]:

@@ -1,0 +1,184 @@
+"""Seed 002's surfaces: the built-in materials (properties as documented, splits by material and
+by type, views), and the folder + CSV loader of real data with its errors."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from zoo.datamodules.surfaces import SurfaceDataModule
+from zoo.errors import RecipeError, UsageError
+from zoo.geometry import surfaces as sf
+
+TINY = {
+    "n_materials": 10, "n_heldout": 4, "val_fraction": 0.3, "image_size": 16,
+    "view_angles": [-45, -40, -10], "batch_size": 4,
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> SurfaceDataModule:
+    import os
+
+    os.environ["ZOO_CACHE"] = str(tmp_path_factory.mktemp("surface-cache"))
+    try:
+        data = SurfaceDataModule(**TINY)
+        data.setup()
+    finally:
+        os.environ.pop("ZOO_CACHE")
+    return data
+
+
+def test_properties_are_the_documented_functions_of_the_latents_at_each_location():
+    material = sf.draw_material("rubber", np.random.default_rng(0))
+    exact = sf.measure_properties(material, np.random.default_rng(1), noise=0.0)
+    assert exact.shape == (5, 15) and exact.min() >= 0 and exact.max() <= 100
+    p = {name: getattr(material, name) for name in sf.LATENT_NAMES}
+    # compliance (cCM) is 100 × compliance up to the location jitter, std 0.03 (2 - regularity)
+    jitter = 100 * 0.03 * (2 - material.regularity)
+    assert abs(exact[:, sf.PROPERTY_NAMES.index("cCM")].mean() - 100 * p["compliance"]) < 2 * jitter
+    # without jitter or noise each property is its formula of the material's own parameters
+    flat = sf.Material(**{**p, "regularity": 1.0})
+    for name, formula in sf.PROPERTY_FORMULAS.items():
+        expected = 100 * formula({k: np.float64(getattr(flat, k)) for k in sf.LATENT_NAMES})
+        col = sf.measure_properties(flat, np.random.default_rng(2), noise=0.0)[
+            :, sf.PROPERTY_NAMES.index(name)
+        ]
+        assert abs(col.mean() - expected) < 6, name  # std 3 a location, 5 locations
+    noisy = sf.measure_properties(material, np.random.default_rng(1), noise=2.0)
+    assert 0.5 < np.abs(noisy - exact).mean() < 3  # measurement noise of std 2
+
+
+def test_the_roll_changes_the_view_and_the_same_seed_the_same_material():
+    a = sf.material_sample("metal", np.random.default_rng(3), (-45, 0), 24)
+    b = sf.material_sample("metal", np.random.default_rng(3), (-45, 0), 24)
+    assert a["images"].shape == (2, 3, 24, 24) and a["images"].dtype == np.uint8
+    assert np.array_equal(a["images"], b["images"])
+    assert np.abs(a["images"][0].astype(int) - a["images"][1]).mean() > 2  # another view
+    with pytest.raises(ValueError, match="unknown material type 'glass'"):
+        sf.draw_material("glass", np.random.default_rng(0))
+
+
+def test_splits_by_material_with_held_out_types(built):
+    sizes = {s: len(built.dataset(s)) for s in ("train", "val", "heldout")}
+    assert sizes == {"train": 7, "val": 3, "heldout": 4}
+    types = built.types
+    train_types = {types[t] for t in built.splits["train"].arrays["type"]}
+    held = {types[t] for t in built.splits["heldout"].arrays["type"]}
+    assert held == set(sf.HELDOUT_TYPES) and not train_types & held
+    item = built.dataset("val")[0]
+    assert (
+        item["image"].shape == (3, 16, 16) and 0 <= item["image"].min() <= item["image"].max() <= 1
+    )
+    assert item["properties"].shape == (5, 15)
+    np.testing.assert_allclose(
+        item["target"].numpy(), item["properties"].numpy().mean(0), rtol=1e-6
+    )
+    # the item is the -45° view; view_images gives the others
+    views = built.view_images("val", np.array([0]), np.array([0]))
+    np.testing.assert_allclose(item["image"].numpy(), views[0] / 255)
+    assert built.view_angles == [-45.0, -40.0, -10.0] and built.view == 0
+
+
+def test_bad_settings_are_refused_in_one_line():
+    with pytest.raises(RecipeError, match="data.view=-30 is not among"):
+        SurfaceDataModule(**{**TINY, "view": -30})
+    with pytest.raises(RecipeError, match="heldout_types \\['cork'\\] are also training"):
+        SurfaceDataModule(**{**TINY, "types": ["cork", "wood"]})
+    with pytest.raises(RecipeError, match="unknown \\['velvet'\\]"):
+        SurfaceDataModule(**{**TINY, "heldout_types": ["velvet"]})
+
+
+# -- real data: a folder of images per material and a CSV -----------------------------------------
+
+
+def write_folder(root: Path, materials: dict[str, str], angles=(-45, 0), locations=5) -> Path:
+    """The documented layout: images/<material>/<angle>.png and properties.csv."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for m, kind in materials.items():
+        for a in angles:
+            folder = root / "images" / m
+            folder.mkdir(parents=True, exist_ok=True)
+            pixels = rng.integers(0, 256, (30, 40, 3), dtype=np.uint8)  # not square: cropped
+            Image.fromarray(pixels).save(folder / f"{a}.png")
+        for loc in range(1, locations + 1):
+            values = {p: f"{rng.uniform(0, 100):.2f}" for p in sf.PROPERTY_NAMES}
+            rows.append({"material": m, "location": loc, "type": kind, **values})
+    with open(root / "properties.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, ["material", "location", "type", *sf.PROPERTY_NAMES])
+        writer.writeheader()
+        writer.writerows(rows)
+    return root
+
+
+def real(root: Path, **settings) -> SurfaceDataModule:
+    options = {"root": str(root), "view_angles": [-45, 0], "image_size": 8, "val_fraction": 0.25}
+    return SurfaceDataModule(**{**options, **settings})
+
+
+def test_the_folder_loader_reads_images_and_properties(tmp_path, monkeypatch):
+    monkeypatch.setenv("ZOO_CACHE", str(tmp_path / "cache"))
+    kinds = {"m0": "wood", "m1": "wood", "m2": "felt", "m3": "wood", "m4": "felt", "m5": "cork"}
+    root = write_folder(tmp_path / "data", kinds)
+    data = real(root, heldout_types=["cork"])
+    data.setup()
+    assert {s: len(v) for s, v in data.splits.items()} == {"train": 4, "val": 1, "heldout": 1}
+    assert data.types == ["cork", "felt", "wood"]
+    with open(root / "properties.csv") as f:
+        m5 = [r for r in csv.DictReader(f) if r["material"] == "m5"]
+    held = data.splits["heldout"].arrays
+    np.testing.assert_allclose(
+        held["properties"][0, :, 0], [float(r["fRS"]) for r in m5], atol=1e-4
+    )
+    image = (
+        Image.open(root / "images" / "m5" / "0.png")
+        .crop((5, 0, 35, 30))
+        .resize((8, 8), Image.Resampling.BILINEAR)
+    )
+    np.testing.assert_array_equal(held["images"][0, 1], np.asarray(image).transpose(2, 0, 1))
+
+
+def edit_csv(root: Path, change) -> None:
+    path = root / "properties.csv"
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    rows, fields = change(rows)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fields)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda r: ([{k: v for k, v in x.items() if k != "cDF"} for x in r],
+                    [k for k in r[0] if k != "cDF"]), "no column cDF"),
+        (lambda r: ([{**x, "tCO": "104.5"} if i == 3 else x for i, x in enumerate(r)], list(r[0])),
+         "line 5: tCO = 104.5 is outside 0-100"),
+        (lambda r: (r[:-1], list(r[0])), "material 'm2' has locations \\[1, 2, 3, 4\\]"),
+    ],
+)  # fmt: skip
+def test_a_bad_csv_is_a_one_line_error_naming_the_file(tmp_path, monkeypatch, change, message):
+    monkeypatch.setenv("ZOO_CACHE", str(tmp_path / "cache"))
+    root = write_folder(tmp_path / "data", {"m0": "a", "m1": "a", "m2": "a"})
+    edit_csv(root, change)
+    with pytest.raises(UsageError, match=message) as error:
+        real(root, heldout_types=[]).setup()
+    assert str(root / "properties.csv") in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_missing_view_or_held_out_type_names_what_to_set(tmp_path, monkeypatch):
+    monkeypatch.setenv("ZOO_CACHE", str(tmp_path / "cache"))
+    root = write_folder(tmp_path / "data", {"m0": "a", "m1": "a", "m2": "b"}, angles=(-45,))
+    with pytest.raises(UsageError, match="no image at 0 degrees .*angles found: -45.*view_angles"):
+        real(root, heldout_types=[]).setup()
+    with pytest.raises(
+        UsageError, match="held-out type\\(s\\) \\['cork', 'leather'\\].*set data.heldout_types"
+    ):
+        real(root, view_angles=[-45]).setup()  # the default held-out types are the built-in ones

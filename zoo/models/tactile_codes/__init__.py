@@ -1,0 +1,7 @@
+"""Image codes of tactile property vectors (``tactile_code/<name>``): seed 002 translates a
+surface image into such a code image and reads the properties back from it."""
+
+from zoo.models.tactile_codes.base import TactileCode
+from zoo.models.tactile_codes.gasf import GASF
+
+__all__ = ["GASF", "TactileCode"]

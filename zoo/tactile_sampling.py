@@ -1,0 +1,81 @@
+"""``zoo sample`` of a tactile regression checkpoint: the 15 properties of one surface image (a
+file of yours, or a val material of the checkpoint's own data), printed and written as JSON and
+a picture beside their GASF code."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from zoo.datamodules.surface_folder import read_image
+from zoo.errors import UsageError
+from zoo.geometry.surfaces import PROPERTY_NAMES
+from zoo.tasks.tactile import TactileRegressionTask
+
+
+def _datamodule(task: TactileRegressionTask):
+    from zoo.recipe import Recipe
+    from zoo.registry import DATAMODULES
+
+    recipe = Recipe.from_yaml(task.recipe_yaml or "")
+    return DATAMODULES.build(recipe.cfg["data"], "data")
+
+
+@torch.no_grad()
+def estimate_to_files(
+    task: TactileRegressionTask, image: Path | None, val_index: int | None, out: Path
+) -> tuple[dict[str, float], list[Path]]:
+    """The estimate ``{property: value}`` of ``image`` (a photograph, cropped to a centred
+    square and resized to the data's size) or of val material ``val_index`` (with its true
+    values beside it), and the files written under ``out``: ``<name>.json`` and ``<name>.png``.
+
+    Raises:
+        UsageError: neither or both sources, an unreadable image, an index out of range.
+    """
+    from zoo.viz.surfaces import plot_property_estimates
+
+    if (image is None) == (val_index is None):
+        raise UsageError("a tactile_regression checkpoint estimates --image FILE or --val-index N")
+    data = _datamodule(task)
+    true = None
+    if image is not None:
+        pixels = read_image(Path(image), data.image_size)
+        name, label = Path(image).stem, Path(image).name
+    else:
+        data.setup()
+        dataset = data.dataset("val")
+        if not 0 <= val_index < len(dataset):
+            raise UsageError(f"--val-index {val_index} is out of range: val has {len(dataset)}")
+        item = dataset[val_index]
+        pixels = (item["image"].numpy() * 255).round().astype(np.uint8)
+        true = item["target"].numpy()
+        name = f"val_{val_index:04d}"
+        label = f"val {val_index}: {data.types[int(item['type'])]}"
+    x = torch.from_numpy(pixels).float()[None] / 255
+    estimate = task.net(x.to(task.device))[0].cpu()
+    locations = task.code.locations
+    code = task.code.encode(estimate[None, None].expand(-1, locations, -1))[0, 0].numpy()
+    values = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, estimate, strict=True)}
+    out.mkdir(parents=True, exist_ok=True)
+    record = {"estimate": values}
+    true_code = code
+    if true is not None:
+        record["true"] = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, true, strict=True)}
+        true_values = torch.from_numpy(true)[None, None].expand(-1, locations, -1)
+        true_code = task.code.encode(true_values)[0, 0].numpy()
+    json_path = out / f"{name}.json"
+    json_path.write_text(json.dumps(record, indent=2) + "\n")
+    item = {
+        "image": pixels,
+        "true": true if true is not None else np.full(len(values), np.nan),
+        "estimate": estimate.numpy(),
+        "true_code": true_code,
+        "estimate_code": code,
+        "label": label,
+    }
+    png = plot_property_estimates([item], PROPERTY_NAMES, out / f"{name}.png",
+                                  title="tactile properties estimated from the image")  # fmt: skip
+    return values, [json_path, png]
