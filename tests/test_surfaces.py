@@ -141,6 +141,13 @@ def test_the_folder_loader_reads_images_and_properties(tmp_path, monkeypatch):
         .resize((8, 8), Image.Resampling.BILINEAR)
     )
     np.testing.assert_array_equal(held["images"][0, 1], np.asarray(image).transpose(2, 0, 1))
+    # an edited file is read again: the folder's files key the cache entry
+    before = data.cache.folder
+    edit_csv(root, lambda rows: ([{**r, "fRS": "1.0"} for r in rows], list(rows[0])))
+    again = real(root, heldout_types=["cork"])
+    assert again.cache.folder != before
+    again.setup()
+    assert (again.splits["heldout"].arrays["properties"][0, :, 0] == 1.0).all()
 
 
 def edit_csv(root: Path, change) -> None:
@@ -171,6 +178,13 @@ def test_a_bad_csv_is_a_one_line_error_naming_the_file(tmp_path, monkeypatch, ch
     with pytest.raises(UsageError, match=message) as error:
         real(root, heldout_types=[]).setup()
     assert str(root / "properties.csv") in str(error.value) and "\n" not in str(error.value)
+
+
+def test_too_few_materials_for_train_and_val_is_refused_in_one_line(tmp_path, monkeypatch):
+    monkeypatch.setenv("ZOO_CACHE", str(tmp_path / "cache"))
+    root = write_folder(tmp_path / "data", {"m0": "a", "m1": "a"})
+    with pytest.raises(RecipeError, match="materials=2 with val_fraction=0.75 leaves no training"):
+        real(root, heldout_types=[], val_fraction=0.75).setup()
 
 
 def test_a_missing_view_or_held_out_type_names_what_to_set(tmp_path, monkeypatch):

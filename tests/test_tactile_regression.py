@@ -153,3 +153,20 @@ def test_the_regression_recipe_reports_its_table_and_evaluates_under_a_perturbat
     np.testing.assert_allclose(list(record["estimate"].values()), expected.numpy(), atol=1e-3)
     np.testing.assert_allclose(list(record["true"].values()), item["target"].numpy(), atol=1e-3)
     assert (tmp_path / "s" / "val_0001.png").is_file()
+
+
+def test_a_row_without_items_holds_states_of_the_shapes_the_others_sync():
+    """A process that sees no item of a split still synchronises its states with the others':
+    they must have the shapes an update gives them."""
+    empty = PropertyRowMetrics(PROPERTY_NAMES, Flatten())
+    used = PropertyRowMetrics(PROPERTY_NAMES, Flatten())
+    used.update(
+        torch.rand(4, 15), torch.rand(4, 15), torch.rand(4, 1, 8, 8), torch.rand(4, 1, 8, 8)
+    )
+    for metric in ("r2", "mae"):
+        for state in getattr(used, metric)._defaults:
+            a, b = getattr(getattr(empty, metric), state), getattr(getattr(used, metric), state)
+            assert a.shape == b.shape, (metric, state)
+    empty.reset()
+    assert empty.r2.sum_error.shape == (15,)
+    assert empty.fid.orig_dtype == torch.float32  # FID's compute reads it; update sets it

@@ -305,15 +305,15 @@ def cmd_sample(args: argparse.Namespace) -> int:
     world_only = [args.lerobot, args.episode, args.camera, args.action, args.horizon]
     if isinstance(task, WorldModelTask):
         return _sample_world_model(task, args)
-    from zoo.tasks.tactile import TactileRegressionTask
-
-    if isinstance(task, TactileRegressionTask):
-        return _sample_tactile(task, args)
     if any(v is not None for v in world_only) or args.zero_actions:
         raise UsageError(
             "--lerobot, --episode, --camera, --action, --horizon and --zero-actions are for "
             "world_model checkpoints"
         )
+    from zoo.tasks.tactile import TactileRegressionTask
+
+    if isinstance(task, TactileRegressionTask):
+        return _sample_tactile(task, args)
     if isinstance(task, VoxelLDMTask):
         from zoo.voxel_sampling import sample_condition, sample_voxels_to_files
 

@@ -75,6 +75,17 @@ def file_digest(path: Path) -> str:
     return digest.hexdigest()
 
 
+def folder_fingerprint(root: Path) -> list[tuple[str, int, int]]:
+    """``(path, size, mtime in ns)`` of every file under ``root``, sorted: part of the cache key
+    of data read from a user's folder, so that an edited file is prepared again."""
+    root = Path(root)
+    return sorted(
+        (str(p.relative_to(root)), p.stat().st_size, p.stat().st_mtime_ns)
+        for p in root.rglob("*")
+        if p.is_file()
+    )
+
+
 def file_record(path: Path) -> dict[str, Any]:
     """What ``meta.json``'s ``files`` holds of one file: ``{"bytes": ..., "sha256": ...}``."""
     return {"bytes": path.stat().st_size, "sha256": file_digest(path)}

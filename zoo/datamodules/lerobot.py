@@ -24,7 +24,6 @@ modification times (a changed file prepares the data again).
 from __future__ import annotations
 
 import functools
-import inspect
 import json
 import logging
 from dataclasses import dataclass, field
@@ -34,7 +33,8 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import CacheFolder, CacheWriter
+from zoo.datamodules.cache import CacheFolder, CacheWriter, folder_fingerprint
+from zoo.datamodules.split_data import data_config
 from zoo.datamodules.video_episodes import EpisodeSplit, VideoDataModule
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
@@ -290,16 +290,6 @@ def read_frames(
     return np.stack(frames)
 
 
-def dataset_fingerprint(root: Path) -> list[tuple[str, int, int]]:
-    """``(path, size, mtime in ns)`` of every file of the dataset: part of the cache key."""
-    root = Path(root)
-    return sorted(
-        (str(p.relative_to(root)), p.stat().st_size, p.stat().st_mtime_ns)
-        for p in root.rglob("*")
-        if p.is_file()
-    )
-
-
 @DATAMODULES.register("lerobot")
 class LeRobotDataModule(VideoDataModule):
     """A local LeRobot dataset (module docstring), split into train/val/held-out by episode.
@@ -342,21 +332,18 @@ class LeRobotDataModule(VideoDataModule):
         self.action_dim = check_keys(self.info, [camera], action, self.root)
         shape = self.info["features"][camera].get("shape") or [0, 0, 3]
         self.channels = 3 if len(shape) < 3 else min(int(shape[-1]), 3) or 3
-        arguments = locals()
-        names = inspect.signature(LeRobotDataModule).parameters
-        self.config = {k: arguments[k] for k in names}
+        loader_only = ("batch_size", "num_workers", "horizon")
+        self.config = data_config(LeRobotDataModule, locals(), loader_only)
         self.config["root"] = str(self.root.resolve())
         self.config["heldout_episodes"] = [int(e) for e in heldout_episodes]
         self.config["episodes"] = None if episodes is None else [int(e) for e in episodes]
-        for loader_only in ("batch_size", "num_workers", "horizon"):
-            self.config.pop(loader_only)
         self.camera = camera
         self.action = action
         self.frame_size = frame_size
 
     @property
     def cache(self) -> CacheFolder:
-        key = data_hash({"name": "lerobot", **self.config, "files": dataset_fingerprint(self.root)})
+        key = data_hash({"name": "lerobot", **self.config, "files": folder_fingerprint(self.root)})
         return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
 
     def split_episodes(self) -> dict[str, list[LeRobotEpisode]]:

@@ -26,7 +26,6 @@ policy             (E,) int8               index into ``zoo.geometry.tabletop.PO
 
 from __future__ import annotations
 
-import inspect
 import logging
 import os
 from typing import Any
@@ -34,13 +33,12 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import CacheFolder, CacheWriter, parallel_map
+from zoo.datamodules.cache import CacheWriter, parallel_map
+from zoo.datamodules.split_data import check_val_split, data_config
 from zoo.datamodules.video_episodes import EpisodeSplit, VideoDataModule
 from zoo.errors import RecipeError
 from zoo.geometry.tabletop import HELDOUT_COLOURS, POLICIES, TRAIN_COLOURS, simulate_episode
 from zoo.geometry.tabletop_render import CAMERAS, render_episode
-from zoo.paths import cache_root
-from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 
 log = logging.getLogger("zoo")
@@ -87,6 +85,8 @@ class RobotVideoDataModule(VideoDataModule):
     """
 
     action_dim = 4
+    cache_name = "robot_video"
+    format_version = FORMAT_VERSION
 
     def __init__(
         self,
@@ -113,14 +113,7 @@ class RobotVideoDataModule(VideoDataModule):
             raise RecipeError(
                 f"data.camera {camera!r} is not among the stored data.cameras {list(cameras)}"
             )
-        if not 0 < val_fraction < 1:
-            raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
-        n_val = round(n_episodes * val_fraction)
-        if n_val < 1 or n_val >= n_episodes:
-            raise RecipeError(
-                f"data.n_episodes={n_episodes} with val_fraction={val_fraction} leaves no "
-                "training or no val episode"
-            )
+        n_val = check_val_split(n_episodes, val_fraction, "data.n_episodes", "episode")
         if not 2 <= max_blocks <= 3:
             raise RecipeError(f"data.max_blocks must be 2 or 3, got {max_blocks}")
         if steps < context_frames + 2:
@@ -130,23 +123,14 @@ class RobotVideoDataModule(VideoDataModule):
             )
         if frame_size < 8:
             raise RecipeError(f"data.frame_size must be at least 8, got {frame_size}")
-        arguments = locals()
-        names = inspect.signature(RobotVideoDataModule).parameters
-        self.config = {k: arguments[k] for k in names}
+        loader_only = ("batch_size", "num_workers", "prepare_workers", "horizon", "camera")
+        self.config = data_config(RobotVideoDataModule, locals(), loader_only)
         self.config["cameras"] = list(cameras)
-        for loader_only in ("batch_size", "num_workers", "prepare_workers", "horizon", "camera"):
-            self.config.pop(loader_only)
         self.n_val = n_val
         self.camera = camera
         self.frame_size = frame_size
         self.prepare_workers = prepare_workers
         self._cameras_of: dict[str, dict[str, np.ndarray]] = {}
-
-    @property
-    def cache(self) -> CacheFolder:
-        """The rendered episodes' entry in zoo's cache."""
-        key = data_hash({"name": "robot_video", **self.config})
-        return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
 
     def _counts(self) -> dict[str, int]:
         c = self.config

@@ -7,14 +7,22 @@ how a split becomes a dataset (:meth:`dataset`); the loaders come from here.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import inspect
+import logging
+from collections.abc import Collection, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import lightning as L
 from torch.utils.data import DataLoader, Dataset
 
+from zoo.datamodules.cache import CacheFolder, CacheWriter
 from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
 from zoo.errors import RecipeError
+from zoo.paths import cache_root
+from zoo.recipe import data_hash
+
+log = logging.getLogger("zoo")
 
 #: the splits of the built-in data, in order; evaluation runs on val and the held-out family
 SPLITS = ("train", "val", "heldout")
@@ -138,5 +146,77 @@ class SplitDataModule(L.LightningDataModule):
                 f"{world} processes but the {'/'.join(splits)} split(s) have "
                 f"{', '.join(map(str, sizes.values()))} {self.item_word}s: a process would have "
                 "none to evaluate; use fewer processes (trainer.devices) or more "
-                f"{self.item_word}s (data.n_shapes, data.val_fraction, data.n_heldout)"
+                f"{self.item_word}s ({self.size_settings})"
             )
+
+
+def check_val_split(n: int, val_fraction: float, setting: str, word: str) -> int:
+    """The number of val items of ``n`` at ``val_fraction``; refuses a fraction outside (0, 1)
+    and a split that leaves train or val empty, naming ``setting`` (``data.n_episodes``)."""
+    if not 0 < val_fraction < 1:
+        raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
+    n_val = round(n * val_fraction)
+    if n_val < 1 or n_val >= n:
+        raise RecipeError(
+            f"{setting}={n} with val_fraction={val_fraction} leaves no training or no val {word}"
+        )
+    return n_val
+
+
+def data_config(
+    cls: type, arguments: Mapping[str, Any], loader_only: Collection[str]
+) -> dict[str, Any]:
+    """What determines a datamodule's prepared data: its constructor's arguments (from
+    ``locals()``) less the ``loader_only`` ones (batch size, workers, ...), which change how it
+    is read, not what is prepared."""
+    names = inspect.signature(cls).parameters
+    return {k: arguments[k] for k in names if k not in loader_only}
+
+
+class PreparedDataModule(SplitDataModule):
+    """A :class:`SplitDataModule` whose splits are prepared once into zoo's cache
+    (:mod:`zoo.datamodules.cache`) and read from it: a subclass sets :attr:`config` (what
+    determines the data, :func:`data_config`), :attr:`cache_name` and :attr:`format_version`,
+    and implements ``_write(writer, progress)`` (fill the entry) and ``_read(cache)`` (the
+    splits of a verified entry). Its entry is ``$ZOO_CACHE/data/<hash of name and config>``.
+    """
+
+    #: the name hashed with :attr:`config` into the cache key
+    cache_name: str = ""
+    #: the layout's version in ``meta.json``
+    format_version: int = 1
+    #: what the log calls the prepared items ("grids", "surfaces", ...)
+    prepared_what: str = "data"
+    config: dict[str, Any]
+
+    @property
+    def cache(self) -> CacheFolder:
+        """The prepared data's entry in zoo's cache."""
+        if not self.cache_name:
+            raise NotImplementedError(f"{type(self).__name__} must set cache_name")
+        key = data_hash({"name": self.cache_name, **self.config, **self.cache_extra()})
+        return CacheFolder(cache_root("data") / key, self.format_version)
+
+    def cache_extra(self) -> dict[str, Any]:
+        """What else keys the cache entry besides :attr:`config` (a user folder's fingerprint);
+        nothing by default."""
+        return {}
+
+    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
+        raise NotImplementedError(f"{type(self).__name__} must implement _write(writer, progress)")
+
+    def _read(self, cache: CacheFolder) -> dict[str, Any]:
+        raise NotImplementedError(f"{type(self).__name__} must implement _read(cache)")
+
+    def prepare_data(self, progress: bool = True) -> Path:
+        """Prepare the data unless the cache has it; returns the cache folder."""
+        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
+            log.info("data: using prepared %s %s", self.prepared_what, self.cache.folder)
+        return self.cache.folder
+
+    def setup(self, stage: str | None = None) -> None:
+        """Prepare (unless cached) and load the splits, once."""
+        if self.splits:
+            return
+        self.prepare_data()
+        self.splits = self.cache.load(self._write, self._read)

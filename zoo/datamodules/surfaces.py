@@ -25,7 +25,6 @@ The other views serve the angle test (:meth:`SurfaceDataModule.view_images`).
 
 from __future__ import annotations
 
-import inspect
 import logging
 import os
 from collections.abc import Sequence
@@ -37,8 +36,14 @@ import torch
 from torch.utils.data import Dataset
 from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
-from zoo.datamodules.split_data import SplitDataModule
+from zoo.datamodules.cache import (
+    BrokenCacheError,
+    CacheFolder,
+    CacheWriter,
+    folder_fingerprint,
+    parallel_map,
+)
+from zoo.datamodules.split_data import PreparedDataModule, check_val_split, data_config
 from zoo.datamodules.surface_folder import CSV_NAME, read_property_csv, read_surface_folder
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.surfaces import (
@@ -48,16 +53,15 @@ from zoo.geometry.surfaces import (
     TRAINING_TYPES,
     material_job,
 )
-from zoo.paths import cache_root
-from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 
 log = logging.getLogger("zoo")
 
 FORMAT_VERSION = 1
 KEYS = ("images", "properties", "type")
-#: the views of the angle test: the seed's -45° and deviations from it of 1° to 45°
-VIEW_ANGLES = (-45.0, -44.0, -40.0, -35.0, -30.0, -25.0, -20.0, -10.0, 0.0)
+#: the views, -45° to 45° of roll: the seed's -45° and deviations from it of 1° to 45° for the
+#: angle test, and the other side
+VIEW_ANGLES = (-45.0, -44.0, -40.0, -35.0, -30.0, -25.0, -20.0, -10.0, 0.0, 15.0, 30.0, 45.0)
 
 
 class SurfaceSplit:
@@ -95,7 +99,7 @@ class SurfaceDataset(Dataset):
 
 
 @DATAMODULES.register("surfaces")
-class SurfaceDataModule(SplitDataModule):
+class SurfaceDataModule(PreparedDataModule):
     """Surface images and their tactile properties (module docstring).
 
     Args:
@@ -117,6 +121,9 @@ class SurfaceDataModule(SplitDataModule):
     """
 
     item_word = "material"
+    cache_name = "surfaces"
+    format_version = FORMAT_VERSION
+    prepared_what = "surfaces"
     size_settings = "data.n_materials, data.val_fraction, data.n_heldout"
 
     def __init__(
@@ -140,7 +147,7 @@ class SurfaceDataModule(SplitDataModule):
         view_angles = [float(a) for a in view_angles]
         if float(view) not in view_angles:
             raise RecipeError(f"data.view={view} is not among data.view_angles {view_angles}")
-        if not 0 < val_fraction < 1:
+        if root is not None and not 0 < val_fraction < 1:  # the built-in split checks its own
             raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
         if image_size < 8:
             raise RecipeError(f"data.image_size must be at least 8, got {image_size}")
@@ -154,19 +161,13 @@ class SurfaceDataModule(SplitDataModule):
             both = sorted(set(types) & set(heldout_types))
             if both:
                 raise RecipeError(f"data.heldout_types {both} are also training data.types")
-            n_val = round(n_materials * val_fraction)
-            if n_val < 1 or n_val >= n_materials:
-                raise RecipeError(
-                    f"data.n_materials={n_materials} with val_fraction={val_fraction} leaves no "
-                    "training or no val material"
-                )
-        arguments = locals()
-        names = inspect.signature(SurfaceDataModule).parameters
-        self.config = {k: arguments[k] for k in names}
+            check_val_split(n_materials, val_fraction, "data.n_materials", "material")
+        loader_only = ("batch_size", "num_workers", "prepare_workers", "view")
+        self.config = data_config(SurfaceDataModule, locals(), loader_only)
         self.config.update(types=list(types), heldout_types=list(heldout_types))
         self.config["view_angles"] = view_angles
-        for loader_only in ("batch_size", "num_workers", "prepare_workers", "view"):
-            self.config.pop(loader_only)
+        if root is not None:
+            self.config["root"] = str(Path(root).expanduser().resolve())
         self.view_angles = view_angles
         self.view = view_angles.index(float(view))
         self.image_size = image_size
@@ -174,19 +175,13 @@ class SurfaceDataModule(SplitDataModule):
         self.splits: dict[str, SurfaceSplit] = {}
         self.meta: dict[str, Any] = {}
 
-    # -- preparation ------------------------------------------------------------------------------
+    # -- preparation: rendered or read once into the cache ---------------------------------------
 
-    @property
-    def cache(self) -> CacheFolder:
-        """The prepared materials' entry in zoo's cache."""
-        key = data_hash({"name": "surfaces", **self.config})
-        return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
-
-    def prepare_data(self, progress: bool = True) -> Path:
-        """Render (or read) every material unless the cache has them; returns the folder."""
-        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
-            log.info("data: using prepared surfaces %s", self.cache.folder)
-        return self.cache.folder
+    def cache_extra(self) -> dict[str, Any]:
+        """A real folder's files (paths, sizes, times) key its entry too: an edited CSV or image
+        is read again."""
+        root = self.config["root"]
+        return {} if root is None else {"files": folder_fingerprint(Path(root))}
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         if self.config["root"] is not None:
@@ -260,8 +255,7 @@ class SurfaceDataModule(SplitDataModule):
         types = sorted(known)
         names = sorted(properties)
         pool = [m for m in names if material_types[m] not in heldout]
-        if len(pool) < 2:
-            raise UsageError(f"{csv_path}: {len(pool)} training material(s); train and val need 2")
+        check_val_split(len(pool), c["val_fraction"], f"{csv_path}: the materials", "material")
         train, val = self._split_order(len(pool))
         chosen = {
             "train": [pool[i] for i in train],
@@ -295,13 +289,6 @@ class SurfaceDataModule(SplitDataModule):
             splits[split] = SurfaceSplit(arrays)
         self.meta = meta
         return splits
-
-    def setup(self, stage: str | None = None) -> None:
-        """Render (unless cached) and load the splits, once."""
-        if self.splits:
-            return
-        self.prepare_data()
-        self.splits = self.cache.load(self._write, self._read)
 
     # -- what the tactile tasks read --------------------------------------------------------------
 

@@ -42,7 +42,7 @@ from tqdm.auto import tqdm
 
 from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.datamodules.samplers import ShardSampler
-from zoo.datamodules.split_data import SplitDataModule
+from zoo.datamodules.split_data import PreparedDataModule
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
 
@@ -213,7 +213,7 @@ class RolloutDataset(Dataset):
         }
 
 
-class VideoDataModule(SplitDataModule):
+class VideoDataModule(PreparedDataModule):
     """Base of the robot video datamodules: a subclass says where its cache entry lies
     (:attr:`cache`), how to fill it (``_write(writer, progress)``) and how to read it into
     :class:`EpisodeSplit` (``_read(cache)``), and sets :attr:`action_dim`.
@@ -250,17 +250,11 @@ class VideoDataModule(SplitDataModule):
 
     # -- preparation ------------------------------------------------------------------------------
 
-    @property
-    def cache(self) -> CacheFolder:
-        """The prepared episodes' entry in zoo's cache."""
-        raise NotImplementedError(f"{type(self).__name__} must define its cache entry")
+    prepared_what = "episodes"
 
     @property
     def cache_dir(self) -> Path:
         return self.cache.folder
-
-    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
-        raise NotImplementedError(f"{type(self).__name__} must implement _write")
 
     def _episodes_of(
         self, split: str, arrays: dict[str, np.ndarray], count: int
@@ -282,19 +276,6 @@ class VideoDataModule(SplitDataModule):
                 raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} episodes")
             splits[split] = episodes
         return splits
-
-    def prepare_data(self, progress: bool = True) -> Path:
-        """Prepare every episode unless the cache has them; returns the cache folder."""
-        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
-            log.info("data: using prepared episodes %s", self.cache.folder)
-        return self.cache.folder
-
-    def setup(self, stage: str | None = None) -> None:
-        """Prepare (unless cached) and load the splits, once."""
-        if self.splits:
-            return
-        self.prepare_data()
-        self.splits = self.cache.load(self._write, self._read)
 
     # -- items ------------------------------------------------------------------------------------
 

@@ -31,7 +31,6 @@ phrasing ``index % P``) and ``views (V, 4, 64, 64)`` float32 (decoded,
 
 from __future__ import annotations
 
-import inspect
 import logging
 import os
 from collections.abc import Sequence
@@ -50,7 +49,7 @@ from zoo.datamodules.grasp_data import (
     mesh_file_specs,
     procedural_specs,
 )
-from zoo.datamodules.split_data import SplitDataModule
+from zoo.datamodules.split_data import PreparedDataModule, data_config
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import MeshError
 from zoo.geometry.meshing import grid_to_mesh
@@ -58,8 +57,6 @@ from zoo.geometry.occupancy import OccupancyOracle, occupancy_grid
 from zoo.geometry.prompts import grid_extents, shape_prompts, tokenize
 from zoo.geometry.shapes import FAMILIES
 from zoo.geometry.views import decode_views, encode_views, render_views
-from zoo.paths import cache_root
-from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 
 log = logging.getLogger("zoo")
@@ -171,7 +168,7 @@ def voxelize(job: tuple[ShapeSpec, int, float, bool, bool]) -> dict[str, np.ndar
 
 
 @DATAMODULES.register("voxels")
-class VoxelDataModule(SplitDataModule):
+class VoxelDataModule(PreparedDataModule):
     """Occupancy grids with their class (module docstring), standing in for seed 001's
     voxelised Objaverse objects.
 
@@ -193,6 +190,10 @@ class VoxelDataModule(SplitDataModule):
         num_workers: DataLoader worker processes.
         prepare_workers: processes that voxelise (``null``: one per core).
     """
+
+    cache_name = "voxels"
+    format_version = FORMAT_VERSION
+    prepared_what = "grids"
 
     def __init__(
         self,
@@ -218,29 +219,15 @@ class VoxelDataModule(SplitDataModule):
         check_split_settings(families, heldout_family, procedural, val_fraction, n_shapes)
         if resolution < 2:
             raise ValueError(f"resolution must be at least 2, got {resolution}")
-        arguments = locals()
-        self.config = {k: arguments[k] for k in inspect.signature(VoxelDataModule).parameters}
+        loader_only = ("batch_size", "num_workers", "prepare_workers")
+        self.config = data_config(VoxelDataModule, locals(), loader_only)
         self.config["families"] = list(families)
-        for loader_only in ("batch_size", "num_workers", "prepare_workers"):
-            self.config.pop(loader_only)
         self.resolution = resolution
         self.prepare_workers = prepare_workers
         self.splits: dict[str, VoxelSplit] = {}
         self.meta: dict[str, Any] = {}
 
     # -- preparation ------------------------------------------------------------------------------
-
-    @property
-    def cache(self) -> CacheFolder:
-        """The prepared grids' entry in zoo's cache."""
-        key = data_hash({"name": "voxels", **self.config})
-        return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
-
-    def prepare_data(self, progress: bool = True) -> Path:
-        """Voxelise every shape unless the cache has them; returns the cache folder."""
-        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
-            log.info("data: using prepared grids %s", self.cache.folder)
-        return self.cache.folder
 
     def _specs(self) -> dict[str, list[ShapeSpec]]:
         c = self.config
@@ -303,13 +290,6 @@ class VoxelDataModule(SplitDataModule):
             splits[split] = VoxelSplit(arrays, meta["families"], self.resolution)
         self.meta = meta
         return splits
-
-    def setup(self, stage: str | None = None) -> None:
-        """Voxelise (unless cached) and load the splits, once."""
-        if self.splits:
-            return
-        self.prepare_data()
-        self.splits = self.cache.load(self._write, self._read)
 
     # -- what the voxel tasks read ----------------------------------------------------------------
 

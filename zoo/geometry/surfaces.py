@@ -10,7 +10,7 @@ angle about the surface's x axis (:func:`render_view`).
 
 Its 15 properties (:data:`PROPERTY_NAMES`, SynTouch's dimensions as the seed names them, each
 0-100) are the documented functions of :data:`PROPERTY_FORMULAS` of the latent parameters at 5
-locations of the surface (:data:`LOCATIONS`), each location's parameters jittered
+locations (:data:`LOCATIONS`), each location's parameters jittered on their own
 (:func:`measure_properties`), with Gaussian measurement noise. Texture properties (``mTX``,
 ``mRG``, ``mCO``, ``uRO``, ``uCO``) are visible in the image; compliance, tack and the thermal
 properties only through what the material type also sets (colour, specularity), as in the seed.
@@ -51,8 +51,9 @@ PROPERTY_NAMES = (
     "fRS", "cDF", "tCO", "cYD", "aTK", "mTX", "cCM", "cDP",
     "cRX", "mRG", "mCO", "uRO", "tPR", "uCO", "fST",
 )  # fmt: skip
-#: the 5 measured locations, in surface coordinates ``(x, y)`` of the unit patch
-LOCATIONS = ((0.25, 0.25), (0.75, 0.25), (0.5, 0.5), (0.25, 0.75), (0.75, 0.75))
+#: measured locations a material: each draws its own jitter of the material's parameters
+#: (:func:`measure_properties`), as a BioTac's contacts sample a surface at several places
+LOCATIONS = 5
 #: a conductivity level per thermal class (the latent ``thermal`` is drawn around it)
 THERMAL_CLASSES = {"insulating": 0.15, "medium": 0.5, "conducting": 0.85}
 
@@ -279,7 +280,7 @@ def render_view(
 def measure_properties(
     material: Material, rng: np.random.Generator, noise: float = 2.0
 ) -> np.ndarray:
-    """The 15 properties at the 5 :data:`LOCATIONS`, ``(5, 15)`` float32 in 0-100.
+    """The 15 properties at :data:`LOCATIONS` (5) locations, ``(5, 15)`` float32 in 0-100.
 
     Each location jitters every latent parameter (std 0.03, twice that on an irregular surface:
     ``0.03 (2 - regularity)``), applies :data:`PROPERTY_FORMULAS`, and adds Gaussian
@@ -287,7 +288,7 @@ def measure_properties(
     """
     base = {name: getattr(material, name) for name in LATENT_NAMES}
     jitter = 0.03 * (2 - material.regularity)
-    local = {k: np.clip(v + rng.normal(0, jitter, len(LOCATIONS)), 0, 1) for k, v in base.items()}
+    local = {k: np.clip(v + rng.normal(0, jitter, LOCATIONS), 0, 1) for k, v in base.items()}
     values = np.stack([PROPERTY_FORMULAS[p](local) for p in PROPERTY_NAMES], axis=1) * 100
     values = values + rng.normal(0, noise, values.shape)
     return np.clip(values, 0, 100).astype(np.float32)

@@ -19,6 +19,11 @@ an ``n × n`` image in ``[-1, 1]``. Its diagonal is ``cos(2φᵢ)``, from which 
 
 A generated image's diagonal is clamped to ``[-1, 1]`` before the inverse. The seed's size:
 ``n = 75`` (5 locations × 15 properties).
+
+Exact means exact in float64 (round trip within 1e-12). In float32 the square root of Eq. 4
+loses the values near 0, where ``GASFᵢᵢ = 2xᵢ² − 1`` is near −1: values within about 2 % of
+the range's bottom come back within 0.02 units (of 100) of themselves, the rest within 1e-3;
+:meth:`GASF.decode` of a network's float32 output is limited by the network long before that.
 """
 
 from __future__ import annotations

@@ -56,6 +56,16 @@ class PropertyRowMetrics(nn.Module):
         if extractor is not None:
             features = SharedFeatures(extractor)
             self.fid = FrechetInceptionDistance(feature=features, reset_real_features=True)
+        self.reset()
+
+    def _shape_states(self) -> None:
+        """Give every state its shape before any item arrives, so that a process that sees no
+        item of a split still synchronises states of the others' shapes: an empty update
+        shapes R²'s per-property sums, and FID's output dtype is set (its update sets it)."""
+        empty = torch.zeros(0, len(self.names))
+        self.r2.update(empty, empty)
+        if self.fid is not None:
+            self.fid.orig_dtype = torch.float32
 
     def update(
         self,
@@ -77,6 +87,7 @@ class PropertyRowMetrics(nn.Module):
         self.mae.reset()
         if self.fid is not None:
             self.fid.reset()
+        self._shape_states()
 
     def compute(self) -> dict[str, float]:
         """Every metric of :func:`property_metric_names` (NaN for what cannot be computed: R²

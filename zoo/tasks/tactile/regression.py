@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -101,7 +100,6 @@ class TactileRegressionTask(EvaluationTableTask):
         self.val_loss = MeanMetric()
         self.val_r2 = R2Score()  # the mean over properties of their R², over the val items
         self.higher_is_better = {**higher_is_better(PROPERTY_NAMES), "loss": False}
-        self._figures: list[dict[str, Any]] = []
 
     # -- stages -----------------------------------------------------------------------------------
 
@@ -187,46 +185,46 @@ class TactileRegressionTask(EvaluationTableTask):
             if self.fid_extractor is not None:
                 codes = self.code.encode(estimate[:, None].expand(-1, locations, -1))
             self.metric_row(split, row).update(estimate, batch["target"], codes, real_codes)
-        if split == "val":
-            self._collect_figures(batch, images, estimates["cnn"], real_codes)
-
-    def on_test_epoch_start(self) -> None:
-        super().on_test_epoch_start()
-        self._figures = []
-
-    def _collect_figures(
-        self,
-        batch: dict[str, torch.Tensor],
-        images: torch.Tensor,
-        estimate: torch.Tensor,
-        real_codes: torch.Tensor,
-    ) -> None:
-        types = self.datamodule.types
-        locations = batch["properties"].shape[1]
-        for i in torch.nonzero(batch["index"] < self.pictures).flatten().tolist():
-            code = self.code.encode(estimate[i : i + 1, None].expand(-1, locations, -1))
-            self._figures.append({
-                "index": int(batch["index"][i]),
-                "image": images[i].cpu().numpy(),
-                "true": batch["target"][i].cpu().numpy(),
-                "estimate": estimate[i].cpu().numpy(),
-                "true_code": real_codes[i, 0].cpu().numpy(),
-                "estimate_code": code[0, 0].cpu().numpy(),
-                "label": f"val {int(batch['index'][i])}: {types[int(batch['type'][i])]}",
-            })  # fmt: skip
 
     def on_test_epoch_end(self) -> None:
         super().on_test_epoch_end()
-        if not self._figures or not self.trainer.default_root_dir:
-            return
+        if self.pictures > 0 and self.trainer.default_root_dir and self.trainer.is_global_zero:
+            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
+
+    @torch.no_grad()
+    def _write_pictures(self, folder: Path) -> None:
+        """The first ``pictures`` val materials, as evaluated (under :attr:`perturbation`): the
+        image, the GASF codes of the truth and of the estimate, and the 15 properties."""
+        from torch.utils.data import default_collate
+
         from zoo.viz.surfaces import plot_property_estimates
 
-        items = sorted(self._figures, key=lambda f: f["index"])
+        data = self.datamodule
+        dataset = data.dataset("val")
+        count = min(self.pictures, len(dataset))
+        batch = {k: v.to(self.device) for k, v in default_collate(
+            [dataset[i] for i in range(count)]).items()}  # fmt: skip
+        images = self.eval_images(batch, "val")
+        estimate = self.net(images)
+        locations = batch["properties"].shape[1]
+        true_codes = self.code.encode(batch["properties"])
+        codes = self.code.encode(estimate[:, None].expand(-1, locations, -1))
+        items = [
+            {
+                "image": images[i].cpu().numpy(),
+                "true": batch["target"][i].cpu().numpy(),
+                "estimate": estimate[i].cpu().numpy(),
+                "true_code": true_codes[i, 0].cpu().numpy(),
+                "estimate_code": codes[i, 0].cpu().numpy(),
+                "label": f"val {i}: {data.types[int(batch['type'][i])]}",
+            }
+            for i in range(count)
+        ]
         suffix = "" if self.perturbation == "none" else f"_{self.perturbation}"
         path = plot_property_estimates(
             items,
-            self.datamodule.property_names,
-            Path(self.trainer.default_root_dir) / "pictures" / f"property_estimates{suffix}.png",
+            data.property_names,
+            folder / f"property_estimates{suffix}.png",
             title=f"CNN estimates of val materials (perturbation: {self.perturbation})",
         )
         log_image = getattr(self.logger, "log_image", None)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+
 from zoo.errors import RecipeError
 from zoo.models.tactile_codes import TactileCode
 
@@ -12,7 +14,8 @@ NEEDED = ("property_names", "targets", "view_images", "view_angles", "types")
 def check_surface_data(datamodule: object, task: str, code: TactileCode | None = None) -> None:
     """Refuse data without surface images and tactile properties, or with another number of
     properties than the code holds."""
-    missing = [m for m in NEEDED if not hasattr(datamodule, m)]
+    # looked up statically: a property such as ``types`` would prepare the data
+    missing = [m for m in NEEDED if not _has(datamodule, m)]
     if missing:
         raise RecipeError(
             f"task/{task} reads surface images with tactile properties (datamodule/surfaces); "
@@ -33,3 +36,11 @@ def check_code_locations(code: TactileCode, locations: int, task: str) -> None:
             f"task/{task}: the tactile code holds {code.locations} locations but the data has "
             f"{locations}; set task.code.locations: {locations}"
         )
+
+
+def _has(obj: object, name: str) -> bool:
+    try:
+        inspect.getattr_static(obj, name)
+    except AttributeError:
+        return False
+    return True
