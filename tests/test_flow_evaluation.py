@@ -126,7 +126,10 @@ def test_two_processes_evaluate_a_flow_checkpoint_as_one_does(zoo_home, tmp_path
         if value is None or math.isnan(value):  # undefined (too few shapes), null in JSON
             assert two[key] is None or math.isnan(two[key]), key
         else:
-            assert math.isclose(two[key], value, rel_tol=1e-6, abs_tol=1e-9), (key, value, two[key])
+            # to 1e-6, relative or absolute: a process's batches hold other items than one
+            # process's, and float32 matrix products of other batch sizes differ in the last
+            # bits, which MMD², a difference of sums, lifts to about 1e-7 absolute
+            assert math.isclose(two[key], value, rel_tol=1e-6, abs_tol=1e-6), (key, value, two[key])
 
 
 # -- resume ---------------------------------------------------------------------------------------

@@ -250,7 +250,10 @@ def test_resolved_text_of_a_required_stage_is_not_interpolated_again(tmp_path):
 @pytest.mark.parametrize(
     "node, message",
     [
-        ("{name: os.system}", r"unknown task 'os.system'; .*registered tasks: .*latent_flow, vae"),
+        (
+            "{name: os.system}",
+            r"unknown task 'os.system'; .*registered tasks: .*latent_flow, .*vae",
+        ),
         ("{name: 'builtins:eval'}", r"unknown task 'builtins:eval'"),
         ("{_target_: os.system, command: touch pwned}", r"task: a task node needs `name:`"),
         ("{name: vae, _target_: os.system}", r"task._target_: unknown key for task/vae"),
