@@ -200,6 +200,23 @@ def shared(module_home: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return module_home
 
 
+def zoo_in_process(*args: str) -> subprocess.CompletedProcess:
+    """``zoo *args`` called in this process (``zoo.cli.main``, as the console script calls it)
+    with its output captured: the exit code and the lines the command prints, without the 7 s a
+    new Python spends importing torch and Lightning here. ZOO_HOME is the test's (the
+    ``zoo_home`` fixture sets it). Use :func:`run_zoo` where the test needs a process of its
+    own (a kill, a traceback, what a fresh interpreter imports)."""
+    import contextlib
+    import io
+
+    from zoo.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(args))
+    return subprocess.CompletedProcess(["zoo", *args], code, out.getvalue(), err.getvalue())
+
+
 def run_zoo(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     """``zoo *args`` in a subprocess from the repository, with ZOO_HOME ``home``."""
     return subprocess.run(

@@ -1,18 +1,23 @@
-"""The command line: exit statuses, one-line errors, nothing written on failure."""
+"""The command line: exit statuses, one-line errors, nothing written on failure. The commands
+run in this process (``zoo.cli.main``, what the console script calls); the traceback and the
+import-free listing are checked in processes of their own."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from conftest import TINY, ZOO, zoo_env
+from conftest import TINY, ZOO, zoo_env, zoo_in_process
 
 
 def zoo_cli(home: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([ZOO, *args], capture_output=True, text=True, env=zoo_env(home))
+    """``zoo *args`` in this process (its exit code and output), ZOO_HOME ``home``."""
+    assert os.environ.get("ZOO_HOME") == str(home)  # the zoo_home fixture's
+    return zoo_in_process(*args)
 
 
 @pytest.mark.parametrize(
@@ -67,7 +72,12 @@ def test_missing_recipe_exits_2(zoo_home):
 
 
 def test_debug_shows_the_traceback(zoo_home):
-    out = zoo_cli(zoo_home, "--debug", "show", "recipes/nope.yaml")
+    out = subprocess.run(
+        [ZOO, "--debug", "show", "recipes/nope.yaml"],
+        capture_output=True,
+        text=True,
+        env=zoo_env(zoo_home),
+    )
     assert out.returncode != 0 and "Traceback" in out.stderr
 
 

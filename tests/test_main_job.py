@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import REPO, ZOO, tiny
+from conftest import REPO, ZOO, tiny, zoo_in_process
 
 from zoo.recipe import load_recipe
 from zoo.run_folder import RunFolder
@@ -117,13 +117,9 @@ def test_sample_refuses_bad_grasps_and_other_checkpoints_writing_nothing(main_ru
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_a_denoiser_size_in_the_recipe_must_agree_with_what_the_task_supplies(tmp_path):
+def test_a_denoiser_size_in_the_recipe_must_agree_with_what_the_task_supplies(zoo_home):
     def show(*overrides: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [ZOO, "show", "recipes/cond_fm_contacts.yaml", *overrides],
-            capture_output=True,
-            text=True,
-        )
+        return zoo_in_process("show", "recipes/cond_fm_contacts.yaml", *overrides)
 
     # the sizes a recipe wrote before the task supplied them still work where they agree
     assert show("task.denoiser.dim=32", "task.denoiser.cond_dim=128").returncode == 0

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from conftest import run_zoo, tiny
+from conftest import tiny, zoo_in_process
 from scipy import linalg
 from sklearn.metrics import mean_absolute_error, r2_score
 from torch import nn
@@ -120,13 +120,8 @@ def test_the_regression_recipe_reports_its_table_and_evaluates_under_a_perturbat
     )
     assert (result.run.path / "pictures" / "property_estimates.png").is_file()
     checkpoint = str(result.run.best_checkpoint)
-    out = run_zoo(
-        zoo_home,
-        "eval",
-        checkpoint,
-        "task.perturbation=angle_45",
-        "--json",
-        str(tmp_path / "a.json"),
+    out = zoo_in_process(
+        "eval", checkpoint, "task.perturbation=angle_45", "--json", str(tmp_path / "a.json")
     )
     assert out.returncode == 0, out.stderr[-2000:]
     for key in ("val:", "heldout:", "mean_r2 ↑", "mae_fST ↓", "fid ↓", "train_mean"):
