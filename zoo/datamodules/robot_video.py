@@ -27,13 +27,11 @@ policy             (E,) int8               index into ``zoo.geometry.tabletop.PO
 from __future__ import annotations
 
 import logging
-import os
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import CacheWriter, parallel_map
+from zoo.datamodules.cache import CacheWriter
 from zoo.datamodules.split_data import check_val_split, data_config
 from zoo.datamodules.video_episodes import EpisodeSplit, VideoDataModule
 from zoo.errors import RecipeError
@@ -149,15 +147,8 @@ class RobotVideoDataModule(VideoDataModule):
             for i in range(n)
         ]  # fmt: skip
         log.info("data: rendering %d robot episodes into %s", len(jobs), self.cache.folder)
-        workers = self.prepare_workers or os.cpu_count() or 1
-        results = iter(
-            tqdm(
-                parallel_map(episode_arrays, jobs, workers, min_jobs=16),
-                total=len(jobs),
-                desc="simulating and rendering episodes",
-                unit="episode",
-                disable=not progress,
-            )
+        results = self.prepare_map(
+            episode_arrays, jobs, "simulating and rendering episodes", "episode", progress, 16
         )
         for split, n in counts.items():
             records = [next(results) for _ in range(n)]

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import inspect
 import logging
-from collections.abc import Collection, Mapping, Sequence
+import os
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import lightning as L
 from torch.utils.data import DataLoader, Dataset
 
-from zoo.datamodules.cache import CacheFolder, CacheWriter
+from zoo.datamodules.cache import POOL_MIN_JOBS, CacheFolder, CacheWriter, parallel_map
 from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
 from zoo.errors import RecipeError
 from zoo.paths import cache_root
@@ -188,6 +189,25 @@ class PreparedDataModule(SplitDataModule):
     #: what the log calls the prepared items ("grids", "surfaces", ...)
     prepared_what: str = "data"
     config: dict[str, Any]
+    #: processes of the preparation pool (``None``: one per core)
+    prepare_workers: int | None = None
+
+    def prepare_map(
+        self,
+        fn: Callable[[Any], Any],
+        jobs: Sequence[Any],
+        desc: str,
+        unit: str,
+        progress: bool = True,
+        min_jobs: int = POOL_MIN_JOBS,
+    ) -> Iterator[Any]:
+        """``fn`` over ``jobs``, in order, in :attr:`prepare_workers` processes
+        (:func:`~zoo.datamodules.cache.parallel_map`), with a progress bar ``desc``."""
+        from tqdm.auto import tqdm
+
+        workers = self.prepare_workers or os.cpu_count() or 1
+        results = parallel_map(fn, jobs, workers, min_jobs=min_jobs)
+        return iter(tqdm(results, total=len(jobs), desc=desc, unit=unit, disable=not progress))
 
     @property
     def cache(self) -> CacheFolder:

@@ -26,7 +26,6 @@ The other views serve the angle test (:meth:`SurfaceDataModule.view_images`).
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,14 +33,12 @@ from typing import Any
 import numpy as np
 import torch
 from torch.utils.data import Dataset
-from tqdm.auto import tqdm
 
 from zoo.datamodules.cache import (
     BrokenCacheError,
     CacheFolder,
     CacheWriter,
     folder_fingerprint,
-    parallel_map,
 )
 from zoo.datamodules.split_data import PreparedDataModule, check_val_split, data_config
 from zoo.datamodules.surface_folder import CSV_NAME, read_property_csv, read_surface_folder
@@ -212,15 +209,8 @@ class SurfaceDataModule(PreparedDataModule):
             for i in range(n)
         ]
         log.info("data: rendering %d surface materials into %s", len(jobs), self.cache.folder)
-        workers = self.prepare_workers or os.cpu_count() or 1
-        results = iter(
-            tqdm(
-                parallel_map(material_job, jobs, workers),
-                total=len(jobs),
-                desc="rendering surface materials",
-                unit="material",
-                disable=not progress,
-            )
+        results = self.prepare_map(
+            material_job, jobs, "rendering surface materials", "material", progress
         )
         pooled = {}
         for pool, (n, kinds) in pools.items():

@@ -32,7 +32,6 @@ phrasing ``index % P``) and ``views (V, 4, 64, 64)`` float32 (decoded,
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -40,9 +39,8 @@ from typing import Any
 import numpy as np
 import torch
 from torch.utils.data import Dataset
-from tqdm.auto import tqdm
 
-from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter, parallel_map
+from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.datamodules.grasp_data import (
     ShapeSpec,
     check_split_settings,
@@ -254,15 +252,8 @@ class VoxelDataModule(PreparedDataModule):
             for spec in split
         ]
         log.info("data: voxelising %d shapes into %s", len(jobs), self.cache.folder)
-        workers = self.prepare_workers or os.cpu_count() or 1
-        shapes = iter(
-            tqdm(
-                parallel_map(voxelize, jobs, workers),
-                total=len(jobs),
-                desc="voxelising and rendering shapes",
-                unit="shape",
-                disable=not progress,
-            )
+        shapes = self.prepare_map(
+            voxelize, jobs, "voxelising and rendering shapes", "shape", progress
         )
         counts = {}
         for split, split_specs in specs.items():
