@@ -406,7 +406,7 @@ class LeRobotDataModule(VideoDataModule):
                 counts[split] = len(episodes)
         writer.meta = {"config": self.config, "counts": counts}
 
-    def _episodes_of(
+    def _split_of(
         self, split: str, arrays: dict[str, np.ndarray], count: int
     ) -> EpisodeSplit | None:
         if len(arrays.get("episodes", ())) != count:

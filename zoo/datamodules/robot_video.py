@@ -167,7 +167,7 @@ class RobotVideoDataModule(VideoDataModule):
         """Blocks of episode ``index`` of ``split``: 2 to ``max_blocks``, alternating."""
         return 2 + (index % (self.config["max_blocks"] - 1))
 
-    def _episodes_of(
+    def _split_of(
         self, split: str, arrays: dict[str, np.ndarray], count: int
     ) -> EpisodeSplit | None:
         key = f"frames_{self.camera}"

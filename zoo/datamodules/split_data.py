@@ -15,9 +15,16 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+import numpy as np
 from torch.utils.data import DataLoader, Dataset
 
-from zoo.datamodules.cache import POOL_MIN_JOBS, CacheFolder, CacheWriter, parallel_map
+from zoo.datamodules.cache import (
+    POOL_MIN_JOBS,
+    BrokenCacheError,
+    CacheFolder,
+    CacheWriter,
+    parallel_map,
+)
 from zoo.datamodules.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
 from zoo.errors import RecipeError
 from zoo.paths import cache_root
@@ -178,8 +185,9 @@ class PreparedDataModule(SplitDataModule):
     """A :class:`SplitDataModule` whose splits are prepared once into zoo's cache
     (:mod:`zoo.datamodules.cache`) and read from it: a subclass sets :attr:`config` (what
     determines the data, :func:`data_config`), :attr:`cache_name` and :attr:`format_version`,
-    and implements ``_write(writer, progress)`` (fill the entry) and ``_read(cache)`` (the
-    splits of a verified entry). Its entry is ``$ZOO_CACHE/data/<hash of name and config>``.
+    and implements ``_write(writer, progress)`` (fill the entry) and ``_split_of(split,
+    arrays, count)`` (one split of a verified entry, read by :meth:`_read`). Its entry is
+    ``$ZOO_CACHE/data/<hash of name and config>``.
     """
 
     #: the name hashed with :attr:`config` into the cache key
@@ -189,6 +197,12 @@ class PreparedDataModule(SplitDataModule):
     #: what the log calls the prepared items ("grids", "surfaces", ...)
     prepared_what: str = "data"
     config: dict[str, Any]
+    #: lists ``meta.json`` must hold besides ``counts`` (``("families",)``)
+    meta_lists: tuple[str, ...] = ()
+    #: what a split's file holds, for the message of a broken entry ("grids", "episodes")
+    stored_items: str = "items"
+    #: the entry's ``meta.json``, once read
+    meta: dict[str, Any]
     #: processes of the preparation pool (``None``: one per core)
     prepare_workers: int | None = None
 
@@ -225,8 +239,40 @@ class PreparedDataModule(SplitDataModule):
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         raise NotImplementedError(f"{type(self).__name__} must implement _write(writer, progress)")
 
+    def _split_of(self, split: str, arrays: dict[str, np.ndarray], count: int) -> Any | None:
+        """The split held by ``<split>.npz``'s ``arrays``, or ``None`` when they do not hold
+        its ``count`` items (the entry is broken)."""
+        raise NotImplementedError(
+            f"{type(self).__name__} must implement _split_of(split, arrays, count)"
+        )
+
     def _read(self, cache: CacheFolder) -> dict[str, Any]:
-        raise NotImplementedError(f"{type(self).__name__} must implement _read(cache)")
+        """Every split of the cache entry (:meth:`_split_of`), its files checked against
+        ``meta.json`` first, which must hold ``counts`` and the lists :attr:`meta_lists`;
+        ``meta.json`` is kept as :attr:`meta`.
+
+        Raises:
+            BrokenCacheError: ``meta.json`` lacks them, a file does not match it, or a split's
+                arrays do not hold its items.
+        """
+        meta = cache.read_meta()
+        if not isinstance(meta.get("counts"), dict) or not all(
+            isinstance(meta.get(k), list) for k in self.meta_lists
+        ):
+            raise BrokenCacheError(
+                cache.folder, " or ".join(["meta.json lacks counts", *self.meta_lists])
+            )
+        cache.verify(meta)
+        self.meta = meta  # what _split_of may read (a broken entry is read again, anew)
+        splits = {}
+        for split, count in meta["counts"].items():
+            held = self._split_of(split, cache.read_arrays(f"{split}.npz"), count)
+            if held is None:
+                raise BrokenCacheError(
+                    cache.folder, f"{split}.npz does not hold {count} {self.stored_items}"
+                )
+            splits[split] = held
+        return splits
 
     def prepare_data(self, progress: bool = True) -> Path:
         """Prepare the data unless the cache has it; returns the cache folder."""

@@ -35,8 +35,6 @@ import torch
 from torch.utils.data import Dataset
 
 from zoo.datamodules.cache import (
-    BrokenCacheError,
-    CacheFolder,
     CacheWriter,
     folder_fingerprint,
 )
@@ -121,6 +119,8 @@ class SurfaceDataModule(PreparedDataModule):
     cache_name = "surfaces"
     format_version = FORMAT_VERSION
     prepared_what = "surfaces"
+    meta_lists = ("types",)
+    stored_items = "materials"
     size_settings = "data.n_materials, data.val_fraction, data.n_heldout"
 
     def __init__(
@@ -266,19 +266,12 @@ class SurfaceDataModule(PreparedDataModule):
             }  # fmt: skip
         return splits, types
 
-    def _read(self, cache: CacheFolder) -> dict[str, SurfaceSplit]:
-        meta = cache.read_meta()
-        if not isinstance(meta.get("counts"), dict) or not isinstance(meta.get("types"), list):
-            raise BrokenCacheError(cache.folder, "meta.json lacks counts or types")
-        cache.verify(meta)
-        splits = {}
-        for split, count in meta["counts"].items():
-            arrays = cache.read_arrays(f"{split}.npz")
-            if set(arrays) != set(KEYS) or len(arrays["type"]) != count:
-                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} materials")
-            splits[split] = SurfaceSplit(arrays)
-        self.meta = meta
-        return splits
+    def _split_of(
+        self, split: str, arrays: dict[str, np.ndarray], count: int
+    ) -> SurfaceSplit | None:
+        if set(arrays) != set(KEYS) or len(arrays["type"]) != count:
+            return None
+        return SurfaceSplit(arrays)
 
     # -- what the tactile tasks read --------------------------------------------------------------
 

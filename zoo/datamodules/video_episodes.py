@@ -216,7 +216,7 @@ class RolloutDataset(Dataset):
 class VideoDataModule(PreparedDataModule):
     """Base of the robot video datamodules: a subclass says where its cache entry lies
     (:attr:`cache`), how to fill it (``_write(writer, progress)``) and how to read it into
-    :class:`EpisodeSplit` (``_read(cache)``), and sets :attr:`action_dim`.
+    :class:`EpisodeSplit` (``_split_of(split, arrays, count)``), and sets :attr:`action_dim`.
 
     Args:
         context_frames: ``K``, past frames a window holds.
@@ -251,31 +251,11 @@ class VideoDataModule(PreparedDataModule):
     # -- preparation ------------------------------------------------------------------------------
 
     prepared_what = "episodes"
+    stored_items = "episodes"
 
     @property
     def cache_dir(self) -> Path:
         return self.cache.folder
-
-    def _episodes_of(
-        self, split: str, arrays: dict[str, np.ndarray], count: int
-    ) -> EpisodeSplit | None:
-        """The split of the arrays of ``<split>.npz``, or ``None`` when they do not hold its
-        ``count`` episodes (the entry is broken)."""
-        raise NotImplementedError(f"{type(self).__name__} must implement _episodes_of")
-
-    def _read(self, cache: CacheFolder) -> dict[str, EpisodeSplit]:
-        """Every split of the cache entry, its files checked against ``meta.json`` first."""
-        meta = cache.read_meta()
-        if not isinstance(meta.get("counts"), dict):
-            raise BrokenCacheError(cache.folder, "meta.json lacks counts")
-        cache.verify(meta)
-        splits = {}
-        for split, count in meta["counts"].items():
-            episodes = self._episodes_of(split, cache.read_arrays(f"{split}.npz"), count)
-            if episodes is None:
-                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} episodes")
-            splits[split] = episodes
-        return splits
 
     # -- items ------------------------------------------------------------------------------------
 

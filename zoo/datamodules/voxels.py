@@ -40,7 +40,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
+from zoo.datamodules.cache import CacheWriter
 from zoo.datamodules.grasp_data import (
     ShapeSpec,
     check_split_settings,
@@ -192,6 +192,8 @@ class VoxelDataModule(PreparedDataModule):
     cache_name = "voxels"
     format_version = FORMAT_VERSION
     prepared_what = "grids"
+    meta_lists = ("families",)
+    stored_items = "grids"
 
     def __init__(
         self,
@@ -268,19 +270,10 @@ class VoxelDataModule(PreparedDataModule):
             counts[split] = len(split_specs)
         writer.meta = {"config": c, "families": families, "counts": counts}
 
-    def _read(self, cache: CacheFolder) -> dict[str, VoxelSplit]:
-        meta = cache.read_meta()
-        if not isinstance(meta.get("counts"), dict) or not isinstance(meta.get("families"), list):
-            raise BrokenCacheError(cache.folder, "meta.json lacks counts or families")
-        cache.verify(meta)
-        splits = {}
-        for split, count in meta["counts"].items():
-            arrays = cache.read_arrays(f"{split}.npz")
-            if set(arrays) != set(KEYS) or len(arrays["family"]) != count:
-                raise BrokenCacheError(cache.folder, f"{split}.npz does not hold {count} grids")
-            splits[split] = VoxelSplit(arrays, meta["families"], self.resolution)
-        self.meta = meta
-        return splits
+    def _split_of(self, split: str, arrays: dict[str, np.ndarray], count: int) -> VoxelSplit | None:
+        if set(arrays) != set(KEYS) or len(arrays["family"]) != count:
+            return None
+        return VoxelSplit(arrays, self.meta["families"], self.resolution)
 
     # -- what the voxel tasks read ----------------------------------------------------------------
 
