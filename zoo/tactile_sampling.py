@@ -56,16 +56,14 @@ def estimate_to_files(
         label = f"val {val_index}: {data.types[int(item['type'])]}"
     x = torch.from_numpy(pixels).float()[None] / 255
     estimate = task.net(x.to(task.device))[0].cpu()
-    locations = task.code.locations
-    code = task.code.encode(estimate[None, None].expand(-1, locations, -1))[0, 0].numpy()
+    code = task.code.encode_uniform(estimate[None])[0, 0].numpy()
     values = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, estimate, strict=True)}
     out.mkdir(parents=True, exist_ok=True)
     record = {"estimate": values}
     true_code = code
     if true is not None:
         record["true"] = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, true, strict=True)}
-        true_values = torch.from_numpy(true)[None, None].expand(-1, locations, -1)
-        true_code = task.code.encode(true_values)[0, 0].numpy()
+        true_code = task.code.encode_uniform(torch.from_numpy(true)[None])[0, 0].numpy()
     json_path = out / f"{name}.json"
     json_path.write_text(json.dumps(record, indent=2) + "\n")
     item = {

@@ -25,6 +25,11 @@ class TactileCode(nn.Module):
         """``(B, L, P)`` values -> ``(B, 1, S, S)`` code images."""
         raise NotImplementedError
 
+    def encode_uniform(self, values: torch.Tensor) -> torch.Tensor:
+        """``(B, P)`` values, the same at every location (an estimate of the location mean)
+        -> ``(B, 1, S, S)`` code images."""
+        return self.encode(values[:, None].expand(-1, self.locations, -1))
+
     def decode_locations(self, images: torch.Tensor) -> torch.Tensor:
         """``(B, 1, S, S)`` code images (real or generated) -> ``(B, L, P)`` values."""
         raise NotImplementedError

@@ -179,11 +179,10 @@ class TactileRegressionTask(EvaluationTableTask):
         images = self.eval_images(batch, split)
         estimates = {"cnn": self.net(images), "train_mean": self.train_mean.expand(len(images), -1)}
         real_codes = self.code.encode(batch["properties"])
-        locations = batch["properties"].shape[1]
         for row, estimate in estimates.items():
             codes = None
             if self.fid_extractor is not None:
-                codes = self.code.encode(estimate[:, None].expand(-1, locations, -1))
+                codes = self.code.encode_uniform(estimate)
             self.metric_row(split, row).update(estimate, batch["target"], codes, real_codes)
 
     def on_test_epoch_end(self) -> None:
@@ -206,9 +205,8 @@ class TactileRegressionTask(EvaluationTableTask):
             [dataset[i] for i in range(count)]).items()}  # fmt: skip
         images = self.eval_images(batch, "val")
         estimate = self.net(images)
-        locations = batch["properties"].shape[1]
         true_codes = self.code.encode(batch["properties"])
-        codes = self.code.encode(estimate[:, None].expand(-1, locations, -1))
+        codes = self.code.encode_uniform(estimate)
         items = [
             {
                 "image": images[i].cpu().numpy(),
