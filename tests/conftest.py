@@ -81,6 +81,13 @@ TINY_TASK = {
     "frame_denoiser": ["task.batch_size=4"],
     "code_features": ["task.encoder.channels=[8,8]", "task.encoder.features=8"],
     "tactile_regression": ["task.channels=[8,8]"],
+    "vt_clusters": ["task.channels=[4,4]", "task.hidden=8"],
+    "gasf_gan": [
+        "task.generator.channels=[4,8]",
+        "task.critic.channels=4",
+        "task.critic.layers=1",
+        "task.n_critic=2",
+    ],
     "world_model": [
         "task.denoiser.channels=8",
         "task.conditioner.hidden=16",
@@ -106,6 +113,7 @@ NO_PICTURES = {
     "voxel_ldm": "task.pictures=false",
     "world_model": "task.pictures=false",
     "tactile_regression": "task.pictures=0",
+    "gasf_gan": "task.pictures=0",
 }
 
 
@@ -255,6 +263,25 @@ def make_distribution(site: Path, name: str, entry_points: str, code: str | None
     info.mkdir(parents=True)
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1.0\n")
     (info / "entry_points.txt").write_text(f"[zoo.plugins]\n{entry_points}\n")
+
+
+class Crash(Exception):
+    """What :func:`crash_at` raises."""
+
+
+def crash_at(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
+    """Make training raise :class:`Crash` before the batch of step ``step``, like a process that
+    dies there."""
+    import zoo.callbacks
+
+    original = zoo.callbacks.StepSeed.on_train_batch_start
+
+    def crashing(self, trainer, pl_module, batch, batch_idx):
+        if trainer.global_step == step:
+            raise Crash(f"crash at step {step}")
+        original(self, trainer, pl_module, batch, batch_idx)
+
+    monkeypatch.setattr(zoo.callbacks.StepSeed, "on_train_batch_start", crashing)
 
 
 def kill_after_first_checkpoint(command: list[str], env: dict[str, str], run_root: Path) -> Path:

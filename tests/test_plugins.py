@@ -57,11 +57,11 @@ KIND_CODE = """
 from torch import nn
 
 
-class Generator(nn.Module):
-    zoo_kind = "generator"
+class Sampler(nn.Module):
+    zoo_kind = "grasp_sampler"
 
 
-class TinyGenerator(Generator):
+class TinySampler(Sampler):
     def __init__(self, width: int = 4) -> None:
         super().__init__()
         self.layer = nn.Linear(width, width)
@@ -78,7 +78,7 @@ def site(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     make_distribution(
         site,
         "gankind",
-        "kind/generator = gankind:Generator\ngenerator/tiny = gankind:TinyGenerator",
+        "kind/grasp_sampler = gankind:Sampler\ngrasp_sampler/tiny = gankind:TinySampler",
         KIND_CODE,
     )
     make_distribution(
@@ -176,14 +176,15 @@ def test_a_plugin_denoiser_without_sizes_trains_in_the_main_jobs_flow_stage(site
 def test_a_plugin_declares_a_kind_and_a_component_of_it(site, capsys):
     from zoo.cli import main
 
-    assert "generator" in kinds() and registry("generator").source == "plugin gankind 0.1.0"
-    entry = next(e for e in list_entries("generator") if e.name == "tiny")
-    assert entry.target == "gankind:TinyGenerator" and "gankind" not in sys.modules
-    generator = registry("generator").build({"name": "tiny", "width": 3})
-    assert generator.layer.in_features == 3
+    kind = "grasp_sampler"
+    assert kind in kinds() and registry(kind).source == "plugin gankind 0.1.0"
+    entry = next(e for e in list_entries(kind) if e.name == "tiny")
+    assert entry.target == "gankind:TinySampler" and "gankind" not in sys.modules
+    sampler = registry(kind).build({"name": "tiny", "width": 3})
+    assert sampler.layer.in_features == 3
     assert main(["list", "--kinds"]) == 0
-    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("generator"))
-    assert "plugin gankind 0.1.0" in line and line.endswith("gankind:Generator")
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith(kind))
+    assert "plugin gankind 0.1.0" in line and line.endswith("gankind:Sampler")
 
 
 def test_an_entry_point_of_an_undeclared_kind_says_how_to_declare_it(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, TINY_DATA, ZOO, kill_after_first_checkpoint
+from conftest import REPO, TINY_DATA, ZOO, Crash, crash_at, kill_after_first_checkpoint
 
 import zoo.callbacks
 from zoo.cli import main
@@ -35,26 +35,10 @@ RESUMABLE = [
 ]
 
 
-class Crash(Exception):
-    pass
-
-
-def _crash_at(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
-    """Make training raise before optimizer step ``step``, like a process that dies there."""
-    original = zoo.callbacks.StepSeed.on_train_batch_start
-
-    def crashing(self, trainer, pl_module, batch, batch_idx):
-        if trainer.global_step == step:
-            raise Crash(f"crash at step {step}")
-        original(self, trainer, pl_module, batch, batch_idx)
-
-    monkeypatch.setattr(zoo.callbacks.StepSeed, "on_train_batch_start", crashing)
-
-
 def _fit_crashing_at(recipe, step: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """Fit ``recipe`` until it crashes before optimizer step ``step``."""
     with monkeypatch.context() as m:
-        _crash_at(m, step)
+        crash_at(m, step)
         with pytest.raises(Crash):
             fit(recipe)
 
@@ -94,7 +78,7 @@ def test_fresh_starts_over_instead_of_resuming(zoo_home, monkeypatch):
 
 def test_a_failure_before_the_first_checkpoint_leaves_no_run_folder(zoo_home, monkeypatch):
     recipe = load_recipe("recipes/vae_occupancy.yaml", RESUMABLE)
-    _crash_at(monkeypatch, 2)
+    crash_at(monkeypatch, 2)
     with pytest.raises(Crash):
         fit(recipe)
     assert not RunFolder.of(recipe).path.exists()

@@ -122,6 +122,7 @@ class NonFiniteLoss(Callback):
         step = pl_module.training_step
 
         def guarded(*args: Any, **kwargs: Any) -> Any:
+            at = trainer.global_step  # a manual step moves Lightning's count during the batch
             out = step(*args, **kwargs)
             loss = out.get("loss") if isinstance(out, Mapping) else out
             if not isinstance(loss, torch.Tensor):
@@ -135,18 +136,20 @@ class NonFiniteLoss(Callback):
                 self.skipped += 1
                 log.warning(
                     "step %d: non-finite training loss %s, batch skipped (nonfinite_loss: skip)",
-                    trainer.global_step,
+                    at,
                     float(loss.detach().float().mean()),
                 )
                 return None
-            raise NonFiniteLossError(self._message(trainer, float(loss.detach().float().mean())))
+            raise NonFiniteLossError(
+                self._message(trainer, at, float(loss.detach().float().mean()))
+            )
 
         pl_module.training_step = guarded  # the instance's own, removed when the fit ends
 
     def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
         pl_module.__dict__.pop("training_step", None)
 
-    def _message(self, trainer: L.Trainer, value: float) -> str:
+    def _message(self, trainer: L.Trainer, step: int, value: float) -> str:
         last = self.last_checkpoint()
         where = (
             f"the last good checkpoint is {last} (`zoo fit` resumes from it)"
@@ -154,7 +157,7 @@ class NonFiniteLoss(Callback):
             else "no checkpoint was written before it"
         )
         return (
-            f"training loss is {value} at step {trainer.global_step} (epoch "
+            f"training loss is {value} at step {step} (epoch "
             f"{trainer.current_epoch}); {where}. Lower the learning rate, or set "
             "`nonfinite_loss: skip` in the recipe to skip such batches"
         )

@@ -95,12 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
         "sample",
         help="a shape from one grasp (flow checkpoint), shapes of a class, a prompt or views "
         "(voxel_ldm checkpoint), a rollout (world_model checkpoint), or the tactile properties "
-        "of a surface image (tactile_regression checkpoint)",
+        "of a surface image (tactile_regression or gasf_gan checkpoint)",
     )
     p.add_argument(
         "checkpoint",
         type=Path,
-        help="a flow, voxel_ldm, world_model or tactile_regression checkpoint (.ckpt)",
+        help="a flow, voxel_ldm, world_model, tactile_regression or gasf_gan checkpoint (.ckpt)",
     )
     source = p.add_mutually_exclusive_group()
     source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
@@ -108,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--val-index",
         type=int,
         help="flow: use grasp 0 of this val shape; world_model: roll out this val rollout; "
-        "tactile_regression: estimate this val material",
+        "tactile_regression, gasf_gan: estimate this val material",
     )
     source.add_argument(
         "--lerobot",
@@ -141,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         help="voxel_ldm (image): a 64x64 view, an RGBA depth+normal PNG or a depth PNG; once "
-        "per view the model reads; tactile_regression: a photograph of a surface",
+        "per view the model reads; tactile_regression, gasf_gan: a photograph of a surface",
     )
     p.add_argument(
         "--guidance",
@@ -310,9 +310,9 @@ def cmd_sample(args: argparse.Namespace) -> int:
             "--lerobot, --episode, --camera, --action, --horizon and --zero-actions are for "
             "world_model checkpoints"
         )
-    from zoo.tasks.tactile import TactileRegressionTask
+    from zoo.tasks.tactile import TactileEstimationTask
 
-    if isinstance(task, TactileRegressionTask):
+    if isinstance(task, TactileEstimationTask):
         return _sample_tactile(task, args)
     if isinstance(task, VoxelLDMTask):
         from zoo.voxel_sampling import sample_condition, sample_voxels_to_files
@@ -356,13 +356,17 @@ def cmd_sample(args: argparse.Namespace) -> int:
 def _sample_tactile(task, args: argparse.Namespace) -> int:
     from zoo.tactile_sampling import estimate_to_files
 
+    name = task.task_name
     if args.grasp is not None or args.class_name or args.prompt or args.guidance is not None:
-        raise UsageError("a tactile_regression checkpoint estimates --image FILE or --val-index N")
+        raise UsageError(f"a {name} checkpoint estimates --image FILE or --val-index N")
     if len(args.image) > 1:
-        raise UsageError("a tactile_regression checkpoint estimates one --image at a time")
+        raise UsageError(f"a {name} checkpoint estimates one --image at a time")
     image = args.image[0] if args.image else None
-    values, paths = estimate_to_files(task, image, args.val_index, args.out)
-    print("  ".join(f"{p} {v:.1f}" for p, v in values.items()))
+    record, paths = estimate_to_files(task, image, args.val_index, args.out)
+    columns = [c for c in ("estimate", "true") if c in record]
+    print(f"{'property':<10}" + "".join(f"{c:>10}" for c in columns))
+    for prop in record["estimate"]:
+        print(f"{prop:<10}" + "".join(f"{record[c][prop]:>10.1f}" for c in columns))
     for path in paths:
         print(f"wrote {path}")
     return 0

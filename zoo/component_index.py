@@ -33,6 +33,9 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "unet": "zoo.models.denoisers.unet:UNet",
         "unet1d": "zoo.models.denoisers.unet1d:UNet1D",
     },
+    "discriminator": {
+        "patchgan": "zoo.models.gan.patch_critic:PatchCritic",
+    },
     "encoding": {
         "fourier": "zoo.models.encodings:FourierFeatureEncoding",
         "learnable": "zoo.models.encodings:LearnableEncoding",
@@ -42,6 +45,9 @@ COMPONENTS: dict[str, dict[str, str]] = {
     "feature_extractor": {
         "code_encoder": "zoo.models.feature_extractors.gasf_encoder:CodeEncoder",
         "inception": "zoo.models.feature_extractors.inception:InceptionFeatures",
+    },
+    "generator": {
+        "unet": "zoo.models.gan.unet_generator:UNetGenerator",
     },
     "metric": {
         "chamfer_distance": "zoo.metrics.chamfer:ChamferDistance",
@@ -69,12 +75,14 @@ COMPONENTS: dict[str, dict[str, str]] = {
     "task": {
         "code_features": "zoo.tasks.tactile.code_features:CodeFeatureTask",
         "frame_denoiser": "zoo.tasks.world_model.frame_denoiser:FrameDenoiserTask",
+        "gasf_gan": "zoo.tasks.tactile.gan:GASFGANTask",
         "latent_flow": "zoo.tasks.grasps.latent_flow:LatentFlowTask",
         "tactile_regression": "zoo.tasks.tactile.regression:TactileRegressionTask",
         "vae": "zoo.tasks.vae:VAETask",
         "voxel_classifier": "zoo.tasks.voxels.classifier:VoxelClassifierTask",
         "voxel_ldm": "zoo.tasks.voxels.ldm:VoxelLDMTask",
         "voxel_vae": "zoo.tasks.voxels.vae:VoxelVAETask",
+        "vt_clusters": "zoo.tasks.tactile.clusters:VisualTactileClusterTask",
         "world_model": "zoo.tasks.world_model.task:WorldModelTask",
     },
     "vae": {

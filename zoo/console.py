@@ -23,6 +23,9 @@ _EXPECTED = (
     r"Checkpoint directory .* exists and is not empty\.",
     # a batch left out by NonFiniteLoss(mode="skip"), which says so itself
     r"`training_step` returned `None`",
+    # a manually optimised task (a GAN) checkpoints the state after a batch's updates, with that
+    # batch counted (OneStepPerBatch): a resumed run goes on from there exactly
+    r"Using ModelCheckpoint with manual optimization and every_n_train_steps",
     # Lightning's own use of a torch API that torch deprecated; nothing in a recipe causes it
     r"`isinstance\(treespec, LeafSpec\)` is deprecated",
 )

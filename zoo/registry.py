@@ -17,9 +17,9 @@ named ``kind/name`` and pointing at the object::
     [project.entry-points."zoo.plugins"]
     "denoiser/my_unet" = "mypkg.nets:MyUNet"
 
-An entry point named ``kind/<name>`` declares a new kind (``"kind/generator" =
-"mypkg.gan:Generator"``, pointing at the kind's base class), whose components other entry
-points then name (``"generator/unet" = "mypkg.gan:UNetGenerator"``).
+An entry point named ``kind/<name>`` declares a new kind (``"kind/grasp_sampler" =
+"mypkg.grasps:GraspSampler"``, pointing at the kind's base class), whose components other entry
+points then name (``"grasp_sampler/antipodal" = "mypkg.grasps:AntipodalSampler"``).
 
 zoo's own components are listed in the generated :mod:`zoo.component_index` (``python -m
 zoo.component_index`` writes it; a test checks that it is current), so zoo knows every name,
@@ -263,6 +263,8 @@ FEATURE_EXTRACTORS = Registry(
     "feature_extractor", "zoo.models.feature_extractors.base:FeatureExtractor"
 )
 TACTILE_CODES = Registry("tactile_code", "zoo.models.tactile_codes.base:TactileCode")
+GENERATORS = Registry("generator", "zoo.models.gan.base:Generator")
+DISCRIMINATORS = Registry("discriminator", "zoo.models.gan.base:Discriminator")
 
 
 def registry(kind: str) -> Registry:

@@ -1,6 +1,7 @@
-"""``zoo sample`` of a tactile regression checkpoint: the 15 properties of one surface image (a
-file of yours, or a val material of the checkpoint's own data), printed and written as JSON and
-a picture beside their GASF code."""
+"""``zoo sample`` of a tactile checkpoint (``tactile_regression`` or ``gasf_gan``): the 15
+properties of one surface image (a file of yours, or a val material of the checkpoint's own
+data), printed as a table and written as JSON and as a picture beside their GASF code (the
+GAN's generated one, the regressor's estimate coded at every location)."""
 
 from __future__ import annotations
 
@@ -13,10 +14,10 @@ import torch
 from zoo.datamodules.surface_folder import read_image
 from zoo.errors import UsageError
 from zoo.geometry.surfaces import PROPERTY_NAMES
-from zoo.tasks.tactile import TactileRegressionTask
+from zoo.tasks.tactile import TactileEstimationTask
 
 
-def _datamodule(task: TactileRegressionTask):
+def _datamodule(task: TactileEstimationTask):
     from zoo.recipe import Recipe
     from zoo.registry import DATAMODULES
 
@@ -26,11 +27,12 @@ def _datamodule(task: TactileRegressionTask):
 
 @torch.no_grad()
 def estimate_to_files(
-    task: TactileRegressionTask, image: Path | None, val_index: int | None, out: Path
-) -> tuple[dict[str, float], list[Path]]:
-    """The estimate ``{property: value}`` of ``image`` (a photograph, cropped to a centred
-    square and resized to the data's size) or of val material ``val_index`` (with its true
-    values beside it), and the files written under ``out``: ``<name>.json`` and ``<name>.png``.
+    task: TactileEstimationTask, image: Path | None, val_index: int | None, out: Path
+) -> tuple[dict[str, dict[str, float]], list[Path]]:
+    """The record ``{"estimate": {property: value}}`` of ``image`` (a photograph, cropped to a
+    centred square and resized to the data's size) or of val material ``val_index`` (with
+    ``"true"`` beside it), and the files written under ``out``: ``<name>.json`` (the record)
+    and ``<name>.png``.
 
     Raises:
         UsageError: neither or both sources, an unreadable image, an index out of range.
@@ -38,7 +40,7 @@ def estimate_to_files(
     from zoo.viz.surfaces import plot_property_estimates
 
     if (image is None) == (val_index is None):
-        raise UsageError("a tactile_regression checkpoint estimates --image FILE or --val-index N")
+        raise UsageError(f"a {task.task_name} checkpoint estimates --image FILE or --val-index N")
     data = _datamodule(task)
     true = None
     if image is not None:
@@ -55,12 +57,12 @@ def estimate_to_files(
         name = f"val_{val_index:04d}"
         label = f"val {val_index}: {data.types[int(item['type'])]}"
     x = torch.from_numpy(pixels).float()[None] / 255
-    estimate = task.net(x.to(task.device))[0].cpu()
-    code = task.code.encode_uniform(estimate[None])[0, 0].numpy()
+    values_batch, codes = task.estimate(x.to(task.device))
+    estimate, code = values_batch[0].cpu(), codes[0, 0].cpu().numpy()
     values = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, estimate, strict=True)}
     out.mkdir(parents=True, exist_ok=True)
     record = {"estimate": values}
-    true_code = code
+    true_code = None
     if true is not None:
         record["true"] = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, true, strict=True)}
         true_code = task.code.encode_uniform(torch.from_numpy(true)[None])[0, 0].numpy()
@@ -75,5 +77,5 @@ def estimate_to_files(
         "label": label,
     }
     png = plot_property_estimates([item], PROPERTY_NAMES, out / f"{name}.png",
-                                  title="tactile properties estimated from the image")  # fmt: skip
-    return values, [json_path, png]
+                                  title=f"tactile properties estimated from the image ({task.row_name})")  # fmt: skip
+    return record, [json_path, png]

@@ -50,7 +50,8 @@ def plot_property_estimates(
     estimate, and the 15 properties as bars (true, grey) with the estimate (a dot each).
 
     Each item holds ``image (3, S, S)``, ``true (15,)``, ``estimate (15,)`` (0-100),
-    ``true_code`` and ``estimate_code`` (``(S', S')`` in [-1, 1]) and ``label`` (a string).
+    ``true_code`` and ``estimate_code`` (``(S', S')`` in [-1, 1]; ``true_code`` ``None``: a
+    photograph without measured properties, its panel left empty) and ``label`` (a string).
     """
     if not items:
         raise ValueError("plot_property_estimates needs at least one item")
@@ -65,7 +66,10 @@ def plot_property_estimates(
         ]
         for c, (picture, caption, style) in enumerate(panels):
             ax = fig.add_subplot(grid[r, c])
-            ax.imshow(picture, interpolation="nearest", **style)
+            if picture is None:
+                caption = "no true properties"
+            else:
+                ax.imshow(picture, interpolation="nearest", **style)
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(caption, fontsize=8)

@@ -14,38 +14,22 @@ perturbations of :mod:`zoo.tasks.tactile.perturbations`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
-from torch import nn
 from torchmetrics import MeanMetric
 from torchmetrics.regression import R2Score
 
-from zoo.errors import RecipeError
-from zoo.geometry.surfaces import PROPERTY_NAMES
 from zoo.models.feature_extractors import FeatureExtractor
-from zoo.models.item_random import ItemRandom
 from zoo.models.property_cnn import PropertyCNN
 from zoo.models.tactile_codes import TactileCode
 from zoo.registry import TASKS
-from zoo.tasks.evaluation_table import EvaluationTableTask
-from zoo.tasks.tactile.code_features import ENCODER_PREFIX
-from zoo.tasks.tactile.perturbations import (
-    ANGLE_DEVIATIONS,
-    PERTURBATIONS,
-    deviating_views,
-    perturb_images,
-)
-from zoo.tasks.tactile.property_rows import PropertyRowMetrics, higher_is_better
-from zoo.tasks.tactile.surface_data import check_code_locations, check_surface_data
-
-ROWS = ("cnn", "train_mean")
+from zoo.tasks.tactile.estimation import TactileEstimationTask
 
 
 @TASKS.register("tactile_regression")
-class TactileRegressionTask(EvaluationTableTask):
+class TactileRegressionTask(TactileEstimationTask):
     """Regress the 15 properties from one image (module docstring).
 
     Args:
@@ -64,8 +48,7 @@ class TactileRegressionTask(EvaluationTableTask):
     """
 
     stage = "tactile_regression"
-    monitor = "val/mean_r2"
-    monitor_mode = "max"
+    task_name = "tactile_regression"
     summary_keys = ("train/loss", "val/loss", "val/mean_r2")
     frozen = ("fid_extractor",)
     row_name = "cnn"
@@ -81,52 +64,17 @@ class TactileRegressionTask(EvaluationTableTask):
         pictures: int = 4,
         batch_size: int | None = None,
     ) -> None:
-        super().__init__()
-        if perturbation not in PERTURBATIONS:
-            raise RecipeError(
-                f"task.perturbation={perturbation!r}; the settings are {', '.join(PERTURBATIONS)}"
-            )
-        self.code = code
+        super().__init__(code, fid_extractor, perturbation, pictures, batch_size)
         self.net = PropertyCNN(code.properties, channels, value_range=code.value_range)
-        self.fid_extractor = fid_extractor
-        if fid_extractor is not None:
-            fid_extractor.requires_grad_(False).eval()
         self.lr = lr
         self.weight_decay = weight_decay
-        self.perturbation = perturbation
-        self.pictures = pictures
-        self.batch_size = batch_size
-        self.register_buffer("train_mean", torch.zeros(code.properties))
         self.val_loss = MeanMetric()
         self.val_r2 = R2Score()  # the mean over properties of their R², over the val items
-        self.higher_is_better = {**higher_is_better(PROPERTY_NAMES), "loss": False}
 
-    # -- stages -----------------------------------------------------------------------------------
-
-    def check_compatible(self, datamodule: object) -> None:
-        check_surface_data(datamodule, "tactile_regression", self.code)
-
-    def check_requirements(self, stages: set[str]) -> None:
-        extractor = self.fid_extractor
-        if extractor is not None and extractor.trained_in_stage and "features" not in stages:
-            raise RecipeError(
-                "task.fid_extractor is trained in its own stage: add `requires: {features: "
-                "gasf_features.yaml}` and link `fid_extractor: ${requires.features.task.encoder}`"
-                ", or set task.fid_extractor: null"
-            )
-
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        from zoo.checkpoint import load_submodule
-
-        super().use_requirements(checkpoints)
-        if self.fid_extractor is not None and self.fid_extractor.trained_in_stage:
-            load_submodule(self.fid_extractor, checkpoints["features"], ENCODER_PREFIX)
-
-    def on_fit_start(self) -> None:
-        data = self.trainer.datamodule
-        check_code_locations(self.code, data.locations, "tactile_regression")
-        train = torch.as_tensor(data.targets("train"), dtype=torch.float32)
-        self.train_mean.copy_(train.mean(0))
+    def estimate(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The CNN's ``(B, P)`` properties and their code, the same at every location."""
+        values = self.net(images)
+        return values, self.code.encode_uniform(values)
 
     # -- training ---------------------------------------------------------------------------------
 
@@ -151,80 +99,3 @@ class TactileRegressionTask(EvaluationTableTask):
     def configure_optimizers(self) -> torch.optim.Optimizer:
         params = [p for p in self.parameters() if p.requires_grad]
         return torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay)
-
-    # -- evaluation -------------------------------------------------------------------------------
-
-    def eval_rows(self) -> list[str]:
-        return list(ROWS)
-
-    def new_metric_row(self, split: str, row: str) -> nn.Module:
-        return PropertyRowMetrics(self.datamodule.property_names, self.fid_extractor)
-
-    def eval_images(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
-        """The batch's images under :attr:`perturbation`, each item's random numbers from
-        ``(seed, split, perturbation, index)``."""
-        rng = ItemRandom.of(self.seed, split, self.perturbation, batch["index"])
-        if self.perturbation in ANGLE_DEVIATIONS:
-            data = self.datamodule
-            view = data.view_angles[data.view]
-            views = deviating_views(data.view_angles, view, self.perturbation, rng, len(rng))
-            images = data.view_images(split, batch["index"].cpu().numpy(), views)
-            return torch.from_numpy(images).to(batch["image"]).div(255)
-        return perturb_images(batch["image"], self.perturbation, rng)
-
-    def test_step(
-        self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
-    ) -> None:
-        split = self.eval_split(dataloader_idx)
-        images = self.eval_images(batch, split)
-        estimates = {"cnn": self.net(images), "train_mean": self.train_mean.expand(len(images), -1)}
-        real_codes = self.code.encode(batch["properties"])
-        for row, estimate in estimates.items():
-            codes = None
-            if self.fid_extractor is not None:
-                codes = self.code.encode_uniform(estimate)
-            self.metric_row(split, row).update(estimate, batch["target"], codes, real_codes)
-
-    def on_test_epoch_end(self) -> None:
-        super().on_test_epoch_end()
-        if self.pictures > 0 and self.trainer.default_root_dir and self.trainer.is_global_zero:
-            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
-
-    @torch.no_grad()
-    def _write_pictures(self, folder: Path) -> None:
-        """The first ``pictures`` val materials, as evaluated (under :attr:`perturbation`): the
-        image, the GASF codes of the truth and of the estimate, and the 15 properties."""
-        from torch.utils.data import default_collate
-
-        from zoo.viz.surfaces import plot_property_estimates
-
-        data = self.datamodule
-        dataset = data.dataset("val")
-        count = min(self.pictures, len(dataset))
-        batch = {k: v.to(self.device) for k, v in default_collate(
-            [dataset[i] for i in range(count)]).items()}  # fmt: skip
-        images = self.eval_images(batch, "val")
-        estimate = self.net(images)
-        true_codes = self.code.encode(batch["properties"])
-        codes = self.code.encode_uniform(estimate)
-        items = [
-            {
-                "image": images[i].cpu().numpy(),
-                "true": batch["target"][i].cpu().numpy(),
-                "estimate": estimate[i].cpu().numpy(),
-                "true_code": true_codes[i, 0].cpu().numpy(),
-                "estimate_code": codes[i, 0].cpu().numpy(),
-                "label": f"val {i}: {data.types[int(batch['type'][i])]}",
-            }
-            for i in range(count)
-        ]
-        suffix = "" if self.perturbation == "none" else f"_{self.perturbation}"
-        path = plot_property_estimates(
-            items,
-            data.property_names,
-            folder / f"property_estimates{suffix}.png",
-            title=f"CNN estimates of val materials (perturbation: {self.perturbation})",
-        )
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None:
-            log_image(key="property_estimates", images=[str(path)])
