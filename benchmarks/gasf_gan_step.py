@@ -87,7 +87,7 @@ def plain(task, batches) -> float:
         critic_loss.backward()
         opt_critic.step()
         if update_generator:
-            task.critic.requires_grad_(False)
+            task.critic.requires_grad_(False)  # (zoo's task restores it in a finally)
             fake_features = task.critic.features(images, fake)
             with torch.no_grad():
                 real_features = task.critic.features(images, real)

@@ -193,6 +193,7 @@ def test_a_non_finite_critic_loss_stops_naming_the_last_good_checkpoint(zoo_home
         fit(recipe)
     run = RunFolder.of(recipe)
     assert "training loss is nan at step 5" in str(err.value)
+    assert "cannot leave a batch out" in str(err.value)  # skipping is no way out here
     assert str(run.last_checkpoint) in str(err.value)
     assert torch.load(run.last_checkpoint, weights_only=True)["global_step"] == 4
 
@@ -219,6 +220,16 @@ def test_the_gan_recipe_prints_table_1_and_samples_one_image(zoo_home, tmp_path,
         for row in ("gan", "cnn", "train_mean"):
             assert np.isfinite(metrics[f"{split}/{row}/mean_mae"]), (split, row)
     assert (result.run.path / "pictures" / "property_estimates.png").is_file()
+    # the cnn row is the required regression stage's CNN, the clusters the cluster stage's
+    (regression,) = (zoo_home / "runs" / "tactile_regression").glob("*/metrics.json")
+    own = json.loads(regression.read_text())["metrics"]
+    for split in ("val", "heldout"):
+        assert metrics[f"{split}/cnn/mean_mae"] == pytest.approx(own[f"{split}/cnn/mean_mae"])
+    gan = torch.load(result.run.best_checkpoint, weights_only=False)["state_dict"]
+    (clusters,) = (zoo_home / "runs" / "vt_clusters").glob("*/checkpoints/best.ckpt")
+    stage = torch.load(clusters, weights_only=False)["state_dict"]
+    weights = {k: v for k, v in stage.items() if k.startswith("model.")}
+    assert weights and all(torch.equal(gan["clusters." + k[6:]], v) for k, v in weights.items())
     checkpoint = str(result.run.best_checkpoint)
     out = zoo_in_process("eval", checkpoint, "task.perturbation=salt", "--json",
                          str(tmp_path / "salt.json"))  # fmt: skip
@@ -249,3 +260,18 @@ def test_the_gan_recipe_prints_table_1_and_samples_one_image(zoo_home, tmp_path,
     record = json.loads((tmp_path / "p" / "photo.json").read_text())
     assert "true" not in record and len(record["estimate"]) == 15
     assert (tmp_path / "p" / "photo.png").is_file()
+
+
+def test_ddp_without_unused_parameter_search_is_refused_naming_the_strategy():
+    from types import SimpleNamespace
+
+    from lightning.pytorch.strategies import DDPStrategy
+
+    task = compose(load_recipe(RECIPE, tiny_gan())).task
+    task._trainer = SimpleNamespace(strategy=DDPStrategy(), datamodule=None)
+    with pytest.raises(RecipeError, match="trainer.strategy=ddp_find_unused_parameters_true"):
+        task.setup("fit")
+    task._trainer = SimpleNamespace(
+        strategy=DDPStrategy(find_unused_parameters=True), datamodule=None
+    )
+    task.setup("fit")

@@ -141,7 +141,12 @@ class NonFiniteLoss(Callback):
                 )
                 return None
             raise NonFiniteLossError(
-                self._message(trainer, at, float(loss.detach().float().mean()))
+                self._message(
+                    trainer,
+                    at,
+                    float(loss.detach().float().mean()),
+                    pl_module.automatic_optimization,
+                )
             )
 
         pl_module.training_step = guarded  # the instance's own, removed when the fit ends
@@ -149,17 +154,23 @@ class NonFiniteLoss(Callback):
     def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
         pl_module.__dict__.pop("training_step", None)
 
-    def _message(self, trainer: L.Trainer, step: int, value: float) -> str:
+    def _message(self, trainer: L.Trainer, step: int, value: float, skippable: bool) -> str:
         last = self.last_checkpoint()
         where = (
             f"the last good checkpoint is {last} (`zoo fit` resumes from it)"
             if last is not None
             else "no checkpoint was written before it"
         )
+        advice = (
+            "Lower the learning rate, or set `nonfinite_loss: skip` in the recipe to skip such "
+            "batches"
+            if skippable
+            else "Lower the learning rates (this task steps its optimizers itself, inside the "
+            "batch, so `nonfinite_loss: skip` cannot leave a batch out)"
+        )
         return (
-            f"training loss is {value} at step {step} (epoch "
-            f"{trainer.current_epoch}); {where}. Lower the learning rate, or set "
-            "`nonfinite_loss: skip` in the recipe to skip such batches"
+            f"training loss is {value} at step {step} (epoch {trainer.current_epoch}); {where}. "
+            + advice
         )
 
 

@@ -65,7 +65,7 @@ def estimate_to_files(
     true_code = None
     if true is not None:
         record["true"] = {p: round(float(v), 3) for p, v in zip(PROPERTY_NAMES, true, strict=True)}
-        true_code = task.code.encode_uniform(torch.from_numpy(true)[None])[0, 0].numpy()
+        true_code = task.code.encode(item["properties"][None])[0, 0].numpy()  # every location
     json_path = out / f"{name}.json"
     json_path.write_text(json.dumps(record, indent=2) + "\n")
     item = {

@@ -115,9 +115,11 @@ class VisualTactileClusterTask(Task):
     """
 
     stage = "clusters"
+    # a collapse into one cluster would score 1: the recipe validates once, at the end
     monitor = "val/head_agreement"
     monitor_mode = "max"
     summary_keys = ("train/loss", "val/head_agreement", "val/clusters_used", "val/type_ari")
+    higher_is_better = {"head_agreement": True, "clusters_used": True, "type_ari": True}
 
     def __init__(
         self,
@@ -152,6 +154,11 @@ class VisualTactileClusterTask(Task):
             )
 
     def on_fit_start(self) -> None:
+        if self.trainer.max_steps is None or self.trainer.max_steps <= 0:
+            raise RecipeError(
+                "task/vt_clusters widens DAC's thresholds over trainer.max_steps; set "
+                "trainer.max_steps (an epoch count alone gives no schedule)"
+            )
         train = torch.as_tensor(self.trainer.datamodule.targets("train"), dtype=torch.float32)
         self.model.set_property_statistics(train.to(self.device))
 

@@ -164,6 +164,23 @@ class GASFGANTask(TactileEstimationTask):
                 "{regression: tactile_regression.yaml}`, or set task.regressor_channels: null"
             )
 
+    def setup(self, stage: str) -> None:
+        """Under DDP, refuse a strategy that expects every parameter to get a gradient in every
+        backward pass: the critic's passes leave the generator's without one."""
+        super().setup(stage)
+        from lightning.pytorch.strategies import DDPStrategy
+
+        strategy = self.trainer.strategy if self._trainer is not None else None
+        if (
+            stage == "fit"
+            and isinstance(strategy, DDPStrategy)
+            and not getattr(strategy, "_ddp_kwargs", {}).get("find_unused_parameters", False)
+        ):
+            raise RecipeError(
+                "task/gasf_gan under DDP: the critic's backward passes leave the generator's "
+                "parameters without gradients; set trainer.strategy=ddp_find_unused_parameters_true"
+            )
+
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
         from zoo.checkpoint import load_submodule
 
@@ -265,12 +282,14 @@ class GASFGANTask(TactileEstimationTask):
         self.log("train/critic", critic_loss, on_epoch=True, prog_bar=True, batch_size=size)
         total = critic_loss.detach()
         if update_generator:
-            self.critic.requires_grad_(False)
-            terms = self.generator_loss(images, real, fake)
-            opt_generator.zero_grad(set_to_none=True)
-            self.manual_backward(terms["loss"])
-            opt_generator.step()
-            self.critic.requires_grad_(True)
+            self.critic.requires_grad_(False)  # the generator's loss trains the generator only
+            try:
+                terms = self.generator_loss(images, real, fake)
+                opt_generator.zero_grad(set_to_none=True)
+                self.manual_backward(terms["loss"])
+                opt_generator.step()
+            finally:
+                self.critic.requires_grad_(True)
             for name, value in terms.items():
                 key = "train/generator" if name == "loss" else f"train/{name}"
                 self.log(key, value, on_epoch=True, prog_bar=name == "loss", batch_size=size)
