@@ -225,6 +225,15 @@ def zoo_in_process(*args: str) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(["zoo", *args], code, out.getvalue(), err.getvalue())
 
 
+def zoo_at(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``zoo *args`` with ZOO_HOME ``home``: in this process (:func:`zoo_in_process`) when
+    ``home`` is the test's own (the ``zoo_home`` fixture's), else in a subprocess
+    (:func:`run_zoo`). For tests of what a command prints and returns, not of a process."""
+    if os.environ.get("ZOO_HOME") == str(home):
+        return zoo_in_process(*args)
+    return run_zoo(home, *args, timeout=timeout)
+
+
 def run_zoo(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     """``zoo *args`` in a subprocess from the repository, with ZOO_HOME ``home``."""
     return subprocess.run(

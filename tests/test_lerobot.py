@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import run_zoo
+from conftest import zoo_at
 from lerobot_files import (
     ACTION,
     CAMERA,
@@ -99,7 +99,7 @@ def test_a_wide_frame_is_centre_cropped_to_a_square():
 
 
 def _fit(home, root, *extra):
-    return run_zoo(
+    return zoo_at(
         home, "fit", "recipes/world_model_droid.yaml", f"data.root={root}",
         f"data.camera={CAMERA}", "task.action_dim=4", "trainer.max_steps=1", "logger=none", *extra,
     )  # fmt: skip

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import run_zoo, tiny
+from conftest import tiny, zoo_at
 
 from zoo.checkpoint import load
 from zoo.errors import RecipeError
@@ -32,7 +32,7 @@ IMAGE = "recipes/voxel_ldm_image.yaml"
 MODEL_ROWS = {TEXT: "flow_text", IMAGE: "flow_image"}
 
 
-zoo = run_zoo
+zoo = zoo_at
 
 
 @pytest.fixture(scope="module")

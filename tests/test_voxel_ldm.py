@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import run_zoo, tiny
+from conftest import run_zoo, tiny, zoo_at
 
 from zoo.datamodules.grasps import GraspDataModule
 from zoo.datamodules.voxels import VoxelDataModule
@@ -23,7 +23,7 @@ def overrides(**task: str) -> list[str]:
     return [*tiny(RECIPE, pictures=False), *(f"task.{k}={v}" for k, v in task.items())]
 
 
-zoo = run_zoo
+zoo = zoo_at
 
 
 # -- data ------------------------------------------------------------------------------------------
