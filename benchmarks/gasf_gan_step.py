@@ -28,12 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import lightning as L
 import torch
-from lightning.pytorch.callbacks import ModelCheckpoint
-from train_overhead import Timer  # benchmarks/: steps/s from the second step to the last
+import train_overhead  # benchmarks/: the same Lightning fit, timed the same way
 
-from zoo.callbacks import EpochSummary, NonFiniteLoss, OneStepPerBatch, StepSeed
+from zoo.callbacks import NonFiniteLoss, OneStepPerBatch, StepSeed
 from zoo.recipe import load_recipe
 from zoo.registry import TASKS
 from zoo.tasks.tactile.gan_losses import (
@@ -104,29 +102,10 @@ def plain(task, batches) -> float:
 
 
 def zoo_fit(task, batches, folder: Path) -> float:
-    timer = Timer()
-    trainer = L.Trainer(
-        max_steps=len(batches),
-        accelerator="cpu",
-        devices=1,
-        logger=False,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-        limit_val_batches=0,
-        default_root_dir=folder,
-        callbacks=[
-            StepSeed(0),
-            OneStepPerBatch(),
-            NonFiniteLoss("stop", lambda: None),
-            ModelCheckpoint(dirpath=folder, save_last=True),
-            EpochSummary(task.summary_keys, lambda s: None),
-            timer,
-        ],
-    )
-    task.on_fit_start = lambda: None  # no datamodule: the batches are given
-    loader = torch.utils.data.DataLoader(batches, batch_size=None, shuffle=False)
-    trainer.fit(task, train_dataloaders=loader)
-    return timer.rate
+    """train_overhead's Lightning fit, with the callbacks `zoo fit` adds that a manually
+    optimised task goes through: per-step seeds, one step a batch, the non-finite-loss guard."""
+    callbacks = (StepSeed(0), OneStepPerBatch(), NonFiniteLoss("stop", lambda: None))
+    return train_overhead.zoo_fit(task, batches, folder, callbacks)
 
 
 @torch.no_grad()

@@ -89,7 +89,9 @@ class Timer(L.Callback):
         )
 
 
-def zoo_fit(task, batches, folder: Path) -> float:
+def zoo_fit(task, batches, folder: Path, callbacks: tuple = ()) -> float:
+    """Steps/s of ``Trainer.fit`` of ``task`` on ``batches`` with zoo's checkpoint and summary
+    callbacks, and ``callbacks`` before them."""
     timer = Timer()
     trainer = L.Trainer(
         max_steps=len(batches),
@@ -101,6 +103,7 @@ def zoo_fit(task, batches, folder: Path) -> float:
         limit_val_batches=0,
         default_root_dir=folder,
         callbacks=[
+            *callbacks,
             ModelCheckpoint(dirpath=folder, save_last=True),
             EpochSummary(task.summary_keys, lambda s: None),
             timer,
