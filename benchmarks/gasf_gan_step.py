@@ -23,8 +23,6 @@ timed from the second to the last.
 from __future__ import annotations
 
 import argparse
-import statistics
-import tempfile
 import time
 from pathlib import Path
 
@@ -127,26 +125,9 @@ def main() -> None:
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, batch {args.batch}, "
           f"{args.steps} steps a round")  # fmt: skip
-    rates: dict[str, list[float]] = {"plain": [], "zoo": []}
-    for r in range(args.rounds):
-        for name in ("plain", "zoo") if r % 2 == 0 else ("zoo", "plain"):
-            task = build_task()
-            batches = make_batches(args.steps, args.batch)
-            with tempfile.TemporaryDirectory() as folder:
-                rate = (
-                    plain(task, batches)
-                    if name == "plain"
-                    else zoo_fit(task, batches, Path(folder))
-                )
-            rates[name].append(rate)
-            print(f"round {r}: {name:5s} {rate:7.3f} steps/s")
-    best = {k: max(v) for k, v in rates.items()}
-    median = {k: statistics.median(v) for k, v in rates.items()}
-    print(f"plain loop: {best['plain']:.3f} steps/s  ({1000 / best['plain']:.0f} ms/step)")
-    print(f"zoo fit   : {best['zoo']:.3f} steps/s  ({1000 / best['zoo']:.0f} ms/step)")
-    print(f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {args.rounds} rounds), "
-          f"{median['zoo'] / median['plain']:.3f} (medians {median['zoo']:.3f} / "
-          f"{median['plain']:.3f} steps/s)")  # fmt: skip
+    train_overhead.compare_rounds(
+        args.rounds, build_task, lambda task: make_batches(args.steps, args.batch), plain, zoo_fit
+    )
     task = build_task()
     for batch, repeats in ((1, 50), (64, 5)):
         print(

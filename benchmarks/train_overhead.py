@@ -22,7 +22,9 @@ import argparse
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import torch
@@ -124,27 +126,46 @@ def main() -> None:
     print(
         f"torch {torch.__version__}, {torch.get_num_threads()} threads, batch {args.batch}, {args.steps} steps a round"
     )
-    rates = {"plain": [], "zoo": []}
-    for r in range(args.rounds):
+    compare_rounds(
+        args.rounds,
+        build_task,
+        lambda task: make_batches(task, args.steps, args.batch),
+        plain,
+        zoo_fit,
+    )
+
+
+def compare_rounds(
+    rounds: int,
+    build: Callable[[], Any],
+    batches_for: Callable[[Any], list],
+    plain_loop: Callable[[Any, list], float],
+    zoo_loop: Callable[[Any, list, Path], float],
+) -> None:
+    """Run ``rounds`` rounds of the plain loop and zoo's fit, each on a fresh task and its
+    batches, alternating which goes first, and print steps/s of each, best-of and median, and
+    their ratio (zoo / plain; 1.0 means no overhead)."""
+    rates: dict[str, list[float]] = {"plain": [], "zoo": []}
+    for r in range(rounds):
         for name in ("plain", "zoo") if r % 2 == 0 else ("zoo", "plain"):
-            task = build_task()
-            batches = make_batches(task, args.steps, args.batch)
+            task = build()
+            batches = batches_for(task)
             with tempfile.TemporaryDirectory() as folder:
                 rate = (
-                    plain(task, batches)
+                    plain_loop(task, batches)
                     if name == "plain"
-                    else zoo_fit(task, batches, Path(folder))
+                    else zoo_loop(task, batches, Path(folder))
                 )
             rates[name].append(rate)
-            print(f"round {r}: {name:5s} {rate:7.2f} steps/s")
+            print(f"round {r}: {name:5s} {rate:7.3f} steps/s")
     best = {k: max(v) for k, v in rates.items()}
-    print(f"plain loop: {best['plain']:.2f} steps/s  ({1000 / best['plain']:.1f} ms/step)")
-    print(f"zoo fit   : {best['zoo']:.2f} steps/s  ({1000 / best['zoo']:.1f} ms/step)")
+    print(f"plain loop: {best['plain']:.3f} steps/s  ({1000 / best['plain']:.1f} ms/step)")
+    print(f"zoo fit   : {best['zoo']:.3f} steps/s  ({1000 / best['zoo']:.1f} ms/step)")
     median = {k: statistics.median(v) for k, v in rates.items()}
     print(
-        f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {args.rounds} rounds "
-        f"each), {median['zoo'] / median['plain']:.3f} (medians {median['zoo']:.2f} / "
-        f"{median['plain']:.2f} steps/s)"
+        f"ratio zoo / plain: {best['zoo'] / best['plain']:.3f} (best of {rounds} rounds "
+        f"each), {median['zoo'] / median['plain']:.3f} (medians {median['zoo']:.3f} / "
+        f"{median['plain']:.3f} steps/s)"
     )
 
 
