@@ -32,6 +32,7 @@ TINY_DATA = [
 TINY_TRAIN = [
     "trainer.max_steps=3",
     "trainer.check_val_every_n_epoch=1",
+    "trainer.val_check_interval=1.0",  # once an epoch, where a recipe validates by steps
     "trainer.enable_progress_bar=false",
     "trainer.enable_model_summary=false",
     "trainer.accelerator=cpu",
@@ -66,12 +67,31 @@ TINY_SURFACES = [
     "data.view_angles=[-45,-40,-10]",
     "data.batch_size=4",
 ]
+# The same for the grasp views (seed 001's pre-grasps): the voxel data's 9 shapes, 3 extra,
+# 8 candidates a 32 x 32 view.
+TINY_GRASP_VIEWS = [
+    "data.n_shapes=9",
+    "data.n_heldout=2",
+    "data.val_fraction=0.34",
+    "data.n_extra=3",
+    "data.n_test=2",
+    "data.candidates=8",
+    "data.view_points=96",
+    "data.view_resolution=32",
+    "data.batch_size=8",
+]
+# ACRONYM's layout: a recipe on it also needs files, which the test writes
+# (tests/acronym_files.py) and points data.files and data.mesh_root at.
+TINY_ACRONYM = ["data.candidates=4", "data.view_points=64", "data.view_resolution=24",
+                "data.batch_size=4", "data.val_fraction=0.34"]  # fmt: skip
 TINY_DATA_BY_NAME = {
     "grasps": TINY_DATA,
     "voxels": TINY_VOXELS,
     "robot_video": TINY_ROBOT_VIDEO,
     "lerobot": TINY_LEROBOT,
     "surfaces": TINY_SURFACES,
+    "grasp_views": TINY_GRASP_VIEWS,
+    "acronym": TINY_ACRONYM,
 }
 # Task settings of a tiny stage beyond the data's, by task name.
 TINY_TASK = {
@@ -87,6 +107,14 @@ TINY_TASK = {
         "task.critic.channels=4",
         "task.critic.layers=1",
         "task.n_critic=2",
+    ],
+    "grasp_net": [
+        "task.points=32",
+        "task.evaluator.point_channels=[8,16]",
+        "task.evaluator.head_channels=[8]",
+        "task.generated_shapes=3",
+        "task.generation_steps=2",
+        "task.generation_batch=2",
     ],
     "world_model": [
         "task.denoiser.channels=8",
@@ -114,6 +142,7 @@ NO_PICTURES = {
     "world_model": "task.pictures=false",
     "tactile_regression": "task.pictures=0",
     "gasf_gan": "task.pictures=0",
+    "grasp_net": "task.pictures=0",
 }
 
 
@@ -142,6 +171,10 @@ def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
                 continue  # stages are shared by name; a cascade's stages take the top's
             seen.add(stage)
             overrides.extend(f"{prefix}requires.{stage}.{o}" for o in stage_overrides(sub))
+            data = sub.cfg["data"]["name"]
+            if data != top.cfg["data"]["name"] and not sub.requires:
+                # a stage that owns other data than the top's (the grasp model's voxel LDM)
+                overrides.extend(f"{prefix}requires.{stage}.{o}" for o in TINY_DATA_BY_NAME[data])
             walk(sub, f"{prefix}requires.{stage}.")
 
     overrides += stage_overrides(top)[len(TINY_TRAIN) :]

@@ -36,6 +36,11 @@ def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
 
         root = write_lerobot_dataset(tmp_path / "lerobot", "v3.0", [12, 13, 12, 14])
         overrides += [f"data.root={root}", f"data.camera={CAMERA}"]
+    if load_recipe(path).cfg["data"]["name"] == "acronym":  # ACRONYM's files: write some
+        from acronym_files import write_acronym_set
+
+        files = write_acronym_set(tmp_path / "acronym")
+        overrides += [f"data.files={files}/*.h5", f"data.mesh_root={tmp_path / 'acronym'}"]
     recipe = load_recipe(path, overrides)
     result = fit(recipe)
     assert result.run.finished

@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from zoo.errors import UsageError
+from zoo.errors import RecipeError, UsageError
 from zoo.recipe import Recipe
 from zoo.registry import TASKS
 from zoo.tasks.base import Task
@@ -108,6 +108,27 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
     task.run_hash = ckpt["zoo"].get("hash")
     task.seed = recipe.seed
     return task.eval()
+
+
+def checkpoint_key(path: str | Path) -> str:
+    """``<hash>-<digest>`` of a checkpoint: its run's hash and the first 12 hex digits of the
+    file's sha256 (a refit of the same recipe with other weights is another key), for caches
+    of what a required stage's model produced.
+
+    Raises:
+        RecipeError: the checkpoint carries no run hash (it was not written by zoo).
+    """
+    import hashlib
+
+    path = Path(path)
+    saved = read_checkpoint(path).get("zoo", {})
+    if not saved.get("hash"):
+        raise RecipeError(f"{path} carries no recipe and hash: refit its stage with zoo")
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return f"{saved['hash']}-{digest.hexdigest()[:12]}"
 
 
 def load_submodule(module: torch.nn.Module, path: str | Path, prefix: str) -> None:

@@ -95,12 +95,14 @@ def build_parser() -> argparse.ArgumentParser:
         "sample",
         help="a shape from one grasp (flow checkpoint), shapes of a class, a prompt or views "
         "(voxel_ldm checkpoint), a rollout (world_model checkpoint), or the tactile properties "
-        "of a surface image (tactile_regression or gasf_gan checkpoint)",
+        "of a surface image (tactile_regression or gasf_gan checkpoint), the top-k grasps on a mesh "
+        "(grasp_net checkpoint)",
     )
     p.add_argument(
         "checkpoint",
         type=Path,
-        help="a flow, voxel_ldm, world_model, tactile_regression or gasf_gan checkpoint (.ckpt)",
+        help="a flow, voxel_ldm, world_model, tactile_regression, gasf_gan or grasp_net "
+        "checkpoint (.ckpt)",
     )
     source = p.add_mutually_exclusive_group()
     source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
@@ -111,10 +113,14 @@ def build_parser() -> argparse.ArgumentParser:
         "tactile_regression, gasf_gan: estimate this val material",
     )
     source.add_argument(
+        "--mesh", type=Path, help="grasp_net: a watertight mesh file to find the top-k grasps on"
+    )
+    source.add_argument(
         "--lerobot",
         type=Path,
         help="world_model: a local LeRobot dataset to roll out an episode of",
     )
+    p.add_argument("--top-k", type=int, default=10, help="grasp_net: grasps kept (>= 1)")
     p.add_argument("--episode", type=int, help="world_model --lerobot: the episode_index")
     p.add_argument("--start", type=int, default=0, help="world_model --lerobot: the first step")
     p.add_argument(
@@ -310,6 +316,12 @@ def cmd_sample(args: argparse.Namespace) -> int:
             "--lerobot, --episode, --camera, --action, --horizon and --zero-actions are for "
             "world_model checkpoints"
         )
+    from zoo.tasks.pregrasps.grasp_net import GraspNetTask
+
+    if isinstance(task, GraspNetTask):
+        return _sample_grasps(task, args)
+    if args.mesh is not None:
+        raise UsageError("--mesh is for grasp_net checkpoints")
     from zoo.tasks.tactile import TactileEstimationTask
 
     if isinstance(task, TactileEstimationTask):
@@ -348,6 +360,22 @@ def cmd_sample(args: argparse.Namespace) -> int:
         args.format,
         dense=args.dense,
     )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _sample_grasps(task, args: argparse.Namespace) -> int:
+    from zoo.grasp_sampling import grasps_to_files
+
+    if args.mesh is None:
+        raise UsageError("a grasp_net checkpoint ranks grasps on --mesh FILE")
+    if args.top_k < 1:  # before anything is loaded or written
+        raise UsageError(f"--top-k must be at least 1, got {args.top_k}")
+    record, paths = grasps_to_files(task, args.mesh, args.top_k, args.out, args.seed)
+    print(f"{'rank':>4} {'score':>7} {'force closure':>14} {'epsilon':>8}")
+    for g in record["grasps"]:
+        print(f"{g['rank']:>4} {g['score']:>7.3f} {str(g['success']):>14} {g['epsilon']:>8.4f}")
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -542,10 +570,12 @@ def format_metrics(result: dict) -> str:
                 lines.append(f"  {h:<{width}}{cells}")
             continue
         name_width = max(len(r) for r in rows)
-        lines.append("  " + " " * name_width + "".join(f"{h:>12}" for h in head))
+        cell = max(12, 1 + max(len(h) for h in head))  # a space between long headers
+        lines.append("  " + " " * name_width + "".join(f"{h:>{cell}}" for h in head))
         for row, values in rows.items():
             lines.append(
-                f"  {row:<{name_width}}" + "".join(f"{_number(values.get(c)):>12}" for c in columns)
+                f"  {row:<{name_width}}"
+                + "".join(f"{_number(values.get(c)):>{cell}}" for c in columns)
             )
     times = result.get("wall_time_s", {})
     if times:

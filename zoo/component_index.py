@@ -19,6 +19,8 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "vae_fingertips": "zoo.models.conditioners.vae_points:VAEFingertipEncoder",
     },
     "datamodule": {
+        "acronym": "zoo.datamodules.acronym:AcronymDataModule",
+        "grasp_views": "zoo.datamodules.grasp_views:GraspViewDataModule",
         "grasps": "zoo.datamodules.grasps:GraspDataModule",
         "lerobot": "zoo.datamodules.lerobot:LeRobotDataModule",
         "robot_video": "zoo.datamodules.robot_video:RobotVideoDataModule",
@@ -49,6 +51,9 @@ COMPONENTS: dict[str, dict[str, str]] = {
     "generator": {
         "unet": "zoo.models.gan.unet_generator:UNetGenerator",
     },
+    "grasp_evaluator": {
+        "pointnet": "zoo.models.grasp_evaluator:PointNetGraspEvaluator",
+    },
     "metric": {
         "chamfer_distance": "zoo.metrics.chamfer:ChamferDistance",
         "cov_cd": "zoo.metrics.point_cloud_sets:CoverageChamfer",
@@ -61,6 +66,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "occupancy_iou": "zoo.metrics.occupancy_iou:OccupancyIoU",
         "one_nna_cd": "zoo.metrics.point_cloud_sets:OneNearestNeighborAccuracy",
         "posterior_sigma_spread": "zoo.metrics.posterior_spread:PosteriorSigmaSpread",
+        "precision_at_k": "zoo.metrics.precision_at_k:PrecisionAtK",
         "ray_visibility_error": "zoo.metrics.ray_visibility:RayVisibilityError",
     },
     "objective": {
@@ -76,6 +82,7 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "code_features": "zoo.tasks.tactile.code_features:CodeFeatureTask",
         "frame_denoiser": "zoo.tasks.world_model.frame_denoiser:FrameDenoiserTask",
         "gasf_gan": "zoo.tasks.tactile.gan:GASFGANTask",
+        "grasp_net": "zoo.tasks.pregrasps.grasp_net:GraspNetTask",
         "latent_flow": "zoo.tasks.grasps.latent_flow:LatentFlowTask",
         "tactile_regression": "zoo.tasks.tactile.regression:TactileRegressionTask",
         "vae": "zoo.tasks.vae:VAETask",

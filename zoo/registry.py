@@ -265,6 +265,7 @@ FEATURE_EXTRACTORS = Registry(
 TACTILE_CODES = Registry("tactile_code", "zoo.models.tactile_codes.base:TactileCode")
 GENERATORS = Registry("generator", "zoo.models.gan.base:Generator")
 DISCRIMINATORS = Registry("discriminator", "zoo.models.gan.base:Discriminator")
+GRASP_EVALUATORS = Registry("grasp_evaluator", "zoo.models.grasp_evaluator:GraspEvaluator")
 
 
 def registry(kind: str) -> Registry:

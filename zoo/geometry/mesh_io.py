@@ -83,7 +83,7 @@ def _clean(path: Path) -> trimesh.Trimesh:
 
 
 def load_mesh(
-    path: str | os.PathLike, repair: bool = False, margin: float = 0.05
+    path: str | os.PathLike, repair: bool = False, margin: float | None = 0.05
 ) -> trimesh.Trimesh:
     """Load a trimesh-readable mesh file and normalise it into the cube [-0.5, 0.5]^3.
 
@@ -94,8 +94,9 @@ def load_mesh(
         its transforms applied.
     repair : bool
         Try trimesh's hole filling and normal fixing on a mesh that is not watertight.
-    margin : float
-        Passed to :func:`~zoo.geometry.shapes.normalize_mesh`.
+    margin : float or None
+        Passed to :func:`~zoo.geometry.shapes.normalize_mesh`; ``None`` keeps the file's frame
+        and units (checked, not normalised).
 
     Returns
     -------
@@ -133,4 +134,4 @@ def load_mesh(
             f"{path}: mesh is watertight but does not bound a volume (inconsistent winding or "
             "zero volume); repair it with Manifold first"
         )
-    return normalize_mesh(mesh, margin)
+    return mesh if margin is None else normalize_mesh(mesh, margin)

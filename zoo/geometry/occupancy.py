@@ -61,6 +61,13 @@ class OccupancyOracle:
         occ = self.scene.compute_occupancy(self._o3d.core.Tensor(pts), nsamples=self.nsamples)
         return occ.numpy() > 0.5
 
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Unsigned distance ``(N,)`` float64 from each point ``(N, 3)`` to the surface."""
+        pts = _as_points(points, "points")
+        if len(pts) == 0:
+            return np.zeros(0)
+        return self.scene.compute_distance(self._o3d.core.Tensor(pts)).numpy().astype(np.float64)
+
     def cast_rays(
         self, origins: np.ndarray, directions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -78,16 +78,24 @@ def normalize_mesh(mesh: trimesh.Trimesh, margin: float = 0.05) -> trimesh.Trime
     trimesh.Trimesh
         A new mesh inside [-0.5 + margin, 0.5 - margin]^3 (uniform scale, no rotation).
     """
+    centre, factor = normalization(mesh, margin)
+    out = mesh.copy()
+    out.apply_translation(-centre)
+    out.apply_scale(factor)
+    return out
+
+
+def normalization(mesh: trimesh.Trimesh, margin: float = 0.05) -> tuple[np.ndarray, float]:
+    """What :func:`normalize_mesh` does to ``mesh``: subtract ``centre (3,)`` (the bounding
+    box's), then multiply by ``factor``; so that points given in the mesh's frame (grasps) can
+    be moved with it."""
     if not 0.0 <= margin < 0.5:
         raise ValueError(f"margin must lie in [0, 0.5), got {margin}; the shape must fit the cube")
-    out = mesh.copy()
-    lo, hi = out.bounds
+    lo, hi = mesh.bounds
     size = float(np.max(hi - lo))
     if not np.isfinite(size) or size <= 0.0:
         raise ValueError("cannot normalise a mesh with an empty or degenerate bounding box")
-    out.apply_translation(-(lo + hi) / 2.0)
-    out.apply_scale((1.0 - 2.0 * margin) / size)
-    return out
+    return (lo + hi) / 2.0, (1.0 - 2.0 * margin) / size
 
 
 def make_shape(family: str, rng: np.random.Generator, margin: float = 0.05) -> trimesh.Trimesh:

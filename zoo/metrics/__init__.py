@@ -4,6 +4,7 @@ Importable without the rest of zoo: ``from zoo.metrics import OccupancyIoU`` nee
 torchmetrics, scipy and this package. Each metric is also registered as ``metric/<name>``.
 """
 
+from zoo.metrics.bootstrap import paired_bootstrap
 from zoo.metrics.chamfer import ChamferDistance
 from zoo.metrics.exterior_distance import ExteriorDistanceFieldError
 from zoo.metrics.mmd import MMD2
@@ -17,6 +18,7 @@ from zoo.metrics.point_cloud_sets import (
 )
 from zoo.metrics.posterior_spread import PosteriorSigmaSpread
 from zoo.metrics.prdc import Coverage, Density
+from zoo.metrics.precision_at_k import PrecisionAtK, rank_candidates
 from zoo.metrics.ray_visibility import RayVisibilityError
 
 __all__ = [
@@ -32,5 +34,8 @@ __all__ = [
     "OneNearestNeighborAccuracy",
     "PointFlowMetrics",
     "PosteriorSigmaSpread",
+    "PrecisionAtK",
     "RayVisibilityError",
+    "paired_bootstrap",
+    "rank_candidates",
 ]

@@ -341,9 +341,7 @@ class WorldModelTask(LatentGenerativeTask):
         Raises:
             RecipeError: the checkpoint is another stage, of other data, or has no hash.
         """
-        import hashlib
-
-        from zoo.checkpoint import read_checkpoint
+        from zoo.checkpoint import checkpoint_key, read_checkpoint
         from zoo.recipe import Recipe, data_hash
 
         path = Path(self.required_checkpoints["previous"])
@@ -364,11 +362,7 @@ class WorldModelTask(LatentGenerativeTask):
                     "a cascade's stages share their data: requires.previous was trained on "
                     "another data node than this stage's"
                 )
-        digest = hashlib.sha256()
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                digest.update(chunk)
-        return f"{saved['hash']}-{digest.hexdigest()[:12]}"
+        return checkpoint_key(path)
 
     # -- training ---------------------------------------------------------------------------------
 
