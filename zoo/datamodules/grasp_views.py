@@ -63,7 +63,7 @@ from zoo.geometry.antipodal import sample_candidates
 from zoo.geometry.depth_view import depth_view, random_camera
 from zoo.geometry.grasp_quality import EPSILON_MIN, judge_grasps, mass_properties
 from zoo.geometry.gripper import BUILTIN_CUBE_SIDE_M, ParallelJawGripper
-from zoo.geometry.mesh_io import MeshError
+from zoo.geometry.mesh_io import MeshError, require_volume
 from zoo.geometry.occupancy import OccupancyOracle
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
@@ -108,24 +108,13 @@ class ViewSettings:
 
 def true_mesh_oracle(mesh: trimesh.Trimesh, label: str) -> OccupancyOracle:
     """The oracle of a mesh that the true-shape test may use: watertight and bounding a volume
-    (winding repaired when only that is wrong).
+    (winding repaired when only that is wrong; :func:`~zoo.geometry.mesh_io.require_volume`).
 
     Raises:
-        UsageError: in one line, naming ``label``, when the mesh is not watertight.
+        UsageError: in one line, naming ``label``, when the mesh is not watertight: jaw closing
+            and force closure cannot be judged on it.
     """
-    if not mesh.is_watertight:
-        raise UsageError(
-            f"{label}: the mesh is not watertight, so jaw closing and force closure cannot be "
-            "judged on it; repair it (e.g. with Manifold) or load it with repair=true"
-        )
-    if not mesh.is_volume:
-        trimesh.repair.fix_normals(mesh)
-    if not mesh.is_volume:
-        raise UsageError(
-            f"{label}: the mesh is watertight but does not bound a volume (inconsistent winding "
-            "or zero volume); repair it with Manifold first"
-        )
-    return OccupancyOracle(mesh)
+    return OccupancyOracle(require_volume(mesh, label))
 
 
 def label_view(

@@ -113,25 +113,37 @@ def load_mesh(
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file; check the path")
-    mesh = _clean(path)
+    mesh = require_volume(_clean(path), str(path), repair)
+    return mesh if margin is None else normalize_mesh(mesh, margin)
+
+
+def require_volume(mesh: trimesh.Trimesh, label: str, repair: bool = False) -> trimesh.Trimesh:
+    """``mesh`` itself, checked to be watertight and to bound a volume: what occupancy queries
+    and force closure need. Its winding is fixed in place when only that is wrong; with
+    ``repair``, trimesh's hole filling is tried first.
+
+    Raises:
+        MeshError: in one line naming ``label`` (a file, a shape), when it is not watertight or
+            bounds no volume.
+    """
     if not mesh.is_watertight and repair:
         trimesh.repair.fill_holes(mesh)
         trimesh.repair.fix_normals(mesh)
         if not mesh.is_watertight:
             raise MeshError(
-                f"{path}: mesh is still not watertight after trimesh's hole filling "
+                f"{label}: mesh is still not watertight after trimesh's hole filling "
                 f"({_open_edges(mesh)} open edges); repair it with Manifold first"
             )
     if not mesh.is_watertight:
         raise MeshError(
-            f"{path}: mesh is not watertight ({_open_edges(mesh)} open edges); repair it "
+            f"{label}: mesh is not watertight ({_open_edges(mesh)} open edges); repair it "
             "(e.g. with Manifold) or set data.repair=true to try trimesh's hole filling"
         )
     if not mesh.is_volume:
         trimesh.repair.fix_normals(mesh)
     if not mesh.is_volume:
         raise MeshError(
-            f"{path}: mesh is watertight but does not bound a volume (inconsistent winding or "
+            f"{label}: mesh is watertight but does not bound a volume (inconsistent winding or "
             "zero volume); repair it with Manifold first"
         )
-    return mesh if margin is None else normalize_mesh(mesh, margin)
+    return mesh
