@@ -16,6 +16,7 @@ numbers over a split need each sample on exactly one rank (as here), or one devi
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Callable
@@ -104,6 +105,20 @@ def _log_variances(seed: int) -> list[Item]:
     return [(torch.randn(1, 6, generator=g) - 1.0,) for _ in range(N_ITEMS)]
 
 
+def _rankings(seed: int, slots: int = 7) -> list[Item]:
+    """Scores, successes and masks ``(1, C)`` of one shape's candidates; one shape has none."""
+    g = _gen(seed)
+    items = []
+    for i in range(N_ITEMS):
+        mask = torch.rand(1, slots, generator=g) < 0.8
+        if i == 3:
+            mask[:] = False  # a shape without a candidate: left out of the mean
+        items.append(
+            (torch.randn(1, slots, generator=g), torch.rand(1, slots, generator=g) < 0.4, mask)
+        )
+    return items
+
+
 # Every metric of zoo's registry, with its inputs (`test_every_registered_metric_is_covered`).
 INPUTS: dict[str, Callable[[int], list[Item]]] = {
     "chamfer_distance": _point_sets,
@@ -118,8 +133,11 @@ INPUTS: dict[str, Callable[[int], list[Item]]] = {
     "mmd_cd": _cloud_blocks,
     "cov_cd": _cloud_blocks,
     "one_nna_cd": _cloud_blocks,
+    "precision_at_k": _rankings,
 }
 SEED = 0
+#: settings that make a metric's value one number (precision@k's default is three k)
+ONE_VALUE: dict[str, dict] = {"precision_at_k": {"ks": (5,)}}
 
 
 def collate(items: list[Item]) -> Item:
@@ -205,9 +223,16 @@ def _worker(rank: int, port: int, classes: dict[str, type[Metric]], out: str) ->
 
 @pytest.fixture(scope="module")
 def classes() -> dict[str, type[Metric]]:
+    """Each metric's class, or a factory of it where its value is not one number by default
+    (:data:`ONE_VALUE`)."""
     from zoo.registry import METRICS
 
-    return {name: METRICS.get(name) for name in INPUTS}
+    return {
+        name: functools.partial(METRICS.get(name), **ONE_VALUE[name])
+        if name in ONE_VALUE
+        else METRICS.get(name)
+        for name in INPUTS
+    }
 
 
 @pytest.fixture(scope="module")
