@@ -7,10 +7,11 @@ from the seen cloud in the candidate's hand frame (:mod:`zoo.models.grasp_evalua
 may start from another's weights (``init_from``, fine-tuning) and train on another split than
 ``train``: ``extra`` (more real shapes) or ``generated`` (shapes a required voxel LDM generates,
 labelled on their own marching-cubes mesh, the only truth there is; a cached stage of its own,
-:mod:`zoo.tasks.pregrasps.generated_shapes`). It validates once, after training, so that no stage
-picks its weights by the real val shapes.
+:mod:`zoo.tasks.pregrasps.generated_shapes`). The experiment's recipes validate once, after
+training, so that no stage picks its weights by the real val shapes.
 
-Evaluation, on val and on the held-out family: each shape's candidates are ranked and the rows
+Evaluation, on the datamodule's evaluation splits (val, ``test`` where there is one, the
+held-out family): each shape's candidates are ranked and the rows
 give precision@k (``p_at_k``: the share of successes among the top ``k``, by force closure),
 the seed's own measure (``p10_points``: the share of the top 10 with at least ``tau`` seen
 points between the jaws), and the top 10's mean normal-to-axis angle (``angle10``, degrees)
