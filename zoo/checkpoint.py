@@ -110,6 +110,14 @@ def load(path: str | Path, task_settings: Mapping[str, Any] | None = None) -> Ta
     return task.eval()
 
 
+def recipe_datamodule(task: Task) -> Any:
+    """The datamodule of the recipe ``task`` was trained with (its checkpoint's), built from the
+    data node; nothing is prepared until it is asked for data."""
+    from zoo.registry import DATAMODULES
+
+    return DATAMODULES.build(Recipe.from_yaml(task.recipe_yaml or "").cfg["data"], "data")
+
+
 def checkpoint_key(path: str | Path) -> str:
     """``<hash>-<digest>`` of a checkpoint: its run's hash and the first 12 hex digits of the
     file's sha256 (a refit of the same recipe with other weights is another key), for caches

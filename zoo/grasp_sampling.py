@@ -17,16 +17,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from zoo.checkpoint import recipe_datamodule
 from zoo.errors import UsageError
 from zoo.tasks.pregrasps.grasp_net import GraspNetTask
-
-
-def _settings(task: GraspNetTask):
-    from zoo.recipe import Recipe
-    from zoo.registry import DATAMODULES
-
-    recipe = Recipe.from_yaml(task.recipe_yaml or "")
-    return DATAMODULES.build(recipe.cfg["data"], "data").settings
 
 
 @torch.no_grad()
@@ -46,7 +39,7 @@ def grasps_to_files(
 
     if top_k < 1:
         raise UsageError(f"--top-k must be at least 1, got {top_k}")
-    settings = _settings(task)
+    settings = recipe_datamodule(task).settings
     mesh = load_mesh(mesh_path, repair=repair)
     scale = 1.0 / settings.cube_side_m
     view = label_view(mesh, scale, np.random.default_rng((seed, 8)), settings, str(mesh_path))

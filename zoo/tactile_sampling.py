@@ -11,18 +11,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from zoo.checkpoint import recipe_datamodule
 from zoo.datamodules.surface_folder import read_image
 from zoo.errors import UsageError
 from zoo.geometry.surfaces import PROPERTY_NAMES
 from zoo.tasks.tactile import TactileEstimationTask
-
-
-def _datamodule(task: TactileEstimationTask):
-    from zoo.recipe import Recipe
-    from zoo.registry import DATAMODULES
-
-    recipe = Recipe.from_yaml(task.recipe_yaml or "")
-    return DATAMODULES.build(recipe.cfg["data"], "data")
 
 
 @torch.no_grad()
@@ -41,7 +34,7 @@ def estimate_to_files(
 
     if (image is None) == (val_index is None):
         raise UsageError(f"a {task.task_name} checkpoint estimates --image FILE or --val-index N")
-    data = _datamodule(task)
+    data = recipe_datamodule(task)
     true = None
     if image is not None:
         pixels = read_image(Path(image), data.image_size)

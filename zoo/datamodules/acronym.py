@@ -36,6 +36,7 @@ import numpy as np
 import trimesh
 
 from zoo.datamodules.cache import CacheWriter
+from zoo.datamodules.grasp_data import mesh_file_specs
 from zoo.datamodules.grasp_views import GraspViewData, ViewSettings, label_view
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.grasp_quality import EPSILON_MIN
@@ -102,7 +103,12 @@ def read_acronym(path: str | os.PathLike) -> AcronymGrasps:
         )
     if isinstance(mesh_file, bytes):
         mesh_file = mesh_file.decode()
-    return AcronymGrasps(transforms, success, str(mesh_file), scale, path.name.split("_")[0])
+    return AcronymGrasps(transforms, success, str(mesh_file), scale, acronym_category(path))
+
+
+def acronym_category(path: Path) -> str:
+    """An ACRONYM file's category: ``Mug`` of ``Mug_<id>_<scale>.h5``."""
+    return path.name.split("_")[0]
 
 
 def normalize_acronym(
@@ -217,20 +223,12 @@ class AcronymDataModule(GraspViewData):
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
         c = self.config
-        paths = self._paths()
-        categories = [Path(p).name.split("_")[0] for p in paths]
-        rest = [p for p, k in zip(paths, categories, strict=True) if k != c["heldout_family"]]
-        if len(rest) < 2:
-            raise UsageError(f"data.files={c['files']!r}: need 2 files outside the held-out one")
-        order = np.random.default_rng((c["seed"], 1)).permutation(len(rest))
-        n_val = max(1, round(c["val_fraction"] * len(rest)))
-        splits = {
-            "train": [rest[i] for i in sorted(order[n_val:])],
-            "val": [rest[i] for i in sorted(order[:n_val])],
-            "heldout": [p for p, k in zip(paths, categories, strict=True)
-                        if k == c["heldout_family"]],
-        }  # fmt: skip
-        families = sorted(set(categories))
+        specs = mesh_file_specs(
+            c["files"], c["heldout_family"], c["val_fraction"], c["seed"], "files",
+            "grasps/*.h5", acronym_category,
+        )  # fmt: skip
+        splits = {split: [spec.path for spec in v] for split, v in specs.items()}
+        families = sorted({spec.family for v in specs.values() for spec in v})
         counts = {}
         for split, files in splits.items():
             if not files:
@@ -244,7 +242,7 @@ class AcronymDataModule(GraspViewData):
             )
             arrays = {k: np.stack([r[k] for r in rows]) for k in rows[0]}
             arrays["family"] = np.asarray(
-                [families.index(Path(p).name.split("_")[0]) for p in files], dtype=np.int16
+                [families.index(acronym_category(Path(p))) for p in files], dtype=np.int16
             )
             writer.write_arrays(f"{split}.npz", arrays)
             counts[split] = len(files)

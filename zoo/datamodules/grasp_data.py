@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import glob
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -172,18 +172,18 @@ def mesh_file_specs(
     seed: int,
     option: str = "meshes",
     example: str = "meshes/**/*.obj",
+    family_of: Callable[[Path], str] | None = None,
 ) -> dict[str, list[ShapeSpec]]:
     """Shapes from the user's files (``option``: the data setting that names them, for errors);
-    a file's family is the name of its folder, so a ShapeNet-like tree
-    ``meshes/<category>/<id>.obj`` keeps its categories."""
+    a file's family is ``family_of(path)``, by default the name of its folder, so that a
+    ShapeNet-like tree ``meshes/<category>/<id>.obj`` keeps its categories."""
     paths = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
     if not paths:
         raise UsageError(
             f"data.{option}={pattern!r} matches no file; give a glob such as {example!r}"
         )
-    specs = [
-        ShapeSpec(Path(p).parent.name or "meshes", (seed, 3, i), p) for i, p in enumerate(paths)
-    ]
+    family_of = family_of or (lambda path: path.parent.name or "meshes")
+    specs = [ShapeSpec(family_of(Path(p)), (seed, 3, i), p) for i, p in enumerate(paths)]
     heldout = [s for s in specs if s.family == heldout_family]
     rest = [s for s in specs if s.family != heldout_family]
     if len(rest) < 2:

@@ -52,11 +52,10 @@ from typing import Any
 import numpy as np
 import torch
 import trimesh
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import Dataset
 
 from zoo.datamodules.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.datamodules.grasp_data import ShapeSpec, check_split_settings, procedural_specs
-from zoo.datamodules.samplers import ShardSampler
 from zoo.datamodules.split_data import PreparedDataModule, data_config
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.antipodal import sample_candidates
@@ -309,12 +308,10 @@ class GraspViewData(PreparedDataModule):
             return CandidateDataset(self._split(self.train_split))
         return ViewDataset(self._split(split))
 
-    def _eval_loader(self, split: str) -> DataLoader:
-        """Shapes of ``split``, ``batch_size // 8`` a batch (each holds ``C`` candidates)."""
-        dataset = self.dataset(split)
-        rank, world = self._process()
-        options = {**self._loader_options(), "batch_size": max(1, self.batch_size // 8)}
-        return DataLoader(dataset, sampler=ShardSampler(len(dataset), rank, world), **options)
+    @property
+    def eval_batch_size(self) -> int:
+        """``batch_size // 8`` shapes (at least 1): each holds ``C`` candidates."""
+        return max(1, self.batch_size // 8)
 
     def true_mesh(self, split: str, i: int) -> trimesh.Trimesh | None:
         """Shape ``i`` of ``split``'s true mesh, for pictures: a generated shape's from its grid,

@@ -116,12 +116,16 @@ class SplitDataModule(L.LightningDataModule):
             return 0
         return self.trainer.fit_loop.epoch_loop.batch_progress.current.processed
 
+    @property
+    def eval_batch_size(self) -> int:
+        """Items a batch of an evaluation split (the training ``batch_size`` by default)."""
+        return self.batch_size
+
     def _eval_loader(self, split: str) -> DataLoader:
         dataset = self.dataset(split)
         rank, world = self._process()
-        return DataLoader(
-            dataset, sampler=ShardSampler(len(dataset), rank, world), **self._loader_options()
-        )
+        options = {**self._loader_options(), "batch_size": self.eval_batch_size}
+        return DataLoader(dataset, sampler=ShardSampler(len(dataset), rank, world), **options)
 
     def val_dataloader(self) -> DataLoader:
         self._check_every_process_has_an_item(["val"])
