@@ -1,14 +1,18 @@
 # The main job: tactile shape estimation from one grasp (seed 000). The occupancy VAE stage
-# (reused when already fitted), then conditional latent flow matching on contacts + normals
-# through the frozen VAE encoder with a Gaussian source, evaluated on val and on the held-out
-# family beside the warm-init variant, the VAE's own reconstruction (the ceiling), a random
-# training latent, and the nearest training shape by contact fit. CPU size: the whole job runs
-# on a 2-core machine in about a quarter of an hour; recipes/paper/ has the seed's sizes.
+# (reused when already fitted), then conditional latent flow matching on the grasp's contacts
+# and normals through a PointNet trained with the flow (the best encoder of Table III), with a
+# Gaussian source. It is evaluated on val and on the held-out family beside the seed's own
+# encoding (the frozen VAE encoder with warm init, recipes/cond_fm_contacts_warm.yaml), the
+# VAE's reconstruction (the ceiling), a random training latent, and the training shape nearest
+# to the contacts (retrieval), with paired bootstrap intervals of the model minus each. CPU
+# size: the whole job runs on a 2-core machine in about 10 minutes; recipes/paper/ has the
+# seed's sizes.
 base: [cond_fm_contacts_warm.yaml]
-description: latent FM from contacts + normals (VAE encoder), Gaussian source, CPU size
+description: latent FM from contacts + normals (PointNet), Gaussian source, CPU size
 requires:
   vae: vae_occupancy.yaml
   warm: cond_fm_contacts_warm.yaml
 task:
+  conditioner: {name: pointnet, points: contacts, normals: true, cond_dim: 128}
   source: gaussian
   compare_with: [warm]

@@ -11,7 +11,7 @@ task:
   vae: ${requires.vae.task.vae}
   denoiser:
     name: resmlp
-    hidden: 512
+    hidden: 256              # the seed's 512 costs 3.5x the time on a CPU
     blocks: 4
     time_dim: 32
     time_mode: film
@@ -24,16 +24,20 @@ task:
     n_points: 512
   source: warm
   warm_sigma: 1.0
-  lr: 1.0e-3
+  lr: 2.0e-3
+  lr_schedule: cosine
+  warmup_steps: 100
   sample_steps: 10
   iou_shapes: 32
   pictures: 4
-  eval_shapes: 100           # per split: val and the held-out family
+  eval_shapes: null          # every shape of val (200) and of the held-out family (100)
   batch_size: 256            # this stage's own; the data node is the VAE's
 trainer:
   max_steps: 2000
   accelerator: auto
   devices: 1
-  check_val_every_n_epoch: 50
+  # one validation, at the last step: the checkpoint is the cosine schedule's end, not a pick
+  val_check_interval: 2000
+  check_val_every_n_epoch: null
   log_every_n_steps: 50
 logger: wandb

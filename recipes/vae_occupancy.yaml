@@ -1,4 +1,4 @@
-# Occupancy VAE (seed 000, Sec. III-B) at a size that learns on a 2-core CPU in a few minutes.
+# Occupancy VAE (seed 000, Sec. III-B) at a size that learns on a 2-core CPU in about 10 minutes.
 # The seed's own sizes are in recipes/paper/vae_occupancy.yaml (for a GPU).
 description: occupancy VAE on the built-in grasp dataset, CPU size
 seed: 0
@@ -18,8 +18,14 @@ task:
     hidden: 128
     layers: 4
     encoding: {name: sinusoidal, n_freqs: 6}
-  lr: 1.0e-3
-  kl_weight: 1.0e-3
+    latent_every_layer: true   # +0.01 val IoU, +0.03 held-out at the same steps (main_job.md)
+  # A KL weight of 1e-3 squeezed the latent to about 14 nats and capped val IoU near 0.5; at
+  # 1e-4 it keeps about 100 and the ceiling reaches 0.7 (docs/results/main_job.md). The cosine
+  # decay settles the last weights, so runs that differ in data order end alike.
+  lr: 2.0e-3
+  lr_schedule: cosine
+  warmup_steps: 100
+  kl_weight: 1.0e-4
   kl_ramp_steps: 1000
   # 512 points encoded and a different 512 decoded each step: cheaper than all 1024 and it
   # learns on a CPU budget (DESIGN.md, "Measured on this machine").
@@ -31,6 +37,8 @@ trainer:
   max_steps: 2400
   accelerator: auto
   devices: 1
-  check_val_every_n_epoch: 8
+  # one validation, at the last step: the checkpoint is the cosine schedule's end, not a pick
+  val_check_interval: 2400
+  check_val_every_n_epoch: null
   log_every_n_steps: 20
 logger: wandb

@@ -14,7 +14,7 @@ from conftest import TINY_DATA, ZOO, zoo_env
 from zoo.datamodules import GraspDataModule
 from zoo.geometry.hand import HandModel
 from zoo.recipe import load_recipe
-from zoo.registry import DATAMODULES
+from zoo.registry import DATAMODULES, RegistryError
 
 
 def tiny_datamodule(*overrides: str) -> GraspDataModule:
@@ -136,3 +136,32 @@ def test_a_mesh_that_is_not_watertight_is_named_in_one_line(tmp_path, zoo_home):
         and lines[-1].startswith("zoo: error:")
     )
     assert "Traceback" not in out.stderr
+
+
+def test_sharp_edge_sampling_is_a_data_setting_that_keeps_old_caches_valid():
+    default = tiny_datamodule()
+    explicit = tiny_datamodule("data.surface_sampler=uniform", "data.sharp_angle=30.0")
+    sharp = tiny_datamodule("data.surface_sampler=sharp_edges")
+    # a dataset prepared before the setting existed is the default's: same folder
+    assert default.cache_dir == explicit.cache_dir != sharp.cache_dir
+    with pytest.raises(RegistryError, match="data.surface_sampler: 'edges' is not allowed"):
+        tiny_datamodule("data.surface_sampler=edges")
+
+
+def test_sharp_edge_data_puts_near_surface_points_closer_to_the_edges(shared_cache):
+    from zoo.geometry.sharp_edges import salient_edges
+
+    def near_edges(sampler: str) -> float:
+        """Share of shape 0's near-surface query points within 0.04 of a salient edge."""
+        dm = tiny_datamodule("data.families=[box]", "data.heldout_family=null",
+                             f"data.surface_sampler={sampler}")  # fmt: skip
+        dm.setup()
+        split = dm.splits["train"]
+        near = split.arrays["points"][0][512:]  # n_uniform first, then the near-surface ones
+        a, b = np.moveaxis(salient_edges(split.mesh(0)), 1, 0)  # (E, 3) segment ends
+        t = np.clip(((near[:, None] - a) * (b - a)).sum(-1) / ((b - a) ** 2).sum(-1), 0, 1)
+        closest = a + t[..., None] * (b - a)
+        return float((np.linalg.norm(near[:, None] - closest, axis=-1).min(1) < 0.04).mean())
+
+    uniform, sharp = near_edges("uniform"), near_edges("sharp_edges")
+    assert sharp > uniform + 0.2, (sharp, uniform)  # half start on an edge, then offsets

@@ -99,3 +99,45 @@ def test_contact_point_set_labels_contacts_offsets_and_fill():
 def test_contact_encoder_refuses_a_vae_of_another_size():
     with pytest.raises(ValueError, match="latent_dim=4 but the VAE's is 8"):
         VAEContactEncoder(latent_dim=4).bind_vae(OccupancyVAE(latent_dim=8, hidden=8, layers=1))
+
+
+def test_contacts_without_fill_encode_the_measured_points_alone():
+    torch.manual_seed(0)
+    vae = OccupancyVAE(latent_dim=4, hidden=8, layers=2)
+    enc = VAEContactEncoder(latent_dim=4, cond_dim=8, normal_offset=0.05, fill="none")
+    enc.bind_vae(vae)
+    contacts = torch.tensor([[[0.1, 0.2, 0.3], [0.0, 0.0, 0.4], [9.0, 9.0, 9.0]]])
+    normals = torch.tensor([[[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    batch = {
+        "contacts": contacts,
+        "normals": normals,
+        "contact_mask": torch.tensor([[True, True, False]]),
+    }
+    points, occ = enc.point_set(batch)
+    assert points.shape == (1, 6, 3)  # 3 slots and their offsets, no fill
+    measured = torch.tensor(
+        [[[0.1, 0.2, 0.3], [0.0, 0.0, 0.4], [0.1, 0.2, 0.35], [0.05, 0.0, 0.4]]]
+    )
+    expected = vae.encode(measured, torch.tensor([[True, True, False, False]]))[0]
+    assert torch.allclose(enc.latent(batch), expected, atol=1e-6)
+    # a grasp with no valid contact still encodes to a finite latent
+    empty = {**batch, "contact_mask": torch.zeros(1, 3, dtype=torch.bool)}
+    assert torch.isfinite(enc.latent(empty)).all()
+    with pytest.raises(ValueError, match="fill"):
+        VAEContactEncoder(fill="zeros")
+
+
+def test_logit_normal_times_favour_the_middle_of_the_path():
+    from zoo.models.item_random import GLOBAL
+
+    torch.manual_seed(0)
+    like = torch.zeros(1)
+    t = FlowMatching(time_sampling="logit_normal").training_times(20000, like, GLOBAL)
+    u = FlowMatching().training_times(20000, like, GLOBAL)
+    assert ((t > 0) & (t < 1)).all()
+    middle = torch.sigmoid(torch.tensor([-1.0, 1.0]))  # logit within one standard deviation
+    share = ((t > middle[0]) & (t < middle[1])).float().mean()
+    assert abs(share - 0.6827) < 0.02
+    assert abs(((u > middle[0]) & (u < middle[1])).float().mean() - (middle[1] - middle[0])) < 0.02
+    with pytest.raises(ValueError, match="time_sampling"):
+        FlowMatching(time_sampling="beta")

@@ -66,6 +66,23 @@ def test_metrics_table_has_every_row_on_both_splits(main_run):
                 assert value is not None and value >= 0, (split, row, metric)
 
 
+def test_the_table_gives_paired_differences_against_retrieval(main_run):
+    _, result, _ = main_run
+    saved = json.loads(result.run.metrics_file.read_text())["metrics"]
+    for split in ("val", "heldout"):
+        for versus in ("nearest_shape", "flow_warm"):
+            for metric in ("iou", "extdf", "rayv"):
+                key = f"{split}_difference/model_vs_{versus}/{metric}"
+                mean, low, high = saved[key], saved[f"{key}_low"], saved[f"{key}_high"]
+                # every shape has both values: the mean difference is the difference of means
+                expected = (
+                    saved[f"{split}/flow_gaussian/{metric}"] - saved[f"{split}/{versus}/{metric}"]
+                )
+                assert mean == pytest.approx(expected, abs=1e-5), key
+                assert low <= mean <= high, key
+    assert "val_difference" in result.console and "model_vs_nearest_shape" in result.console
+
+
 def test_pictures_are_written(main_run):
     _, result, _ = main_run
     pictures = list((result.run.path / "pictures").glob("val_*.png"))

@@ -274,3 +274,19 @@ def test_shape_metrics_are_registered():
     for cls in (ChamferDistance, ExteriorDistanceFieldError, RayVisibilityError):
         assert cls.higher_is_better is False
         assert cls.is_differentiable is False
+
+
+def test_per_shape_values_come_back_in_index_order_and_average_to_the_metric():
+    from zoo.metrics import OccupancyIoU
+
+    torch.manual_seed(0)
+    preds, target = torch.rand(6, 4, 4, 4), torch.rand(6, 4, 4, 4) > 0.5
+    metric = OccupancyIoU()
+    order = torch.tensor([3, 0, 5, 1, 4, 2])
+    for part in (order[:4], order[4:]):  # two batches, shapes out of order
+        metric.update(preds[part], target[part], part)
+    values = metric.values()
+    for i in range(6):
+        p, t = preds[i] >= 0.5, target[i]
+        assert values[i] == pytest.approx(((p & t).sum() / (p | t).sum()).item())
+    assert metric.compute().item() == pytest.approx(values.mean().item(), abs=1e-6)

@@ -57,3 +57,36 @@ def test_decode_grid_is_indexed_x_y_z_at_voxel_centres():
     assert torch.allclose(
         decode_grid(vae, many, 4, points_per_call=40)[3], decode_grid(vae, many[3:4], 4)[0]
     )
+
+
+def test_masked_encoding_equals_encoding_the_valid_points_alone():
+    torch.manual_seed(0)
+    points, occ = torch.rand(2, 12, 3) - 0.5, torch.rand(2, 12) > 0.5
+    mask = torch.zeros(2, 12, dtype=torch.bool)
+    mask[0, :5], mask[1, 3:12] = True, True
+    for pool in ("max", "mean"):
+        vae = OccupancyVAE(latent_dim=4, hidden=8, layers=2, pool=pool)
+        mu, logvar = vae.encode(points, occ, mask)
+        for b in range(2):
+            alone = vae.encode(points[b : b + 1, mask[b]], occ[b : b + 1, mask[b]])
+            assert torch.allclose(mu[b], alone[0][0], atol=1e-6)
+            assert torch.allclose(logvar[b], alone[1][0], atol=1e-6)
+
+
+def test_latent_every_layer_adds_a_projection_of_z_to_each_hidden_layer():
+    torch.manual_seed(0)
+    vae = OccupancyVAE(latent_dim=4, hidden=8, layers=3, latent_every_layer=True)
+    points, z = torch.rand(2, 5, 3) - 0.5, torch.randn(2, 4)
+    linears = [m for m in vae.decoder[1] if isinstance(m, torch.nn.Linear)]
+    later = vae.decoder_latent_layers.weight.view(2, 8, 4)  # (layer, hidden, latent)
+    h = torch.relu(vae.decoder_points(points) + (z @ vae.decoder_latent.weight.T)[:, None])
+    for layer, weight in zip(linears, later, strict=True):
+        h = torch.relu(layer(h) + (z @ weight.T)[:, None])
+    expected = vae.decoder[2](h).squeeze(-1)
+    assert torch.allclose(vae.decode(points, z), expected, atol=1e-6)
+    # the gathered path (dense grids, MISE) is the same function
+    flat = vae.point_features(points.reshape(-1, 3))
+    gathered = vae.decode_gathered(flat, z, torch.arange(2).repeat_interleave(5))
+    assert torch.allclose(gathered, expected.flatten(), atol=1e-6)
+    # the default decoder (the seed's) feeds z to its first layer only
+    assert OccupancyVAE(4, 8, 3).decoder_latent_layers is None

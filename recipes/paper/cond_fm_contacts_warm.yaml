@@ -9,4 +9,5 @@ task:
   eval_shapes: null
 trainer:
   max_steps: 100000
+  val_check_interval: 1.0
   check_val_every_n_epoch: 50

@@ -11,4 +11,5 @@ task:
   cross_view: false
 trainer:
   max_steps: 50000
+  val_check_interval: 1.0
   check_val_every_n_epoch: 20

@@ -87,6 +87,8 @@ class PrepareSettings:
     max_contacts: int
     min_quality: float | None
     margin: float
+    surface_sampler: str = "uniform"
+    sharp_angle: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -204,7 +206,9 @@ def prepare_shape(
 ) -> dict[str, Any]:
     """All arrays of one shape (see the module docstring), grasps padded to ``G`` and ``K``."""
     oracle = OccupancyOracle(mesh)
-    points, occ = sample_query_points(oracle, mesh, rng, s.n_uniform, s.n_surface, s.surface_std)
+    points, occ = sample_query_points(
+        oracle, mesh, rng, s.n_uniform, s.n_surface, s.surface_std, s.surface_sampler, s.sharp_angle
+    )
     grid = occupancy_grid(oracle, s.grid_resolution)
     surface, surface_normals = sample_surface(mesh, rng, s.n_surface_samples)
     kwargs = {} if s.min_quality is None else {"min_quality": s.min_quality}

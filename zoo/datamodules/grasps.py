@@ -7,7 +7,7 @@ import logging
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -41,6 +41,11 @@ _PER_GRASP = (
     "base_pose",
     "hand_config",
 )
+
+
+#: settings added after datasets were prepared without them: at these values they are left out
+#: of the data hash, so that those datasets stay valid
+_DATA_DEFAULTS = {"surface_sampler": "uniform", "sharp_angle": 30.0}
 
 
 class ShapeGraspDataset(Dataset):
@@ -117,6 +122,10 @@ class GraspDataModule(SplitDataModule):
         n_uniform: query points per shape drawn uniformly in the cube.
         n_surface: query points per shape drawn near the surface.
         surface_std: standard deviation of the near-surface offsets (cube side 1).
+        surface_sampler: where the near-surface points start: ``uniform`` surface samples or
+            ``sharp_edges`` (half on the salient edges, Dora's sharp edge sampling;
+            :func:`zoo.geometry.occupancy.sample_query_points`).
+        sharp_angle: dihedral angle, degrees, above which an edge is salient.
         grid_resolution: voxels per side of the ground-truth occupancy grid.
         n_surface_samples: surface points per shape for evaluation.
         grasps_per_shape: grasps simulated per shape.
@@ -142,6 +151,8 @@ class GraspDataModule(SplitDataModule):
         n_uniform: int = 512,
         n_surface: int = 512,
         surface_std: float = 0.02,
+        surface_sampler: Literal["uniform", "sharp_edges"] = "uniform",
+        sharp_angle: float = 30.0,
         grid_resolution: int = 32,
         n_surface_samples: int = 2048,
         grasps_per_shape: int = 4,
@@ -169,6 +180,10 @@ class GraspDataModule(SplitDataModule):
             raise ValueError(
                 "num_workers, n_uniform and n_surface must be >= 0, with at least one query point"
             )
+        if surface_sampler not in ("uniform", "sharp_edges"):
+            raise ValueError(
+                f"data.surface_sampler must be 'uniform' or 'sharp_edges', got {surface_sampler!r}"
+            )
         arguments = locals()
         self.config = {k: arguments[k] for k in inspect.signature(GraspDataModule).parameters}
         self.config["families"] = list(families)
@@ -182,6 +197,8 @@ class GraspDataModule(SplitDataModule):
             max_contacts,
             min_quality,
             margin,
+            surface_sampler,
+            sharp_angle,
         )
         self.splits: dict[str, PreparedSplit] = {}
         self.meta: dict[str, Any] = {}
@@ -191,7 +208,8 @@ class GraspDataModule(SplitDataModule):
     @property
     def cache_dir(self) -> Path:
         """``$ZOO_CACHE/data/<hash of this data node>``."""
-        return cache_root("data") / data_hash({"name": "grasps", **self.config})
+        node = {k: v for k, v in self.config.items() if _DATA_DEFAULTS.get(k, ...) != v}
+        return cache_root("data") / data_hash({"name": "grasps", **node})
 
     @property
     def cache(self) -> CacheFolder:

@@ -6,8 +6,12 @@ cores, against 5-10x slower for trimesh with embree and ~1000x without).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import trimesh
+
+from zoo.geometry.sharp_edges import sample_sharp_edges
 
 
 class OccupancyOracle:
@@ -151,6 +155,8 @@ def sample_query_points(
     n_uniform: int = 512,
     n_surface: int = 512,
     surface_std: float = 0.02,
+    surface_sampler: Literal["uniform", "sharp_edges"] = "uniform",
+    sharp_angle: float = 30.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The seed's occupancy training points: uniform in the cube, then near the surface.
 
@@ -169,6 +175,13 @@ def sample_query_points(
         cube (last in the output).
     surface_std : float
         Noise scale in units of the cube's side.
+    surface_sampler : str
+        Where the near-surface points start: ``uniform`` surface samples, or ``sharp_edges``
+        (Dora's sharp edge sampling, seed 001 Sec. 4.2.5): half of them on the salient edges
+        (:func:`zoo.geometry.sharp_edges.sample_sharp_edges`, dihedral angle above
+        ``sharp_angle`` degrees), the rest, and all of them on a smooth mesh, uniform.
+    sharp_angle : float
+        The salient edges' dihedral angle threshold, degrees.
 
     Returns
     -------
@@ -180,7 +193,15 @@ def sample_query_points(
     if n_uniform < 0 or n_surface < 0 or surface_std < 0:
         raise ValueError("n_uniform, n_surface and surface_std must be >= 0")
     uniform = rng.uniform(-0.5, 0.5, size=(n_uniform, 3))
-    surface, _ = sample_surface(mesh, rng, n_surface)
+    if surface_sampler not in ("uniform", "sharp_edges"):
+        raise ValueError(
+            f"surface_sampler must be 'uniform' or 'sharp_edges', got {surface_sampler!r}"
+        )
+    edges = np.zeros((0, 3))
+    if surface_sampler == "sharp_edges":
+        edges = sample_sharp_edges(mesh, rng, n_surface // 2, sharp_angle)
+    uniform_surface, _ = sample_surface(mesh, rng, n_surface - len(edges))
+    surface = np.concatenate([edges, uniform_surface])
     near = surface + rng.normal(0.0, surface_std, size=(n_surface, 3))
     points = np.concatenate([uniform, np.clip(near, -0.5, 0.5)]).astype(np.float32)
     return points, oracle.contains(points)

@@ -30,7 +30,10 @@ class OccupancyVAE(nn.Module):
     The encoder applies a per-point MLP to ``[encoding(p), 2 * occ - 1]``, pools over the points
     (max, as PointNet) and maps the pooled feature to the mean and log-variance of ``z``. The
     decoder applies an MLP to ``[encoding(p), z]``; its first layer computes the latent's part
-    once per shape, which is the same function at a fraction of the cost for dense grids.
+    once per shape, which is the same function at a fraction of the cost for dense grids. With
+    ``latent_every_layer`` every hidden layer of the decoder adds its own projection of ``z``
+    (the latent concatenated to each layer's input, as DeepSDF's skip does once and Occupancy
+    Networks' conditional batch norm does everywhere), again computed once per shape.
 
     Args:
         latent_dim: size of ``z`` (the seed's bottleneck is 32).
@@ -38,9 +41,10 @@ class OccupancyVAE(nn.Module):
         layers: hidden layers in encoder and decoder (the seed's best model has 4 of 256).
         encoding: positional encoding of the coordinates (``None``: raw coordinates).
         pool: ``max`` (the seed's choice) or ``mean`` over the points.
+        latent_every_layer: feed ``z`` to every hidden layer of the decoder, not only the first.
 
     Shapes:
-        ``encode(points (B, N, 3), occ (B, N)) -> (mu (B, D), logvar (B, D))``;
+        ``encode(points (B, N, 3), occ (B, N), mask (B, N) | None) -> (mu (B, D), logvar (B, D))``;
         ``decode(points (B, M, 3), z (B, D)) -> logits (B, M)``.
 
     Example:
@@ -59,6 +63,7 @@ class OccupancyVAE(nn.Module):
         layers: int = 4,
         encoding: PositionalEncoding | None = None,
         pool: Literal["max", "mean"] = "max",
+        latent_every_layer: bool = False,
     ) -> None:
         super().__init__()
         if pool not in ("max", "mean"):
@@ -78,13 +83,28 @@ class OccupancyVAE(nn.Module):
         self.decoder = nn.Sequential(
             nn.ReLU(), mlp(hidden, hidden, layers - 1), nn.Linear(hidden, 1)
         )
+        #: each later hidden layer's projection of ``z`` (``latent_every_layer``), one Linear
+        self.decoder_latent_layers = (
+            nn.Linear(latent_dim, hidden * (layers - 1), bias=False)
+            if latent_every_layer and layers > 1
+            else None
+        )
 
-    def encode(self, points: torch.Tensor, occ: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def encode(
+        self, points: torch.Tensor, occ: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Posterior mean and log-variance ``(B, D)`` from points ``(B, N, 3)`` and occupancy
-        ``(B, N)`` (bool or 0/1)."""
+        ``(B, N)`` (bool or 0/1). ``mask (B, N)`` bool leaves the points where it is False out
+        of the pool (a set of fewer than ``N`` points, padded); every set needs a valid point."""
         sign = occ.to(points.dtype)[..., None] * 2 - 1
         features = self.encoder(torch.cat([self.encoding(points), sign], dim=-1))
-        pooled = features.amax(dim=1) if self.pool == "max" else features.mean(dim=1)
+        if mask is None:
+            pooled = features.amax(dim=1) if self.pool == "max" else features.mean(dim=1)
+        elif self.pool == "max":
+            pooled = features.masked_fill(~mask[..., None], float("-inf")).amax(dim=1)
+        else:
+            weights = mask[..., None].to(features.dtype)
+            pooled = (features * weights).sum(dim=1) / weights.sum(dim=1).clamp(min=1)
         mu, logvar = self.to_posterior(pooled).chunk(2, dim=-1)
         return mu, logvar
 
@@ -100,7 +120,23 @@ class OccupancyVAE(nn.Module):
 
     def decode_features(self, features: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """Logits ``(B, M)`` from :meth:`point_features` ``(B or 1, M, hidden)`` and ``z (B, D)``."""
-        return self.decoder(features + self.decoder_latent(z)[:, None, :]).squeeze(-1)
+        return self._decode(features + self.decoder_latent(z)[:, None, :], z, None)
+
+    def _decode(
+        self, first: torch.Tensor, z: torch.Tensor, index: torch.Tensor | None
+    ) -> torch.Tensor:
+        """Logits from the first layer's pre-activation ``first (..., hidden)``; the later
+        layers' latent projections of ``z (B, D)`` are taken per shape (``index``: each row's
+        shape, for gathered points; ``None``: ``first`` is ``(B, M, hidden)``)."""
+        if self.decoder_latent_layers is None:
+            return self.decoder(first).squeeze(-1)
+        biases = self.decoder_latent_layers(z)
+        biases = biases[:, None, :] if index is None else biases[index]
+        linears = [m for m in self.decoder[1] if isinstance(m, nn.Linear)]
+        h = torch.relu(first)
+        for linear, bias in zip(linears, biases.chunk(len(linears), dim=-1), strict=True):
+            h = torch.relu(linear(h) + bias)
+        return self.decoder[2](h).squeeze(-1)
 
     def decode_gathered(
         self, features: torch.Tensor, z: torch.Tensor, index: torch.Tensor
@@ -108,7 +144,7 @@ class OccupancyVAE(nn.Module):
         """Logits ``(N,)`` of points of different shapes: :meth:`point_features` ``(N, hidden)``,
         latents ``z (B, D)`` and each point's shape ``index (N,)`` into ``z``. The latent's part
         of the first layer is computed once per shape and gathered per point."""
-        return self.decoder(features + self.decoder_latent(z)[index]).squeeze(-1)
+        return self._decode(features + self.decoder_latent(z)[index], z, index)
 
     @staticmethod
     def sample_posterior(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 from torch import nn
 
+from zoo.metrics import paired_bootstrap
 from zoo.tasks.base import Task
 
 
@@ -78,6 +80,20 @@ class EvaluationTableTask(Task):
                 "(add it to eval_rows())"
             )
         return self.rows[split][row]
+
+    def log_paired_difference(
+        self, split: str, versus: str, metric: str, mine: np.ndarray, theirs: np.ndarray
+    ) -> None:
+        """Log the model's ``metric`` minus row ``versus``'s, over the same items of ``split``
+        (``(n,)`` each, in the same order), with its paired bootstrap 95 % interval
+        (:func:`~zoo.metrics.paired_bootstrap`, seeded by the recipe's seed), as
+        ``<split>_difference/model_vs_<versus>/<metric>`` and ``..._low``, ``..._high``: the
+        table ``zoo fit`` prints under ``<split>_difference``. An interval that excludes 0
+        tells the two apart on these items."""
+        mean, low, high = paired_bootstrap(mine, theirs, seed=self.seed)
+        for suffix, value in (("", mean), ("_low", low), ("_high", high)):
+            key = f"{split}_difference/model_vs_{versus}/{metric}{suffix}"
+            self.log(key, value, add_dataloader_idx=False)
 
     def on_test_epoch_start(self) -> None:
         for split_rows in self.rows.values():

@@ -37,6 +37,7 @@ from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
 from zoo.tasks.evaluation_table import EvaluationTableTask
+from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, with_lr_schedule
 
 Standardize = Literal["channel", "element", "none"]
 
@@ -103,6 +104,9 @@ class LatentGenerativeTask(EvaluationTableTask):
             and images); ``element``: per element; ``none``: the latents as they are.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``;
+            :mod:`zoo.tasks.lr_schedule`).
+        warmup_steps: steps of the learning rate's linear warmup.
         sample_steps: sampler steps at validation and evaluation.
         compare_with: required stages of the same task evaluated beside this one, on the same
             batches.
@@ -135,8 +139,11 @@ class LatentGenerativeTask(EvaluationTableTask):
         batch_size: int | None = None,
         p_uncond: float = 0.0,
         guidance_scale: float = 1.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
     ) -> None:
         super().__init__()
+        check_lr_schedule(lr_schedule, warmup_steps)
         shape = tuple(int(n) for n in latent_shape)
         if not shape or min(shape) < 1:
             raise ValueError(f"latent_shape must be non-empty with sizes >= 1, got {shape}")
@@ -170,6 +177,8 @@ class LatentGenerativeTask(EvaluationTableTask):
         self.standardize = standardize
         self.lr = lr
         self.weight_decay = weight_decay
+        self.lr_schedule = lr_schedule
+        self.warmup_steps = warmup_steps
         self.sample_steps = sample_steps
         self.compare_with = list(compare_with or [])
         self.batch_size = batch_size
@@ -334,10 +343,13 @@ class LatentGenerativeTask(EvaluationTableTask):
         self.log("train/loss", loss, on_epoch=True, prog_bar=True, batch_size=batch_size(batch))
         return loss
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
+    def configure_optimizers(self):
         params = [p for p in self.parameters() if p.requires_grad]
         fused = {"fused": True} if all(p.device.type in ("cpu", "cuda") for p in params) else {}
-        return torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay, **fused)
+        optimizer = torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay, **fused)
+        return with_lr_schedule(
+            optimizer, self.trainer.estimated_stepping_batches, self.lr_schedule, self.warmup_steps
+        )
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         n = batch_size(batch)

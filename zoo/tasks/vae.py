@@ -14,6 +14,7 @@ from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task, log_eval_metric
+from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, with_lr_schedule
 from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
@@ -55,6 +56,9 @@ class VAETask(Task):
         vae: the VAE node.
         lr: Adam learning rate.
         weight_decay: Adam weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``;
+            :mod:`zoo.tasks.lr_schedule`).
+        warmup_steps: steps of the learning rate's linear warmup.
         kl_weight: final weight of the KL term.
         kl_ramp_steps: steps of the linear ramp of the KL weight (0: no ramp).
         encode_points: query points encoded per shape and step (``null``: all).
@@ -96,6 +100,8 @@ class VAETask(Task):
         vae: OccupancyVAE,
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         kl_weight: float = 1e-3,
         kl_ramp_steps: int = 1000,
         encode_points: int | None = None,
@@ -109,9 +115,12 @@ class VAETask(Task):
             raise ValueError(
                 "without cross_view the decoded points are the encoded ones: leave decode_points unset"
             )
+        check_lr_schedule(lr_schedule, warmup_steps)
         self.vae = vae
         self.lr = lr
         self.weight_decay = weight_decay
+        self.lr_schedule = lr_schedule
+        self.warmup_steps = warmup_steps
         self.kl_weight = kl_weight
         self.kl_ramp_steps = kl_ramp_steps
         self.encode_points = encode_points
@@ -188,8 +197,11 @@ class VAETask(Task):
         self.log("train/beta", beta, on_step=True, on_epoch=False, batch_size=B)
         return loss
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+    def configure_optimizers(self):
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        return with_lr_schedule(
+            optimizer, self.trainer.estimated_stepping_batches, self.lr_schedule, self.warmup_steps
+        )
 
     # -- evaluation -------------------------------------------------------------------------------
 

@@ -3,9 +3,18 @@
 # 512 query points encoded and decoded each step. Every other row of the table changes one thing.
 base: [../../vae_occupancy.yaml]
 description: "Table I: bottleneck = 32 (default), sinusoidal encoding, 2 layers"
+# The settings Table I was made with (the main job's VAE has since moved to KL 1e-4 and a cosine
+# learning rate, docs/results/main_job.md).
 task:
   vae:
     layers: 2
+  lr: 1.0e-3
+  lr_schedule: constant
+  warmup_steps: 0
+  kl_weight: 1.0e-3
   encode_points: 512
   decode_points: null
   cross_view: false
+trainer:
+  val_check_interval: 1.0
+  check_val_every_n_epoch: 8

@@ -10,6 +10,7 @@ set:
   requires.vae.task.cross_view: false
   requires.vae.trainer.max_steps: 50000
   requires.vae.trainer.check_val_every_n_epoch: 20
+  requires.vae.trainer.val_check_interval: 1.0
   trainer.max_steps: 100000
   task.sample_steps: 100
   task.eval_shapes: null

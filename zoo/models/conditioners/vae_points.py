@@ -75,6 +75,9 @@ class VAEPointEncoder(LatentConditioner):
         normal_offset: distance of those points from the measured ones (cube side 1).
         n_points: size of the encoded point set (the VAE's training set size is a good choice);
             at least the number of points (doubled with ``normals``).
+        fill: ``random``: the seed's fixed-size set, the measured points among random empty
+            ones; ``none``: the measured (and offset) points alone, the padded slots left out
+            of the encoder's pool (:meth:`pool_mask`; a max-pool needs no fixed count).
 
     Shapes:
         ``forward(batch) -> Condition(pooled (B, cond_dim))``; ``latent(batch) -> (B, latent_dim)``;
@@ -101,9 +104,13 @@ class VAEPointEncoder(LatentConditioner):
         normals: bool = True,
         normal_offset: float = 0.05,
         n_points: int = 512,
+        fill: Literal["random", "none"] = "random",
     ) -> None:
         super().__init__()
         self.batch_keys = point_keys(points, normals)  # checks points
+        if fill not in ("random", "none"):
+            raise ValueError(f"fill must be 'random' or 'none', got {fill!r}")
+        self.fill = fill
         self.points = points
         self.latent_dim = latent_dim
         self.normals = normals
@@ -125,11 +132,12 @@ class VAEPointEncoder(LatentConditioner):
     def point_set(
         self, batch: dict[str, torch.Tensor], rng: Random | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """The encoded set: points ``(B, n_points, 3)`` and occupancy ``(B, n_points)``.
+        """The encoded set: points ``(B, N, 3)`` and occupancy ``(B, N)``, ``N = n_points``
+        (``fill: none``: ``P``, or ``2 P`` with normals).
 
         Slots ``[0, P)`` hold the measured points (occupied where valid), slots ``[P, 2P)``
         with ``normals`` their empty offset points, the rest random empty fill drawn from
-        ``rng`` (``None``: torch's global generator).
+        ``rng`` (``None``: torch's global generator); padded slots hold random points too.
         """
         xyz, directions, mask = grasp_points(batch, self.points, self.normals)
         B, K, _ = xyz.shape
@@ -139,10 +147,9 @@ class VAEPointEncoder(LatentConditioner):
                 f"n_points={self.n_points} cannot hold {needed} {self.points} points; "
                 f"raise n_points to at least {needed}"
             )
-        points = (GLOBAL if rng is None else rng).rand(
-            (B, self.n_points, 3), xyz.device, xyz.dtype
-        ) - 0.5
-        occ = torch.zeros(B, self.n_points, dtype=torch.bool, device=xyz.device)
+        n = self.n_points if self.fill == "random" else needed
+        points = (GLOBAL if rng is None else rng).rand((B, n, 3), xyz.device, xyz.dtype) - 0.5
+        occ = torch.zeros(B, n, dtype=torch.bool, device=xyz.device)
         m = mask[..., None]
         points[:, :K] = torch.where(m, xyz, points[:, :K])
         occ[:, :K] = mask
@@ -157,7 +164,20 @@ class VAEPointEncoder(LatentConditioner):
         if not self._vae:
             raise RuntimeError(f"bind_vae(vae) before encoding {self.points}")
         points, occ = self.point_set(batch, rng)
-        return self._vae[0].encode(points, occ)[0]
+        return self._vae[0].encode(points, occ, self.pool_mask(batch))[0]
+
+    def pool_mask(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
+        """Which slots of :meth:`point_set` the encoder pools over, ``(B, N)`` bool: ``None``
+        (all) with ``fill: random``; with ``fill: none`` the valid points (and their offset
+        points). A grasp without a valid point pools over its first (empty, random) slot."""
+        if self.fill == "random":
+            return None
+        mask = grasp_points(batch, self.points, self.normals)[2]
+        if self.normals:
+            mask = torch.cat([mask, mask], dim=1)
+        mask = mask.clone()
+        mask[:, 0] |= ~mask.any(dim=1)
+        return mask
 
     def project(self, latent: torch.Tensor) -> Condition:
         return Condition(pooled=self.proj(latent))
@@ -174,6 +194,8 @@ class VAEContactEncoder(VAEPointEncoder):
         normals: add an empty point ``normal_offset`` outside each contact along its normal.
         normal_offset: distance of those points from the surface (cube side 1).
         n_points: size of the encoded point set, at least ``K`` (``2 K`` with ``normals``).
+        fill: ``random`` (the seed's random empty fill up to ``n_points``) or ``none`` (the
+            contacts alone, padding masked out of the pool).
 
     Example:
         >>> enc = VAEContactEncoder(latent_dim=8, cond_dim=16, n_points=32)
@@ -191,8 +213,9 @@ class VAEContactEncoder(VAEPointEncoder):
         normals: bool = True,
         normal_offset: float = 0.05,
         n_points: int = 512,
+        fill: Literal["random", "none"] = "random",
     ) -> None:
-        super().__init__("contacts", latent_dim, cond_dim, normals, normal_offset, n_points)
+        super().__init__("contacts", latent_dim, cond_dim, normals, normal_offset, n_points, fill)
 
 
 @CONDITIONERS.register("vae_fingertips")

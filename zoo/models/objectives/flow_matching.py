@@ -23,13 +23,17 @@ class FlowMatching(Objective):
     """Conditional flow matching with the optimal-transport path (Lipman et al. 2023).
 
     ``x_t = (1 - (1 - sigma_min) t) x0 + t x1`` and the network regresses the velocity
-    ``u = x1 - (1 - sigma_min) x0`` (mean squared error), ``t ~ U(0, 1)``. Sampling integrates
+    ``u = x1 - (1 - sigma_min) x0`` (mean squared error), with ``t ~ U(0, 1)`` or, with
+    ``time_sampling: logit_normal``, ``t = sigmoid(n)``, ``n ~ N(0, 1)`` (Esser et al., "Scaling
+    Rectified Flow Transformers", 2024: more training on the middle of the path, where the
+    velocity is hardest to predict). Sampling integrates
     ``dx/dt = v(x, t, cond)`` from ``t = 0`` (the source) to ``t = 1`` (the data) with Euler or
     Heun steps.
 
     Args:
         sigma_min: width of the path at ``t = 1`` (0: straight lines between the pair).
         sampler: ``euler`` (one network call a step) or ``heun`` (two).
+        time_sampling: the training times' distribution, ``uniform`` or ``logit_normal``.
 
     Shapes: ``x1 (B, ...)`` of any shape, ``x0`` the same, ``cond`` handed to the denoiser;
     samples ``x1``'s shape.
@@ -44,8 +48,18 @@ class FlowMatching(Objective):
 
     row_label = "flow"
 
-    def __init__(self, sigma_min: float = 0.0, sampler: Literal["euler", "heun"] = "euler") -> None:
+    def __init__(
+        self,
+        sigma_min: float = 0.0,
+        sampler: Literal["euler", "heun"] = "euler",
+        time_sampling: Literal["uniform", "logit_normal"] = "uniform",
+    ) -> None:
         super().__init__()
+        if time_sampling not in ("uniform", "logit_normal"):
+            raise ValueError(
+                f"time_sampling must be 'uniform' or 'logit_normal', got {time_sampling!r}"
+            )
+        self.time_sampling = time_sampling
         if sampler not in ("euler", "heun"):
             raise ValueError(f"sampler must be 'euler' or 'heun', got {sampler!r}")
         if not 0 <= sigma_min < 1:
@@ -61,6 +75,12 @@ class FlowMatching(Objective):
         xt = (1 - (1 - self.sigma_min) * tb) * x0 + tb * x1
         return t, xt, x1 - (1 - self.sigma_min) * x0
 
+    def training_times(self, n: int, like: torch.Tensor, rng: Random) -> torch.Tensor:
+        """``(n,)`` training times in ``(0, 1)`` from :attr:`time_sampling`, drawn from ``rng``."""
+        if self.time_sampling == "uniform":
+            return rng.rand((n,), like.device, like.dtype)
+        return torch.sigmoid(rng.randn_like(like.new_empty(n)))
+
     def loss(
         self,
         denoiser: nn.Module,
@@ -71,7 +91,7 @@ class FlowMatching(Objective):
     ) -> torch.Tensor:
         rng = GLOBAL if rng is None else rng
         x0 = rng.randn_like(x1) if x0 is None else x0
-        t = rng.rand((len(x1),), x1.device, x1.dtype)
+        t = self.training_times(len(x1), x1, rng)
         t, xt, target = self.pair(x0, x1, t)
         return F.mse_loss(denoiser(xt, t, cond), target)
 

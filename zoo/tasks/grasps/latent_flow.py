@@ -31,8 +31,9 @@ from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS, Factory
 from zoo.tasks.grasps.figures import ShapeEstimateFigures
 from zoo.tasks.grasps.retrieval import ContactRetrieval
-from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, ShapeRowMetrics
+from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, PAIRED, ShapeRowMetrics
 from zoo.tasks.latent_generative import LatentGenerativeTask
+from zoo.tasks.lr_schedule import LRSchedule
 from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
@@ -54,6 +55,8 @@ class LatentFlowTask(LatentGenerativeTask):
         warm_sigma: standard deviation around the warm-init mean (in normalised latent units).
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (:mod:`zoo.tasks.lr_schedule`).
+        warmup_steps: steps of the learning rate's linear warmup.
         sample_steps: sampler steps at validation and evaluation.
         iou_shapes: val shapes whose estimates are decoded at each validation.
         chamfer_points: surface samples per estimated mesh for the Chamfer distance.
@@ -87,6 +90,8 @@ class LatentFlowTask(LatentGenerativeTask):
         warm_sigma: float = 1.0,
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         sample_steps: int = 10,
         iou_shapes: int = 32,
         chamfer_points: int = 2048,
@@ -108,6 +113,8 @@ class LatentFlowTask(LatentGenerativeTask):
             sample_steps=sample_steps,
             compare_with=compare_with,
             batch_size=batch_size,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
         )
         self.vae = vae.requires_grad_(False).eval()
         self.source = source
@@ -293,10 +300,31 @@ class LatentFlowTask(LatentGenerativeTask):
             latents["nearest_shape"] = train_latents[torch.from_numpy(nearest).to(self.device)]
         for row, probs in grids.items():
             self.metric_row(split, row).update(
-                probs, batch["grid"], batch["surface"], latents[row], real, surface_seeds
-            )
+                probs, batch["grid"], batch["surface"], latents[row], real, surface_seeds,
+                batch["index"],
+            )  # fmt: skip
         if split == "val":
             self._collect_figures(batch, grids)
+
+    def differenced_rows(self) -> list[str]:
+        """The rows the model is compared with shape by shape: each compared stage and the
+        retrieval baseline (``nearest_shape``)."""
+        rows = [other.row_name for other in self.compared.values()]
+        return rows + (["nearest_shape"] if self.conditional and self.baselines else [])
+
+    def _log_differences(self) -> None:
+        """``<split>_difference/model_vs_<row>/<metric>``: the model minus each of
+        :meth:`differenced_rows` on IoU, extDF and RayV, with paired bootstrap intervals over
+        the split's evaluated shapes."""
+        if not self.conditional:
+            return
+        for split, rows in self.rows.items():
+            for name in PAIRED:
+                mine = rows[self.row_name].per_shape(name)
+                for other in self.differenced_rows():
+                    self.log_paired_difference(
+                        split, other, name, mine, rows[other].per_shape(name)
+                    )
 
     def _collect_figures(
         self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor]
@@ -315,6 +343,7 @@ class LatentFlowTask(LatentGenerativeTask):
 
     def on_test_epoch_end(self) -> None:
         super().on_test_epoch_end()
+        self._log_differences()
         if not self._figures.figures or not self.trainer.default_root_dir:
             return
         paths = self._figures.write(Path(self.trainer.default_root_dir) / "pictures")

@@ -29,6 +29,10 @@ HIGHER_IS_BETTER = {
     "coverage": True,
     "density": True,
 }
+#: the per-shape metrics that two rows can be compared on, shape by shape (paired differences)
+PAIRED = ("iou", "extdf", "rayv")
+# the bounds of a paired difference's interval point the same way as the metric
+HIGHER_IS_BETTER |= {f"{m}{end}": HIGHER_IS_BETTER[m] for m in PAIRED for end in ("_low", "_high")}
 
 
 class ShapeRowMetrics(nn.Module):
@@ -72,12 +76,14 @@ class ShapeRowMetrics(nn.Module):
         latents: torch.Tensor | None = None,
         real_latents: torch.Tensor | None = None,
         surface_seeds: Sequence[int] | None = None,
+        index: torch.Tensor | None = None,
     ) -> None:
         """Add a batch: estimated ``probs (B, R, R, R)`` against the true ``grid (B, R, R, R)``
         and ``surface (B, N, 3)``; ``latents (B, D)`` against ``real_latents (B, D)``. Either
         part may be left out (``None``). ``surface_seeds`` (one per shape; default its place
         in the batch) seed the Chamfer distance's samples of each estimated mesh: give each
-        shape its own, so that its value does not depend on the batch it is in.
+        shape its own, so that its value does not depend on the batch it is in. ``index (B,)``
+        names the shapes, for :meth:`per_shape`.
 
         Raises:
             ValueError: shapes given to a row made with ``shapes=False``.
@@ -85,7 +91,7 @@ class ShapeRowMetrics(nn.Module):
         if probs is not None:
             if not self.shape:
                 raise ValueError("this row compares no shapes (made with shapes=False)")
-            self._update_shapes(probs, grid, surface, surface_seeds or range(len(probs)))
+            self._update_shapes(probs, grid, surface, surface_seeds or range(len(probs)), index)
         if latents is not None and real_latents is not None:
             for metric in self.generative.values():
                 metric.update(latents.float(), real_latents.float())
@@ -96,11 +102,11 @@ class ShapeRowMetrics(nn.Module):
         grid: torch.Tensor,
         surface: torch.Tensor,
         seeds: Sequence[int],
+        index: torch.Tensor | None,
     ) -> None:
         probs = probs.float()
-        self.shape["iou"].update(probs, grid)
-        self.shape["extdf"].update(probs, grid)
-        self.shape["rayv"].update(probs, grid)
+        for name in PAIRED:
+            self.shape[name].update(probs, grid, index)
         samples = [
             torch.from_numpy(
                 sample_mesh_surface(grid_to_mesh(p.numpy()), self.chamfer_points, seed=seed)
@@ -108,6 +114,13 @@ class ShapeRowMetrics(nn.Module):
             for p, seed in zip(probs.cpu(), seeds, strict=True)
         ]
         self.shape["chamfer"].update(samples, list(surface.float()))
+
+    def per_shape(self, name: str) -> np.ndarray:
+        """``(S,)`` each shape's ``name`` (one of :data:`PAIRED`), ordered by shape index, every
+        process's shapes (all processes must call it)."""
+        metric = self.shape[name]
+        with metric.sync_context():
+            return metric.values().cpu().numpy()
 
     def reset(self) -> None:
         """Forget every batch added."""

@@ -37,7 +37,7 @@ from torch import nn
 from torchmetrics import MeanMetric
 
 from zoo.errors import RecipeError
-from zoo.metrics import PrecisionAtK, paired_bootstrap, rank_candidates
+from zoo.metrics import PrecisionAtK, rank_candidates
 from zoo.models.grasp_evaluator import GraspEvaluator
 from zoo.models.item_random import ItemRandom
 from zoo.registry import TASKS
@@ -355,10 +355,7 @@ class GraspNetTask(EvaluationTableTask):
                 with rows[stage].precision.sync_context():
                     theirs = rows[stage].precision.per_shape().cpu().numpy()
                 for j, k in enumerate(self.ks):
-                    mean, low, high = paired_bootstrap(mine[:, j], theirs[:, j], seed=self.seed)
-                    for name, value in (("", mean), ("_low", low), ("_high", high)):
-                        key = f"{split}_difference/model_vs_{stage}/p_at_{k}{name}"
-                        self.log(key, value, add_dataloader_idx=False)
+                    self.log_paired_difference(split, stage, f"p_at_{k}", mine[:, j], theirs[:, j])
         if self.pictures and self.trainer.is_global_zero:
             self._write_pictures()
 
