@@ -1,12 +1,11 @@
 """zoo's training-step throughput against a plain PyTorch loop on the same model and batches.
 
 Both loops run the main job's flow stage (``task/latent_flow`` from
-``recipes/cond_fm_contacts.yaml``: ResMLP 512 x 4, flow matching, contacts through the VAE
-encoder) on the same pre-built batches, one after the other in this process, alternating
+``recipes/cond_fm_contacts.yaml``, with a constant learning rate: ResMLP 256 x 4, flow
+matching, contacts and normals through a PointNet) on the same pre-built batches, one after the other in this process, alternating
 rounds so that neither gets a warmer machine:
 
-- plain: ``loss = task.loss(batch, "train"); loss.backward(); opt.step()`` in a Python loop (the
-  grasps' VAE encodings precomputed, as the task does when it trains);
+- plain: ``loss = task.loss(batch, "train"); loss.backward(); opt.step()`` in a Python loop;
 - zoo: ``lightning.Trainer.fit`` of the same task with zoo's callbacks (best checkpoint,
   epoch summary), as ``zoo fit`` builds it, without a logger or a progress bar.
 
@@ -36,7 +35,8 @@ from zoo.registry import TASKS
 
 
 def build_task():
-    recipe = load_recipe("recipes/cond_fm_contacts.yaml")
+    # a constant rate: the plain loop has no scheduler to step (the schedule costs nothing)
+    recipe = load_recipe("recipes/cond_fm_contacts.yaml", ["task.lr_schedule=constant"])
     torch.manual_seed(0)
     return TASKS.build(recipe.cfg["task"], "task")
 

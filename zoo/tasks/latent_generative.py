@@ -37,7 +37,7 @@ from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
 from zoo.tasks.evaluation_table import EvaluationTableTask
-from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, with_lr_schedule
+from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
 
 Standardize = Literal["channel", "element", "none"]
 
@@ -347,9 +347,7 @@ class LatentGenerativeTask(EvaluationTableTask):
         params = [p for p in self.parameters() if p.requires_grad]
         fused = {"fused": True} if all(p.device.type in ("cpu", "cuda") for p in params) else {}
         optimizer = torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay, **fused)
-        return with_lr_schedule(
-            optimizer, self.trainer.estimated_stepping_batches, self.lr_schedule, self.warmup_steps
-        )
+        return scheduled_optimizer(self, optimizer)
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         n = batch_size(batch)

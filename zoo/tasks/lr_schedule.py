@@ -70,3 +70,12 @@ def with_lr_schedule(
         optimizer, lambda step: lr_factor(step, int(total_steps), schedule, warmup_steps)
     )
     return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+
+
+def scheduled_optimizer(task: Any, optimizer: torch.optim.Optimizer):
+    """:func:`with_lr_schedule` of a task with ``lr_schedule`` and ``warmup_steps`` attributes,
+    over its trainer's ``estimated_stepping_batches`` (asked only for a cosine schedule, so a
+    constant one needs no trainer: a plain PyTorch loop can call ``configure_optimizers``)."""
+    schedule, warmup = task.lr_schedule, task.warmup_steps
+    total = task.trainer.estimated_stepping_batches if schedule == "cosine" else math.inf
+    return with_lr_schedule(optimizer, total, schedule, warmup)

@@ -14,7 +14,7 @@ from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.tasks.base import Task, log_eval_metric
-from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, with_lr_schedule
+from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
 from zoo.tasks.shape_data import ShapeData, check_shape_data
 
 
@@ -199,9 +199,7 @@ class VAETask(Task):
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-        return with_lr_schedule(
-            optimizer, self.trainer.estimated_stepping_batches, self.lr_schedule, self.warmup_steps
-        )
+        return scheduled_optimizer(self, optimizer)
 
     # -- evaluation -------------------------------------------------------------------------------
 
