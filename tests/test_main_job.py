@@ -136,7 +136,8 @@ def test_sample_refuses_bad_grasps_and_other_checkpoints_writing_nothing(main_ru
 
 def test_a_denoiser_size_in_the_recipe_must_agree_with_what_the_task_supplies(zoo_home):
     def show(*overrides: str) -> subprocess.CompletedProcess:
-        return zoo_in_process("show", "recipes/cond_fm_contacts.yaml", *overrides)
+        # the warm stage's condition goes through the VAE encoder, whose latent_dim it supplies
+        return zoo_in_process("show", "recipes/cond_fm_contacts_warm.yaml", *overrides)
 
     # the sizes a recipe wrote before the task supplied them still work where they agree
     assert show("task.denoiser.dim=32", "task.denoiser.cond_dim=128").returncode == 0
