@@ -170,3 +170,33 @@ def test_a_denoiser_that_reads_none_of_the_condition_is_refused(latents):
             objective=FlowMatching(),
             conditioner=Factory(LabelTokens),
         )
+
+
+def test_sample_temperature_scales_the_source_at_sampling_only(latents):
+    flat = latents.flatten(1)[:, :10]
+
+    def task_at(temperature: float) -> LatentGenerativeTask:
+        task = LatentGenerativeTask(
+            latent_shape=(10,),
+            denoiser=Factory(ResMLP, hidden=16, blocks=1),
+            objective=FlowMatching(),
+            sample_temperature=temperature,
+        )
+        for p in task.denoiser.parameters():  # a zero velocity: a sample is its source
+            nn.init.zeros_(p)
+        task.encode_split = lambda split: flat
+        task.on_fit_start()
+        return task
+
+    batch = {"index": torch.arange(4)}
+    full, half, zero = task_at(1.0), task_at(0.5), task_at(0.0)
+    sources = {t: task.normalize(task.generate(batch, split="val")) for t, task in
+               ((1.0, full), (0.5, half), (0.0, zero))}  # fmt: skip
+    assert torch.allclose(sources[0.5], 0.5 * sources[1.0], atol=1e-5)
+    assert torch.allclose(sources[0.0], torch.zeros(4, 10), atol=1e-5)  # the source's mean
+    # training draws the trained source whatever the temperature
+    keys = full.item_random(batch, "train", "loss"), zero.item_random(batch, "train", "loss")
+    assert torch.allclose(full.noise(4, keys[0]), zero.noise(4, keys[1]))
+    assert zero.noise(4, keys[1]).std() > 0.5
+    with pytest.raises(RecipeError, match="sample_temperature"):
+        task_at(-1.0)

@@ -26,6 +26,7 @@ RESUMABLE = [
     "data.n_shapes=40",
     "trainer.max_steps=24",
     "trainer.check_val_every_n_epoch=100",
+    "trainer.val_check_interval=1.0",  # the recipe validates by steps, at its last one
     "trainer.enable_progress_bar=false",
     "trainer.enable_model_summary=false",
     "trainer.accelerator=cpu",

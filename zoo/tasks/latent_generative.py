@@ -117,6 +117,9 @@ class LatentGenerativeTask(EvaluationTableTask):
         guidance_scale: the guidance scale at sampling (an evaluation setting, like
             ``sample_steps``): 1 the conditional model, 0 the unconditional one, above 1
             towards the condition; other than 1 it needs ``p_uncond > 0``.
+        sample_temperature: the source noise's scale at sampling (an evaluation setting; 1:
+            the trained source): below 1 samples lie nearer the condition's most likely
+            shape, at the cost of diversity (Glow's temperature; Kingma and Dhariwal, 2018).
 
     The condition's fields must be read by the denoiser: a conditioner giving only tokens with a
     denoiser that reads only the pooled vector is an error when the recipe is composed.
@@ -141,9 +144,12 @@ class LatentGenerativeTask(EvaluationTableTask):
         guidance_scale: float = 1.0,
         lr_schedule: LRSchedule = "constant",
         warmup_steps: int = 0,
+        sample_temperature: float = 1.0,
     ) -> None:
         super().__init__()
         check_lr_schedule(lr_schedule, warmup_steps)
+        if sample_temperature < 0:
+            raise RecipeError(f"task.sample_temperature must be >= 0, got {sample_temperature}")
         shape = tuple(int(n) for n in latent_shape)
         if not shape or min(shape) < 1:
             raise ValueError(f"latent_shape must be non-empty with sizes >= 1, got {shape}")
@@ -174,6 +180,8 @@ class LatentGenerativeTask(EvaluationTableTask):
         #: the learned null condition of classifier-free guidance (``None``: not trained for it)
         self.null = NullCondition(sizes, p_uncond) if p_uncond else None
         self.guidance_scale = guidance_scale
+        self.sample_temperature = sample_temperature
+        self._noise_scale = 1.0  # sample_temperature while generate() runs
         self.standardize = standardize
         self.lr = lr
         self.weight_decay = weight_decay
@@ -253,8 +261,9 @@ class LatentGenerativeTask(EvaluationTableTask):
 
     def noise(self, n: int, rng: Random | None = None) -> torch.Tensor:
         """``n`` standard Gaussian samples of the latent's shape, from ``rng`` (``None``:
-        torch's global generator)."""
-        return (GLOBAL if rng is None else rng).randn((n, *self.latent_shape), self.device)
+        torch's global generator); scaled by ``sample_temperature`` while sampling."""
+        eps = (GLOBAL if rng is None else rng).randn((n, *self.latent_shape), self.device)
+        return eps if self._noise_scale == 1 else eps * self._noise_scale
 
     def item_random(
         self,
@@ -331,7 +340,11 @@ class LatentGenerativeTask(EvaluationTableTask):
         they come from torch's global generator.
         """
         rng = None if split is None else self.item_random(batch, split, "sample", draw)
-        cond, x0 = self.condition_and_source(batch, batch_size(batch), split, rng)
+        self._noise_scale = self.sample_temperature
+        try:
+            cond, x0 = self.condition_and_source(batch, batch_size(batch), split, rng)
+        finally:
+            self._noise_scale = 1.0
         denoiser = self.guided_denoiser(guidance)
         x = self.objective.sample(denoiser, cond, steps or self.sample_steps, x0=x0, rng=rng)
         return self.denormalize(x)

@@ -57,6 +57,8 @@ class LatentFlowTask(LatentGenerativeTask):
         weight_decay: AdamW weight decay.
         lr_schedule: ``constant`` or ``cosine`` (:mod:`zoo.tasks.lr_schedule`).
         warmup_steps: steps of the learning rate's linear warmup.
+        sample_temperature: the source noise's scale at sampling (1: as trained; an
+            evaluation setting, like ``sample_steps``).
         sample_steps: sampler steps at validation and evaluation.
         iou_shapes: val shapes whose estimates are decoded at each validation.
         chamfer_points: surface samples per estimated mesh for the Chamfer distance.
@@ -92,6 +94,7 @@ class LatentFlowTask(LatentGenerativeTask):
         weight_decay: float = 0.0,
         lr_schedule: LRSchedule = "constant",
         warmup_steps: int = 0,
+        sample_temperature: float = 1.0,
         sample_steps: int = 10,
         iou_shapes: int = 32,
         chamfer_points: int = 2048,
@@ -115,6 +118,7 @@ class LatentFlowTask(LatentGenerativeTask):
             batch_size=batch_size,
             lr_schedule=lr_schedule,
             warmup_steps=warmup_steps,
+            sample_temperature=sample_temperature,
         )
         self.vae = vae.requires_grad_(False).eval()
         self.source = source
