@@ -112,3 +112,20 @@ def test_metric_patterns_keep_only_the_matching_columns(tmp_path, zoo_home):
         UsageError, match="--metric fid matches none of val's metrics: iou, chamfer"
     ):
         compare(runs, tmp_path / "t", metrics=["fid"])
+
+
+def test_paired_differences_get_a_table_of_their_own_and_no_empty_rows(tmp_path, zoo_home):
+    metrics = {
+        **flow_metrics(0.55, 0.04),
+        "val_difference/model_vs_nearest_shape/iou": 0.05,
+        "val_difference/model_vs_nearest_shape/iou_low": 0.01,
+        "val_difference/model_vs_nearest_shape/iou_high": 0.09,
+    }
+    run = fake_run(zoo_home, "fm", 32, 0, metrics)
+    tables, paths = compare([run], tmp_path / "table", command="zoo compare ...")
+    assert [t.split for t in tables] == ["val", "val_difference"]
+    val, difference = tables
+    assert "baseline: model_vs_nearest_shape" not in [r.label for r in val.rows]
+    assert [r.label for r in difference.rows] == ["baseline: model_vs_nearest_shape"]
+    assert difference.metrics == ["iou", "iou_low", "iou_high"]
+    assert "| baseline: model_vs_nearest_shape | 0.0500 | 0.0100 | 0.0900 |" in paths[0].read_text()

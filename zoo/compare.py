@@ -251,7 +251,10 @@ def _number(value: float) -> str:
 
 
 def common_metrics(rows: Sequence[Row], split: str) -> list[str]:
+    """The metrics every model row has in ``split``; in a split of baseline rows alone (a
+    ``<split>_difference`` table of paired differences), every such row's."""
     models = [r for r in rows if not r.baseline and split in r.values]
+    models = models or [r for r in rows if split in r.values]
     if not models:
         return []
     names = list(models[0].values[split])
@@ -311,13 +314,17 @@ def make_tables(
     metrics: Sequence[str] | None = None,
 ) -> list[Table]:
     """One table per split that every model row has, with the metrics they all have (only those
-    matching one of the ``metrics`` patterns, fnmatch style, when given).
+    matching one of the ``metrics`` patterns, fnmatch style, when given), then one per
+    ``<split>_difference`` of paired differences.
 
     Raises:
         UsageError: the runs share no metric, or none matches the patterns.
     """
     models = [r for r in rows if not r.baseline]
     all_splits = list(dict.fromkeys(s for r in models for s in r.values))
+    # then the splits of baseline rows alone: the paired differences (``val_difference``)
+    all_splits += [s for r in rows for s in r.values if s.endswith("_difference")]
+    all_splits = list(dict.fromkeys(all_splits))
     wanted = list(splits) if splits else all_splits
     unknown = [s for s in wanted if s not in all_splits]
     if unknown:
@@ -333,8 +340,10 @@ def make_tables(
                     f"--metric {' '.join(metrics)} matches none of {split}'s metrics: "
                     f"{', '.join(shared)}"
                 )
-        if names:
-            tables.append(Table(split, names, list(rows), dict(directions)))
+        differences = split.endswith("_difference")
+        if names:  # a baseline row only where it has values (the differences have their own)
+            kept = [r for r in rows if split in r.values or not (r.baseline or differences)]
+            tables.append(Table(split, names, kept, dict(directions)))
     if not tables:
         raise UsageError("the runs have no metric in common: compare runs of the same kind of task")
     return tables
