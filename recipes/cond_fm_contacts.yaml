@@ -15,4 +15,7 @@ requires:
 task:
   conditioner: {name: pointnet, points: contacts, normals: true, cond_dim: 128}
   source: gaussian
+  # sampling from half the source's spread: samples nearer each grasp's most likely shape
+  # (val IoU 0.551 -> 0.586 for the same weights, docs/results/main_job.md)
+  sample_temperature: 0.5
   compare_with: [warm]
