@@ -22,12 +22,18 @@ DDP = [
     "data.batch_size=2",
     "trainer.max_steps=60",
     "trainer.check_val_every_n_epoch=100",
+    "trainer.val_check_interval=1.0",  # the recipe validates by steps
     "trainer.enable_progress_bar=false",
     "trainer.enable_model_summary=false",
     "trainer.accelerator=cpu",
     "trainer.devices=2",
     "trainer.strategy=ddp",
     "task.lr=0.01",
+    # 60 steps: the settings under which so short a run learns something (val IoU > 0)
+    "task.lr_schedule=constant",
+    "task.warmup_steps=0",
+    "task.kl_weight=1e-3",
+    "task.vae.latent_every_layer=false",
     "task.pictures=false",
     "logger=none",
 ]

@@ -146,6 +146,7 @@ def test_a_killed_flow_stage_with_a_vae_conditioner_resumes_to_the_uninterrupted
         "data.n_shapes=40",  # 36 training shapes, 4 a batch: 9 steps an epoch
         "trainer.max_steps=30",
         "trainer.check_val_every_n_epoch=100",
+        "trainer.val_check_interval=1.0",  # the recipe validates by steps
         "checkpoint_every=4",
         "task.batch_size=4",
     ]

@@ -148,8 +148,10 @@ class LatentGenerativeTask(EvaluationTableTask):
     ) -> None:
         super().__init__()
         check_lr_schedule(lr_schedule, warmup_steps)
-        if sample_temperature < 0:
-            raise RecipeError(f"task.sample_temperature must be >= 0, got {sample_temperature}")
+        if not 0 <= sample_temperature < math.inf:
+            raise RecipeError(
+                f"task.sample_temperature must be finite and >= 0, got {sample_temperature}"
+            )
         shape = tuple(int(n) for n in latent_shape)
         if not shape or min(shape) < 1:
             raise ValueError(f"latent_shape must be non-empty with sizes >= 1, got {shape}")

@@ -61,7 +61,7 @@ def with_lr_schedule(
     check_lr_schedule(schedule, warmup_steps)
     if schedule == "constant" and warmup_steps == 0:
         return optimizer
-    if schedule == "cosine" and not (0 < total_steps < math.inf):
+    if schedule == "cosine" and not (0 <= total_steps < math.inf):
         raise RecipeError(
             "task.lr_schedule: cosine decays over trainer.max_steps; set trainer.max_steps "
             "or use lr_schedule: constant"
