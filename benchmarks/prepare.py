@@ -19,7 +19,14 @@ the seconds a spawned pool takes to start (included in its run's time).
 worker count, the machine did not give the workers their cores (other jobs held them), and the
 ratio then measures the machine, not the pool. ``os.getloadavg()`` is printed before and after.
 
-Usage: ``python benchmarks/prepare.py [--shapes 256] [--workers 1,2] [--rounds 1] [--seed 0]``.
+With ``--touch-data`` the run compares data settings instead of worker counts, at the first
+worker count: the defaults against the main job's touch settings (``free_points=64``, free
+space swept by every grasp's fingers, and ``eval_grasps_per_shape=8``), side by side, and
+counts the val and held-out shapes that got all 8 grasps; the first 4 grasps of each shape
+must be the same in both (the extra work draws no random numbers before them).
+
+Usage: ``python benchmarks/prepare.py [--shapes 256] [--workers 1,2] [--rounds 1] [--seed 0]
+[--touch-data]``.
 About 75 ms per shape on one idle core, so the defaults take about a minute on two cores.
 """
 
@@ -59,14 +66,20 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def prepare_once(
-    root: Path, specs: dict[str, list[ShapeSpec]], workers: int, tag: str
-) -> tuple[float, float, Path]:
-    """Prepare ``specs`` into a fresh folder under ``root``; returns (wall seconds, CPU
-    seconds of this process and the workers, folder)."""
+def data_settings(touch: bool):
+    """The datamodule's default preparation settings, or (``touch``) the main job's."""
     from zoo.datamodules import GraspDataModule  # here: spawned workers re-import this script
 
-    settings = GraspDataModule().settings
+    extra = {"free_points": 64, "eval_grasps_per_shape": 8} if touch else {}
+    return GraspDataModule(**extra).settings
+
+
+def prepare_once(
+    root: Path, specs: dict[str, list[ShapeSpec]], workers: int, tag: str, touch: bool = False
+) -> tuple[float, float, Path]:
+    """Prepare ``specs`` into a fresh folder under ``root`` (``touch``: with the touch
+    settings); returns (wall seconds, CPU seconds of this process and the workers, folder)."""
+    settings = data_settings(touch)
     target = root / f"{tag}-w{workers}"
     start, cpu = time.perf_counter(), cpu_seconds()
     with CacheFolder(target, FORMAT_VERSION).writing() as writer:
@@ -118,6 +131,9 @@ def main() -> None:
     parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     parser.add_argument("--rounds", type=int, default=1, help="runs per worker count")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--touch-data", action="store_true", help="compare the touch settings with the defaults"
+    )
     args = parser.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
     if args.shapes < POOL_MIN_JOBS:
@@ -128,6 +144,9 @@ def main() -> None:
         f"{total} shapes ({args.shapes} + {len(specs['heldout'])} held out), cores {os.cpu_count()}"
     )
     print(f"load average before: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    if args.touch_data:
+        compare_touch_data(specs, workers[0], args.rounds, args.seed, total)
+        return
 
     seconds: dict[int, list[float]] = {w: [] for w in workers}
     cpu: dict[int, list[float]] = {w: [] for w in workers}
@@ -166,6 +185,44 @@ def main() -> None:
     print(f"arrays identical across workers {args.workers}: yes")
     load_s = loads[workers[0]][0]
     print(f"load_prepared (sha256 check + arrays) of {size:.1f} MiB: {load_s * 1000:.0f} ms")
+
+
+def compare_touch_data(
+    specs: dict[str, list[ShapeSpec]], workers: int, rounds: int, seed: int, total: int
+) -> None:
+    """The default settings against the touch settings, side by side (module docstring)."""
+    seconds: dict[bool, list[float]] = {False: [], True: []}
+    with tempfile.TemporaryDirectory(prefix="zoo-prepare-bench-") as tmp:
+        root = Path(tmp)
+        prepare_once(root, main_job_specs(2, seed + 1), 1, "warmup")
+        folders: dict[bool, Path] = {}
+        for r in range(rounds):
+            for touch in (False, True) if r % 2 == 0 else (True, False):
+                tag = f"r{r}-{'touch' if touch else 'default'}"
+                elapsed, _, folders[touch] = prepare_once(root, specs, workers, tag, touch)
+                seconds[touch].append(elapsed)
+                print(f"round {r}: {'touch' if touch else 'default'} settings {elapsed:.1f} s")
+        plain, touch = load_prepared(folders[False])[0], load_prepared(folders[True])[0]
+        size = {t: folder_megabytes(folders[t]) for t in (False, True)}
+    for split in plain:
+        g = plain[split].arrays["grasp_mask"].shape[1]
+        for key in ("contacts", "contact_mask", "hand_config"):
+            assert np.array_equal(plain[split].arrays[key], touch[split].arrays[key][:, :g]), (
+                f"{split}/{key}: the first {g} grasps differ"
+            )
+    old, new = statistics.median(seconds[False]), statistics.median(seconds[True])
+    print()
+    print("| settings | seconds (median) | shapes/s | MiB |")
+    print("|---|---|---|---|")
+    print(f"| defaults | {old:.1f} | {total / old:.2f} | {size[False]:.1f} |")
+    print(f"| free_points=64, eval_grasps_per_shape=8 | {new:.1f} | {total / new:.2f} | "
+          f"{size[True]:.1f} |")  # fmt: skip
+    print(f"ratio touch / defaults: {new / old:.2f}x")
+    for split in ("val", "heldout"):
+        counts = touch[split].arrays["grasp_mask"].sum(axis=1)
+        print(f"{split}: {int((counts == 8).sum())} of {len(counts)} shapes have all 8 grasps "
+              f"(fewest {int(counts.min())})")  # fmt: skip
+    print("the first grasps of every shape are the same with and without the touch settings")
 
 
 if __name__ == "__main__":

@@ -26,7 +26,9 @@ Timed side by side in one process, in alternating order each round, medians over
 
 1. dense: ``decode_grid`` at 64^3 + ``grid_to_mesh`` (marching cubes);
 2. multires: ``decode_grid_multires`` at 64^3 from a 16^3 base + ``grid_to_mesh``;
-3. end to end for one grasp: ``task.estimate`` (condition encoding + 10 warm-init Euler steps)
+3. end to end for one grasp: ``task.generate`` (condition encoding + 10 warm-init Euler steps)
+   + contact-consistent refinement (``--refine-steps`` Adam steps on the latent against the
+   grasp's contacts and its 64 free-space points, ``zoo.tasks.grasps.refine``; 0: off)
    + multires decode + marching cubes.
 
 Reported: the speed ratio dense / multires (decode alone and decode + mesh), the IoU of the two
@@ -45,7 +47,7 @@ handful of small operations), which stall whenever another job holds one of the 
 torch's threads were promised; on a shared machine ``--threads 1`` gives steadier numbers for
 both decodes (the table of threads shows both counts on the first shape).
 
-Usage: ``python benchmarks/shape_estimate.py [--rounds 5] [--fit-steps 300]
+Usage: ``python benchmarks/shape_estimate.py [--rounds 5] [--fit-steps 300] [--refine-steps 20]
 [--families revolution,box,superquadric,composite] [--ckpt PATH] [--threads N] [--no-bf16]``.
 """
 
@@ -123,10 +125,10 @@ def simulated_grasp(mesh, oracle: OccupancyOracle, seed: int) -> dict[str, np.nd
     from zoo.geometry.occupancy import sample_surface
 
     rng = np.random.default_rng(seed)
-    grasps = simulate_grasps(mesh, oracle, rng, 1)
+    grasps = simulate_grasps(mesh, oracle, rng, 1, n_free=64)
     if grasps:
         g = grasps[0]
-        return {"contacts": g.contacts, "normals": g.normals}
+        return {"contacts": g.contacts, "normals": g.normals, "free_points": g.free_points}
     contacts, normals = sample_surface(mesh, rng, 12)
     return {"contacts": contacts, "normals": normals}
 
@@ -282,17 +284,23 @@ def bench_threads(case: Case, args) -> list[tuple[int, float, float]]:
 
 
 def bench_end_to_end(task, vae: OccupancyVAE, grasp, args, bf16: bool) -> dict[str, dict]:
-    """estimate (encoding + 10 Euler steps) + multires decode + marching cubes, one grasp;
-    fp32 and (``bf16``) the decode under bf16 autocast, in alternating order each round."""
+    """estimate (encoding + 10 Euler steps) + refinement + multires decode + marching cubes,
+    one grasp; fp32 and (``bf16``) the decode under bf16 autocast, in alternating order each
+    round."""
     batch = grasp_batch(grasp, 1)
+    task.refine_steps = args.refine_steps
     precisions = ["fp32", "bf16"] if bf16 else ["fp32"]
     out = {
-        p: {"estimate": [], "decode": [], "mesh": [], "total": [], "points": []} for p in precisions
+        p: {"estimate": [], "refine": [], "decode": [], "mesh": [], "total": [], "points": []}
+        for p in precisions
     }
 
     def run(precision: str, keep: bool) -> None:
         start = time.perf_counter()
         z = task.generate(batch, args.steps)  # fp32: autocast only slows the small flow model
+        t0 = time.perf_counter()
+        if args.refine_steps > 0:
+            z = task.refine(z, batch)  # fp32: a few small backward passes
         t1 = time.perf_counter()
         s = MultiresStats()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
@@ -303,8 +311,8 @@ def bench_end_to_end(task, vae: OccupancyVAE, grasp, args, bf16: bool) -> dict[s
         if keep:
             times = out[precision]
             for k, v in zip(
-                ("estimate", "decode", "mesh", "total"),
-                (t1 - start, t2 - t1, t3 - t2, t3 - start),
+                ("estimate", "refine", "decode", "mesh", "total"),
+                (t0 - start, t1 - t0, t2 - t1, t3 - t2, t3 - start),
                 strict=True,
             ):
                 times[k].append(v)
@@ -326,6 +334,9 @@ def main() -> None:
     parser.add_argument("--resolution", type=int, default=64)
     parser.add_argument("--base", type=int, default=16, help="multires base resolution")
     parser.add_argument("--steps", type=int, default=10, help="warm-init Euler steps")
+    parser.add_argument(
+        "--refine-steps", type=int, default=20, help="refinement steps end to end (0: off)"
+    )
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--fit-steps", type=int, default=300)
     parser.add_argument(
@@ -429,10 +440,10 @@ def main() -> None:
 
     print()
     print(
-        "| end to end, one grasp | precision | estimate ms | multires decode ms | mesh ms | "
-        "total ms | points |"
+        "| end to end, one grasp | precision | estimate ms | refine ms | multires decode ms | "
+        "mesh ms | total ms | points |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     e2e = []
     for case, task, grasp in cases:
         t = bench_end_to_end(task, case.vae, grasp, args, use_bf16)
@@ -440,7 +451,8 @@ def main() -> None:
         for p in precisions:
             tp = t[p]
             print(
-                f"| {case.name} | {p} | {both(tp['estimate'], 1)} | {both(tp['decode'], 1)} | "
+                f"| {case.name} | {p} | {both(tp['estimate'], 1)} | {both(tp['refine'], 1)} | "
+                f"{both(tp['decode'], 1)} | "
                 f"{both(tp['mesh'], 1)} | {both(tp['total'], 1)} | "
                 f"{int(statistics.median(tp['points']))} |"
             )

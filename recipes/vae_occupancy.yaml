@@ -10,6 +10,10 @@ data:
   n_heldout: 100
   grid_resolution: 32
   batch_size: 32
+  # touches beyond one grasp (recipes/cond_fm_touches.yaml, refinement): the space each grasp's
+  # closing fingers swept without touching, and 8 grasps of every val and held-out shape
+  free_points: 64
+  eval_grasps_per_shape: 8
 task:
   name: vae
   vae:

@@ -27,6 +27,8 @@ TINY_DATA = [
     "data.grid_resolution=8",
     "data.n_surface_samples=64",
     "data.grasps_per_shape=2",
+    "data.eval_grasps_per_shape=3",
+    "data.free_points=8",
     "data.batch_size=4",
 ]
 TINY_TRAIN = [

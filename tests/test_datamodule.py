@@ -165,3 +165,29 @@ def test_sharp_edge_data_puts_near_surface_points_closer_to_the_edges(shared_cac
 
     uniform, sharp = near_edges("uniform"), near_edges("sharp_edges")
     assert sharp > uniform + 0.2, (sharp, uniform)  # half start on an edge, then offsets
+
+
+def test_free_space_and_eval_grasps_are_stored_per_grasp_and_leave_old_caches_valid(shared_cache):
+    plain = tiny_datamodule("data.free_points=0", "data.eval_grasps_per_shape=null")
+    explicit = {
+        k: v for k, v in plain.config.items() if k not in ("free_points", "eval_grasps_per_shape")
+    }
+    # a dataset prepared before these settings existed is the defaults' one: same folder
+    assert plain.cache_dir == GraspDataModule(**explicit).cache_dir
+    dm = tiny_datamodule("data.free_points=8", "data.eval_grasps_per_shape=3")
+    assert dm.cache_dir != plain.cache_dir
+    dm.setup()
+    train, val = dm.splits["train"].arrays, dm.splits["val"].arrays
+    assert train["grasp_mask"].shape[1] == 2 and val["grasp_mask"].shape[1] == 3  # G by split
+    assert val["free_points"].shape == (len(val["grasp_mask"]), 3, 8, 3)
+    # the free points of every stored grasp lie outside its shape, by the shape's own mesh
+    from zoo.geometry import OccupancyOracle
+
+    split = dm.splits["val"]
+    oracle = OccupancyOracle(split.mesh(0))
+    free = split.arrays["free_points"][0][split.arrays["free_mask"][0]]
+    assert len(free) and not oracle.contains(free).any()
+    item = dm.dataset("val")[0]
+    assert item["free_points"].shape == (8, 3) and item["free_mask"].dtype == torch.bool
+    with pytest.raises(RegistryError, match="free_points must be >= 0"):
+        tiny_datamodule("data.free_points=-1")

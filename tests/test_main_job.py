@@ -206,3 +206,87 @@ def test_eval_names_the_compared_stage_it_cannot_find(main_run, tmp_path):
     )
     assert out.returncode != 0
     assert "requires.warm stage (cond_fm_contacts_warm" in out.stderr and "ZOO_HOME" in out.stderr
+
+
+def _two_touch_files(tmp_path: Path) -> list[Path]:
+    """Two simulated grasps of one procedural shape as grasp files, with their free space."""
+    import numpy as np
+
+    from zoo.geometry import OccupancyOracle, make_shape, simulate_grasps
+    from zoo.geometry.grasp_file import write_grasp_file
+
+    mesh = make_shape("box", np.random.default_rng(5))
+    grasps = simulate_grasps(mesh, OccupancyOracle(mesh), np.random.default_rng(0), 2, n_free=8)
+    return [write_grasp_file(tmp_path / f"touch{i}.json", g) for i, g in enumerate(grasps)]
+
+
+def test_sample_unites_several_grasp_files_and_names_the_next_touch(main_run, tmp_path):
+    import numpy as np
+
+    from zoo.geometry.grasp_file import read_grasp_file
+
+    home, result, _ = main_run
+    files = _two_touch_files(tmp_path)
+    args = [str(result.run.best_checkpoint), "--grasp", str(files[0]), "--grasp", str(files[1])]
+    out = sample(home, *args, "--next-touch", "--samples", "3", "--resolution", "16",
+                 "--out", str(tmp_path / "out"))  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    grid = np.load(tmp_path / "out" / "touch0+1.npz")
+    contacts = [read_grasp_file(f)["contacts"] for f in files]
+    np.testing.assert_allclose(grid["contacts"], np.concatenate(contacts), atol=1e-6)
+    record = json.loads((tmp_path / "out" / "touch0+1_next_touch.json").read_text())
+    assert "next touch: candidate" in out.stdout
+    pose = np.array(record["pose"])
+    np.testing.assert_allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-5)
+    # the palm faces the cube's centre from the fixed stand-off, whatever the shape
+    np.testing.assert_allclose(pose[:3, 3], -0.55 * np.array(record["approach"]), atol=1e-5)
+    assert 0 <= record["candidate"] < record["candidates"]
+    assert record["score"] >= record["median_score"]
+
+
+def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
+    home, result, _ = main_run
+    out_dir = tmp_path / "touches"
+    done = subprocess.run(
+        [ZOO, "touches", str(result.run.best_checkpoint), "task.refine_steps=2", "--touches", "2",
+         "--samples", "2", "--shapes", "1", "--out", str(out_dir)],
+        capture_output=True, text=True, env={**os.environ, "ZOO_HOME": str(home)}, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    record = json.loads((out_dir / "touches.json").read_text())
+    assert record["shapes"] == {"val": 1, "heldout": 1} and record["refine_steps"] == 2
+    cells = {(v["split"], v["policy"], v["touches"], v["estimate"]) for v in record["values"]}
+    assert record["estimates"] == ["model", "model_unrefined", "retrieval"]  # refining
+    assert len(cells) == 2 * 2 * 2 * 3  # splits x policies x touches x estimates
+    assert all(0 <= v["iou"] <= 1 and v["chamfer"] >= 0 for v in record["values"])
+    # touch 1 is the same candidate for both policies: the same estimate
+    first = {(v["split"], v["policy"]): v["iou"] for v in record["values"]
+             if v["touches"] == 1 and v["estimate"] == "model"}  # fmt: skip
+    assert first[("val", "active")] == first[("val", "random")]
+    assert "| active | model |" in (out_dir / "touches_table.md").read_text()
+    assert (out_dir / "touches.png").stat().st_size > 10_000
+    assert len((out_dir / "touches_table.csv").read_text().splitlines()) == 1 + len(cells)
+
+
+def test_eval_with_refinement_adds_the_refined_row_and_its_paired_difference(main_run, tmp_path):
+    home, result, _ = main_run
+    out = subprocess.run(
+        [ZOO, "eval", str(result.run.best_checkpoint), "task.refine_steps=3",
+         "--json", str(tmp_path / "eval.json")],
+        capture_output=True, text=True, env={**os.environ, "ZOO_HOME": str(home)},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    refined = json.loads((tmp_path / "eval.json").read_text())["metrics"]
+    fitted = json.loads(result.run.metrics_file.read_text())["metrics"]
+    for split in ("val", "heldout"):
+        assert 0 <= refined[f"{split}/flow_gaussian_refined/iou"] <= 1
+        # the unrefined row is the fit's own: refinement is a row beside the model, not instead
+        assert refined[f"{split}/flow_gaussian/iou"] == pytest.approx(
+            fitted[f"{split}/flow_gaussian/iou"], abs=1e-9
+        )
+        key = f"{split}_difference/model_vs_flow_gaussian_refined/iou"
+        expected = (
+            refined[f"{split}/flow_gaussian/iou"] - refined[f"{split}/flow_gaussian_refined/iou"]
+        )
+        assert refined[key] == pytest.approx(expected, abs=1e-5)
+    assert "flow_gaussian_refined" in out.stdout

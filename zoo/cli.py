@@ -7,6 +7,7 @@ failures while running. Errors are one line; ``zoo --debug ...`` shows the trace
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from collections.abc import Sequence
@@ -105,7 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
         "checkpoint (.ckpt)",
     )
     source = p.add_mutually_exclusive_group()
-    source.add_argument("--grasp", type=Path, help="flow: grasp file (.json or .npz, docs/DATA.md)")
+    source.add_argument(
+        "--grasp",
+        type=Path,
+        action="append",
+        help="flow: grasp file (.json or .npz, docs/DATA.md); once per touch of the same shape "
+        "for the estimate from their union",
+    )
     source.add_argument(
         "--val-index",
         type=int,
@@ -170,6 +177,28 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="decode every voxel (default: coarse grid refined near the surface)",
     )
+
+    p.add_argument(
+        "--next-touch",
+        action="store_true",
+        help="flow: also name the touch the active policy would take next (<stem>_next_touch.json)",
+    )
+
+    p = sub.add_parser(
+        "touches",
+        help="flow: IoU and Chamfer after 1..T touches chosen by the active and the random "
+        "policy, beside retrieval from the same contacts (table, plot, JSON)",
+    )
+    p.add_argument("checkpoint", type=Path, help="a flow checkpoint conditioned on contacts")
+    p.add_argument(
+        "settings", nargs="*", help="evaluation settings of the model, e.g. task.refine_steps=20"
+    )
+    p.add_argument("--touches", type=int, default=5, help="touches of each shape")
+    p.add_argument("--samples", type=int, default=24, help="active: samples behind p")
+    p.add_argument("--shapes", type=int, help="the first N shapes of each split (default: all)")
+    p.add_argument("--split", action="append", help="val, heldout (repeatable; default: both)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first and the random touches")
+    p.add_argument("--out", type=Path, default=Path("touches"), help="folder for the files")
 
     p = sub.add_parser("list", help="list registered components and plugins")
     p.add_argument("pattern", nargs="?", default="*", help='fnmatch pattern, e.g. "denoiser/*"')
@@ -359,7 +388,45 @@ def cmd_sample(args: argparse.Namespace) -> int:
         args.steps,
         args.format,
         dense=args.dense,
+        next_touch=args.next_touch,
     )
+    for path in paths:
+        if path.name.endswith("_next_touch.json"):
+            record = json.loads(path.read_text())
+            approach = ", ".join(f"{v:+.2f}" for v in record["approach"])
+            print(f"next touch: candidate {record['candidate']} of {record['candidates']}, "
+                  f"approach ({approach}), p(1-p) {record['score']:.3f} "
+                  f"(median {record['median_score']:.3f})")  # fmt: skip
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_touches(args: argparse.Namespace) -> int:
+    from zoo.checkpoint import load, recipe_datamodule
+    from zoo.recipe import parse_value
+    from zoo.tasks.grasps import LatentFlowTask
+    from zoo.touch_experiment import TouchExperiment, TouchSettings, write_touch_results
+
+    settings = {}
+    for item in args.settings:
+        key, sep, value = item.partition("=")
+        if not sep or not key.startswith("task.") or "." in key[5:]:
+            raise UsageError(f"{item!r}: model settings look like task.<key>=<value>")
+        settings[key[5:]] = parse_value(value)
+    task = load(args.checkpoint, settings)
+    if not isinstance(task, LatentFlowTask):
+        raise UsageError(
+            f"{args.checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"
+        )
+    data = recipe_datamodule(task)
+    data.setup()
+    touch_settings = TouchSettings(
+        touches=args.touches, samples=args.samples, shapes=args.shapes,
+        splits=tuple(args.split or ("val", "heldout")), seed=args.seed,
+    )  # fmt: skip
+    record = TouchExperiment(task, data, touch_settings).run()
+    paths = write_touch_results(record, args.out)
+    print(paths[2].read_text())
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -594,6 +661,7 @@ COMMANDS = {
     "show": cmd_show,
     "eval": cmd_eval,
     "sample": cmd_sample,
+    "touches": cmd_touches,
     "sweep": cmd_sweep,
     "compare": cmd_compare,
     "prepare": cmd_prepare,

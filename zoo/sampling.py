@@ -1,7 +1,10 @@
-"""``zoo sample``: the shape estimate from one grasp as a mesh, a probability grid and a picture."""
+"""``zoo sample``: the shape estimate from one grasp, or the union of several, as a mesh, a
+probability grid and a picture; with ``--next-touch``, the touch the active policy would take
+next (:mod:`zoo.tasks.grasps.active_touch`)."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +29,18 @@ class ShapeEstimate:
     normals: np.ndarray
 
 
+def union_of_grasps(grasps: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Several grasp files' measurements as one grasp: their contacts, normals and free-space
+    points side by side (what :mod:`zoo.tasks.grasps.touches` makes of stored touches); the
+    fingertips and hand configuration of the first."""
+    out = dict(grasps[0])
+    for key in ("contacts", "normals", "free_points"):
+        parts = [g[key] for g in grasps if key in g]
+        if parts:
+            out[key] = np.concatenate(parts).astype(np.float32)
+    return out
+
+
 def grasp_batch(grasp: dict[str, np.ndarray], copies: int) -> dict[str, torch.Tensor]:
     """A batch of ``copies`` identical grasps in the datamodule's layout."""
     contacts = torch.from_numpy(grasp["contacts"])
@@ -34,6 +49,9 @@ def grasp_batch(grasp: dict[str, np.ndarray], copies: int) -> dict[str, torch.Te
         "normals": torch.from_numpy(grasp["normals"]),
         "contact_mask": torch.ones(len(contacts), dtype=torch.bool),
     }
+    free = torch.from_numpy(np.asarray(grasp.get("free_points", np.zeros((0, 3))), np.float32))
+    batch["free_points"] = free
+    batch["free_mask"] = torch.ones(len(free), dtype=torch.bool)
     if "fingertips" in grasp:
         batch["fingertips"] = torch.from_numpy(grasp["fingertips"])
     if "hand_config" in grasp:
@@ -63,6 +81,31 @@ def estimate_shape(
         base = base_resolution_for(resolution)
         probs = decode_grid_multires(task.vae, z, resolution, base, reduce="mean")[0]
     return ShapeEstimate(probs.numpy(), z.numpy(), grasp["contacts"], grasp["normals"])
+
+
+def next_touch_record(task: LatentFlowTask, latents: torch.Tensor) -> dict:
+    """The candidate touch (:func:`~zoo.tasks.grasps.active_touch.touch_candidates`) the active
+    policy takes given the sampled ``latents (S, D)``: the one whose swept region has the
+    largest mean ``p (1 - p)``. Its base pose (world <- hand, 4 x 4, in the object cube), its
+    approach direction, the open hand configuration (18 numbers, ``zoo.geometry.hand``) and
+    its score beside the best and the median of all candidates'."""
+    from zoo.geometry.hand import config_from_pose
+    from zoo.tasks.grasps.active_touch import candidate_scores, choose_touch, touch_candidates
+
+    candidates = touch_candidates()
+    scores = candidate_scores(task.vae.decode, latents.to(task.device), candidates).cpu()
+    c = choose_touch("active", set(), len(candidates), np.random.default_rng(0), scores)
+    pose = candidates.pose(c)
+    return {
+        "candidate": c,
+        "candidates": len(candidates),
+        "pose": pose.round(6).tolist(),
+        "approach": pose[:3, 2].round(6).tolist(),
+        "hand_config": config_from_pose(pose, candidates.joints).round(6).tolist(),
+        "score": float(scores[c]),
+        "median_score": float(scores.median()),
+        "frame": "hand -> object cube; z the approach, palm centre at the origin",
+    }
 
 
 def load_flow_task(path: Path) -> LatentFlowTask:
@@ -96,13 +139,14 @@ def val_grasp(task: LatentFlowTask, index: int) -> tuple[dict[str, np.ndarray], 
         "normals": grasp.normals,
         "fingertips": grasp.fingertip_pos,
         "hand_config": grasp.hand_config,
+        "free_points": grasp.free_points,
     }
     return {k: np.asarray(v, dtype=np.float32) for k, v in data.items()}, split.grid(index)
 
 
 def sample_to_files(
     checkpoint: Path,
-    grasp_file: Path | None,
+    grasp_files: list[Path] | Path | None,
     val_index: int | None,
     out: Path,
     samples: int,
@@ -110,26 +154,34 @@ def sample_to_files(
     steps: int | None,
     mesh_format: str,
     dense: bool = False,
+    next_touch: bool = False,
 ) -> list[Path]:
-    """Write ``<stem>.<mesh_format>``, ``<stem>.npz`` and ``<stem>.png`` into ``out``.
+    """Write ``<stem>.<mesh_format>``, ``<stem>.npz`` and ``<stem>.png`` into ``out``; with
+    ``next_touch`` also ``<stem>_next_touch.json`` (:func:`next_touch_record`).
 
-    Every input is checked before anything is written. ``dense`` decodes every voxel of the
-    grid instead of the multiresolution decode (see :func:`estimate_shape`).
+    Several ``grasp_files`` are touches of one shape: the estimate is conditioned on their
+    union (:func:`union_of_grasps`), and ``<stem>`` is the first file's stem with ``+n`` for
+    the ``n`` others. Every input is checked before anything is written. ``dense`` decodes
+    every voxel of the grid instead of the multiresolution decode (see :func:`estimate_shape`).
     """
-    if (grasp_file is None) == (val_index is None):
-        raise UsageError("give exactly one of --grasp FILE or --val-index N")
+    if isinstance(grasp_files, Path):
+        grasp_files = [grasp_files]
+    grasp_files = list(grasp_files or [])
+    if bool(grasp_files) == (val_index is not None):
+        raise UsageError("give exactly one of --grasp FILE (once per touch) or --val-index N")
     if mesh_format not in MESH_FORMATS:
         raise UsageError(f"--format must be one of {', '.join(MESH_FORMATS)}")
     if samples < 1 or resolution < 2:
         raise UsageError("--samples must be >= 1 and --resolution >= 2")
     task = load_flow_task(checkpoint)
     truth = None
-    if grasp_file is not None:
+    if grasp_files:
         try:
-            grasp = read_grasp_file(grasp_file)
+            grasp = union_of_grasps([read_grasp_file(f) for f in grasp_files])
         except GraspFileError as exc:
             raise UsageError(str(exc)) from exc
-        stem = grasp_file.stem
+        extra = f"+{len(grasp_files) - 1}" if len(grasp_files) > 1 else ""
+        stem = grasp_files[0].stem + extra
     else:
         grasp, truth = val_grasp(task, val_index)
         stem = f"val_{val_index:04d}"
@@ -143,6 +195,10 @@ def sample_to_files(
     estimate = estimate_shape(task, grasp, samples, resolution, steps, dense)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
+    if next_touch:
+        paths.append(out / f"{stem}_next_touch.json")
+        record = next_touch_record(task, torch.from_numpy(estimate.latents))
+        paths[-1].write_text(json.dumps(record, indent=1) + "\n")
     mesh = grid_to_mesh(estimate.probability)
     if mesh is not None:
         paths.append(out / f"{stem}.{mesh_format}")

@@ -12,7 +12,8 @@ Every shape's arrays are checked before they are stored: non-finite values or no
 samples raise an error naming the shape (its family and seed, or its mesh file).
 
 Arrays of a split with ``S`` shapes, ``P`` query points, ``R`` grid resolution, ``G`` grasps per
-shape and at most ``K`` contacts per grasp:
+shape (``eval_grasps_per_shape`` in val and held-out, when set), at most ``K`` contacts and ``F``
+free-space points per grasp:
 
 ==================  =======================  ===============================================
 key                 shape, dtype             meaning
@@ -34,6 +35,9 @@ base_pose           (S, G, 4, 4) float32     hand base transform, world <- hand
 hand_config         (S, G, 18) float32       base position, rotation vector, 12 joints
 quality             (S, G) float32           grasp quality score
 grasp_mask          (S, G) bool              which grasp slots are real
+free_points         (S, G, F, 3) float32     points the closing fingers swept through
+                                             without touching (``free_points`` > 0 only)
+free_mask           (S, G, F) bool           which free-point slots are real
 mesh_vertices       (V, 3) float32           all meshes' vertices, concatenated
 mesh_faces          (F, 3) int32             all meshes' faces, indices local to each mesh
 vertex_offsets      (S + 1,) int64           shape i's vertices are
@@ -47,7 +51,7 @@ from __future__ import annotations
 import glob
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +93,15 @@ class PrepareSettings:
     margin: float
     surface_sampler: str = "uniform"
     sharp_angle: float = 30.0
+    free_points: int = 0
+    eval_grasps_per_shape: int | None = None
+
+    def for_split(self, split: str) -> PrepareSettings:
+        """The settings of ``split``'s shapes: val and held-out shapes get
+        ``eval_grasps_per_shape`` grasps when it is set."""
+        if split == "train" or self.eval_grasps_per_shape is None:
+            return self
+        return replace(self, grasps_per_shape=self.eval_grasps_per_shape)
 
 
 @dataclass(frozen=True)
@@ -213,8 +226,9 @@ def prepare_shape(
     surface, surface_normals = sample_surface(mesh, rng, s.n_surface_samples)
     kwargs = {} if s.min_quality is None else {"min_quality": s.min_quality}
     grasps = simulate_grasps(
-        mesh, oracle, rng, s.grasps_per_shape, max_contacts=s.max_contacts, **kwargs
-    )
+        mesh, oracle, rng, s.grasps_per_shape, max_contacts=s.max_contacts,
+        max_tries=max(96, 24 * s.grasps_per_shape), n_free=s.free_points, **kwargs,
+    )  # fmt: skip
     record = {
         "points": points.astype(np.float32),
         "occ": occ.astype(bool),
@@ -224,13 +238,16 @@ def prepare_shape(
         "mesh_vertices": np.asarray(mesh.vertices, dtype=np.float32),
         "mesh_faces": np.asarray(mesh.faces, dtype=np.int32),
     }
-    record.update(pad_grasps(grasps, s.grasps_per_shape, s.max_contacts))
+    record.update(pad_grasps(grasps, s.grasps_per_shape, s.max_contacts, s.free_points))
     return record
 
 
-def pad_grasps(grasps: Sequence[Grasp], n_grasps: int, max_contacts: int) -> dict[str, np.ndarray]:
-    """Grasps as fixed-size arrays ``(G, ...)`` with masks for missing grasps and contacts."""
-    G, K = n_grasps, max_contacts
+def pad_grasps(
+    grasps: Sequence[Grasp], n_grasps: int, max_contacts: int, free_points: int = 0
+) -> dict[str, np.ndarray]:
+    """Grasps as fixed-size arrays ``(G, ...)`` with masks for missing grasps, contacts and
+    (``free_points`` > 0) free-space points."""
+    G, K, F = n_grasps, max_contacts, free_points
     out = {
         "contacts": np.zeros((G, K, 3), np.float32),
         "normals": np.zeros((G, K, 3), np.float32),
@@ -243,6 +260,9 @@ def pad_grasps(grasps: Sequence[Grasp], n_grasps: int, max_contacts: int) -> dic
         "quality": np.zeros(G, np.float32),
         "grasp_mask": np.zeros(G, bool),
     }
+    if F > 0:
+        out["free_points"] = np.zeros((G, F, 3), np.float32)
+        out["free_mask"] = np.zeros((G, F), bool)
     for g, grasp in enumerate(grasps[:G]):
         k = min(len(grasp.contacts), K)
         out["contacts"][g, :k] = grasp.contacts[:k]
@@ -255,6 +275,10 @@ def pad_grasps(grasps: Sequence[Grasp], n_grasps: int, max_contacts: int) -> dic
         out["hand_config"][g] = grasp.hand_config
         out["quality"][g] = grasp.quality
         out["grasp_mask"][g] = True
+        if F > 0:
+            f = min(len(grasp.free_points), F)
+            out["free_points"][g, :f] = grasp.free_points[:f]
+            out["free_mask"][g, :f] = True
     return out
 
 
@@ -330,7 +354,11 @@ def write_dataset(
     """
     families = sorted({s.family for split in specs.values() for s in split})
     counts: dict[str, int] = {}
-    jobs = [(spec, settings, repair) for split in specs.values() for spec in split]
+    jobs = [
+        (spec, settings.for_split(split), repair)
+        for split, split_specs in specs.items()
+        for spec in split_specs
+    ]
     bar = tqdm(
         parallel_map(_prepare_job, jobs, workers),
         total=len(jobs),
@@ -398,6 +426,9 @@ class PreparedSplit:
         if not a["grasp_mask"][i, g]:
             return None
         m = a["contact_mask"][i, g]
+        free = np.zeros((0, 3), np.float32)
+        if "free_points" in a:
+            free = a["free_points"][i, g][a["free_mask"][i, g]]
         return Grasp(
             contacts=a["contacts"][i, g][m],
             normals=a["normals"][i, g][m],
@@ -407,6 +438,7 @@ class PreparedSplit:
             base_pose=a["base_pose"][i, g],
             hand_config=a["hand_config"][i, g],
             quality=float(a["quality"][i, g]),
+            free_points=free,
         )
 
 

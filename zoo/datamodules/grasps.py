@@ -45,7 +45,14 @@ _PER_GRASP = (
 
 #: settings added after datasets were prepared without them: at these values they are left out
 #: of the data hash, so that those datasets stay valid
-_DATA_DEFAULTS = {"surface_sampler": "uniform", "sharp_angle": 30.0}
+_DATA_DEFAULTS = {
+    "surface_sampler": "uniform",
+    "sharp_angle": 30.0,
+    "free_points": 0,
+    "eval_grasps_per_shape": None,
+}
+#: per-grasp arrays an item takes from its grasp only where the dataset has them
+_OPTIONAL_PER_GRASP = ("free_points", "free_mask")
 
 
 class ShapeGraspDataset(Dataset):
@@ -60,7 +67,8 @@ class ShapeGraspDataset(Dataset):
     ``points (P, 3)``, ``occ (P,)`` bool, ``contacts (K, 3)``, ``normals (K, 3)``,
     ``contact_mask (K,)`` bool, ``fingertips (4, 3)``, ``fingertip_rot (4, 3, 3)``,
     ``base_pose (4, 4)``, ``hand_config (18,)``, ``index ()`` (the shape), ``grasp ()`` (which
-    of its grasps), ``family ()``, and with
+    of its grasps), ``family ()``, with ``free_points > 0`` also ``free_points (F, 3)`` and
+    ``free_mask (F,)``, and with
     ``with_grid`` (evaluation splits) also ``grid (R, R, R)`` bool and ``surface (N, 3)``
     surface samples.
     """
@@ -94,7 +102,11 @@ class ShapeGraspDataset(Dataset):
             "index": torch.tensor(i),
             "grasp": torch.tensor(g),
             "family": torch.tensor(int(a["family"][i])),
-            **{k: torch.from_numpy(np.ascontiguousarray(a[k][i, g])) for k in _PER_GRASP},
+            **{
+                k: torch.from_numpy(np.ascontiguousarray(a[k][i, g]))
+                for k in (*_PER_GRASP, *_OPTIONAL_PER_GRASP)
+                if k in a
+            },
         }
         if self.with_grid:
             item["grid"] = torch.from_numpy(self.split.grid(i))
@@ -129,7 +141,12 @@ class GraspDataModule(SplitDataModule):
         grid_resolution: voxels per side of the ground-truth occupancy grid.
         n_surface_samples: surface points per shape for evaluation.
         grasps_per_shape: grasps simulated per shape.
+        eval_grasps_per_shape: grasps simulated per val and held-out shape (``null``: as
+            ``grasps_per_shape``), for evaluations that touch a shape several times.
         max_contacts: contact slots per grasp (padded, with a mask).
+        free_points: free-space points kept per grasp: where the closing fingers swept without
+            touching, at least 0.01 from the surface (:func:`zoo.geometry.simulate_grasps`;
+            0: none).
         min_quality: grasp quality threshold (``null``: the simulator's default).
         margin: free border between a shape's bounding box and the cube.
         seed: seed of shape generation, splits and grasps.
@@ -156,7 +173,9 @@ class GraspDataModule(SplitDataModule):
         grid_resolution: int = 32,
         n_surface_samples: int = 2048,
         grasps_per_shape: int = 4,
+        eval_grasps_per_shape: int | None = None,
         max_contacts: int = 16,
+        free_points: int = 0,
         min_quality: float | None = None,
         margin: float = 0.05,
         seed: int = 0,
@@ -176,6 +195,12 @@ class GraspDataModule(SplitDataModule):
         for key, value in counts.items():
             if value < 1:
                 raise ValueError(f"{key} must be at least 1, got {value}")
+        if eval_grasps_per_shape is not None and eval_grasps_per_shape < 1:
+            raise ValueError(
+                f"eval_grasps_per_shape must be at least 1 or null, got {eval_grasps_per_shape}"
+            )
+        if free_points < 0:
+            raise ValueError(f"free_points must be >= 0 (0: none), got {free_points}")
         if num_workers < 0 or n_uniform < 0 or n_surface < 0 or n_uniform + n_surface < 1:
             raise ValueError(
                 "num_workers, n_uniform and n_surface must be >= 0, with at least one query point"
@@ -199,6 +224,8 @@ class GraspDataModule(SplitDataModule):
             margin,
             surface_sampler,
             sharp_angle,
+            free_points,
+            eval_grasps_per_shape,
         )
         self.splits: dict[str, PreparedSplit] = {}
         self.meta: dict[str, Any] = {}

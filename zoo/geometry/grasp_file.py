@@ -6,7 +6,8 @@ Format (all coordinates in the cube [-0.5, 0.5]^3 of docs/DATA.md, z up)::
       "contacts": [[x, y, z], ...],          # K >= 1 contact points on the object's surface
       "normals": [[nx, ny, nz], ...],        # K outward surface normals (normalised on read)
       "fingertips": [[x, y, z], ...],        # optional, 4 fingertip positions
-      "hand_config": [18 numbers]            # optional: base position, rotation vector, joints
+      "hand_config": [18 numbers],           # optional: base position, rotation vector, joints
+      "free_points": [[x, y, z], ...]        # optional: where the fingers swept without touching
     }
 """
 
@@ -39,13 +40,15 @@ def write_grasp_file(path: str | os.PathLike, grasp: Grasp) -> Path:
         "fingertips": np.asarray(grasp.fingertip_pos, dtype=float).round(6).tolist(),
         "hand_config": np.asarray(grasp.hand_config, dtype=float).round(6).tolist(),
     }
+    if len(grasp.free_points):
+        data["free_points"] = np.asarray(grasp.free_points, dtype=float).round(6).tolist()
     out.write_text(json.dumps(data, indent=1))
     return out
 
 
 def read_grasp_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read and check a grasp file: ``contacts (K, 3)`` and unit ``normals (K, 3)`` float32, and
-    ``fingertips (4, 3)`` / ``hand_config (18,)`` when present.
+    ``fingertips (4, 3)`` / ``hand_config (18,)`` / ``free_points (F, 3)`` when present.
 
     Raises:
         GraspFileError: missing file, unreadable content, no contacts, wrong shapes, NaN or
@@ -70,6 +73,7 @@ def read_grasp_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
         ("normals", (-1, 3)),
         ("fingertips", (4, 3)),
         ("hand_config", (18,)),
+        ("free_points", (-1, 3)),
     ):
         if key not in raw:
             if key in ("contacts", "normals"):
@@ -95,7 +99,8 @@ def read_grasp_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
         raise GraspFileError(
             f"{path}: {len(out['contacts'])} contacts but {len(out['normals'])} normals"
         )
-    for key in ("contacts", "fingertips"):
+    # the hand may reach beyond the cube (its fingertips may), the measured points may not
+    for key in ("contacts", "free_points"):
         if key in out and np.abs(out[key]).max() > 0.5 + _TOLERANCE:
             raise GraspFileError(
                 f"{path}: {key!r} has points outside the cube [-0.5, 0.5]^3; map your measurements "

@@ -35,7 +35,7 @@ Finger-finger and finger-palm collisions are not modelled.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import trimesh
@@ -45,6 +45,13 @@ from zoo.geometry.hand import N_FINGERS, N_JOINTS, HandModel, config_from_pose
 from zoo.geometry.occupancy import OccupancyOracle
 
 DEFAULT_MIN_QUALITY = 10.0
+#: free-space points keep this distance from the surface (cube units): the links that stopped
+#: on it touch it, and a point on a touching link is a contact, not free space
+FREE_CLEARANCE = 0.01
+#: joint positions sampled along each joint's closing path for the swept points
+SWEEP_STEPS = 4
+#: where along each link its sample points lie (0: the joint, 1: the next joint or the tip)
+LINK_FRACS = np.linspace(0.0, 1.0, 6)
 
 
 @dataclass
@@ -70,6 +77,10 @@ class Grasp:
         ``fingertip_pos``, ``fingertip_rot`` and ``base_pose``.
     quality : float
         Score of the module docstring, higher is better.
+    free_points : numpy.ndarray
+        Shape (F, 3), float32 points the finger links swept through while closing without
+        touching, in the cube, outside the object and at least ``FREE_CLEARANCE`` from its
+        surface; (0, 3) unless asked for.
     """
 
     contacts: np.ndarray
@@ -80,6 +91,7 @@ class Grasp:
     base_pose: np.ndarray
     hand_config: np.ndarray
     quality: float
+    free_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
 
 
 def grasp_quality(normals: np.ndarray, contact_finger: np.ndarray) -> float:
@@ -118,6 +130,75 @@ def _hull_distance(vectors: np.ndarray) -> float:
     return float(min(np.linalg.norm(vectors.T @ w), 1.0))
 
 
+def approach_axes(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axes ``x0, y0`` (n, 3) across approach directions ``z`` (n, 3), the hand's x and y
+    at roll 0 (``x0`` horizontal unless the approach is near vertical)."""
+    helper = np.where(np.abs(z[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    x0 = np.cross(helper, z)
+    x0 /= np.linalg.norm(x0, axis=1, keepdims=True)
+    return x0, np.cross(z, x0)
+
+
+def hand_rotations(z: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """Base rotations (n, 3, 3), world <- hand, of hands approaching along ``z`` (n, 3) (their z
+    column) turned by ``roll`` (n,) radians about it from :func:`approach_axes`."""
+    x0, y0 = approach_axes(z)
+    roll = np.asarray(roll, dtype=np.float64).reshape(-1, 1)
+    x = np.cos(roll) * x0 + np.sin(roll) * y0
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
+def finger_chains(
+    hand: HandModel, rot: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World frames (B, 4, 3, 3) and origins (B, 4, 3) of every finger of hands with base
+    rotations (B, 3, 3) and palm centres (B, 3)."""
+    frames = np.einsum("bij,fjk->bfik", rot, hand.finger_rotations)
+    origins = np.einsum("bij,fj->bfi", rot, hand.finger_origins) + pos[:, None]
+    return frames, origins
+
+
+def chain_points(
+    hand: HandModel, frames: np.ndarray, origins: np.ndarray, q: np.ndarray
+) -> np.ndarray:
+    """Chain points (C, ..., 4, 3) for chain frames (C, 3, 3), origins (C, 3), q (C, ..., 3)."""
+    local, _ = hand.finger_chain(q)
+    flat = local.reshape(len(frames), -1, 3)
+    world = np.einsum("cij,cpj->cpi", frames, flat) + origins[:, None]
+    return world.reshape(local.shape)
+
+
+def link_samples(pts: np.ndarray, fracs: np.ndarray = LINK_FRACS) -> np.ndarray:
+    """Points at ``fracs`` along each link of chain points (..., 4, 3): (..., 3 * len(fracs), 3)."""
+    a, b = pts[..., :3, None, :], pts[..., 1:, None, :]
+    samples = a + (b - a) * np.asarray(fracs)[:, None]
+    return samples.reshape(pts.shape[:-2] + (-1, 3))
+
+
+def closing_sweep(
+    hand: HandModel,
+    frames: np.ndarray,
+    origins: np.ndarray,
+    q_open: np.ndarray,
+    q_closed: np.ndarray,
+    fracs: np.ndarray = LINK_FRACS,
+) -> np.ndarray:
+    """Points (C, n, 3) along every link of chains (frames (C, 3, 3), origins (C, 3)) while
+    they close from ``q_open`` to ``q_closed`` (C, 3) as the simulator closes them: joint 0
+    first with the others open, then joint 1, then joint 2, each at ``SWEEP_STEPS + 1``
+    positions of its path."""
+    t = np.linspace(0.0, 1.0, SWEEP_STEPS + 1)
+    configs = []
+    for j in range(N_JOINTS):
+        q = np.repeat(q_open[:, None], len(t), axis=1)
+        q[..., :j] = q_closed[:, None, :j]
+        q[..., j] = q_open[:, None, j] + t * (q_closed[:, None, j] - q_open[:, None, j])
+        configs.append(q)
+    q = np.concatenate(configs, axis=1)  # (C, 3 * (steps + 1), 3)
+    pts = chain_points(hand, frames, origins, q)  # (C, m, 4, 3)
+    return link_samples(pts, fracs).reshape(len(frames), -1, 3)
+
+
 class _Simulator:
     """Batched approach-and-close for one mesh; see the module docstring."""
 
@@ -145,7 +226,7 @@ class _Simulator:
         half = np.asarray(hand.palm_size) / 2
         rim = rim[np.any(np.isclose(np.abs(rim[:, :2]), half), axis=1)]
         self.palm = np.concatenate([hand.palm_points(9), rim])
-        self.link_fracs = np.linspace(0.0, 1.0, 6)
+        self.link_fracs = LINK_FRACS
         self.roll_slack = 0.1
         verts = np.asarray(mesh.vertices)
         self.all_vertices = verts
@@ -155,16 +236,11 @@ class _Simulator:
 
     def chains(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World frames (B, 4, 3, 3) and origins (B, 4, 3) of every finger."""
-        frames = np.einsum("bij,fjk->bfik", rot, self.hand.finger_rotations)
-        origins = np.einsum("bij,fj->bfi", rot, self.hand.finger_origins) + pos[:, None]
-        return frames, origins
+        return finger_chains(self.hand, rot, pos)
 
     def points(self, frames: np.ndarray, origins: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Chain points (C, ..., 4, 3) for chain frames (C, 3, 3), origins (C, 3), q (C, ..., 3)."""
-        local, _ = self.hand.finger_chain(q)
-        flat = local.reshape(len(frames), -1, 3)
-        world = np.einsum("cij,cpj->cpi", frames, flat) + origins[:, None]
-        return world.reshape(local.shape)
+        return chain_points(self.hand, frames, origins, q)
 
     def cast_links(self, pts: np.ndarray, first: int):
         """Ray casts along links ``first..2`` of chain points (..., 4, 3).
@@ -183,9 +259,24 @@ class _Simulator:
 
     def link_samples(self, pts: np.ndarray) -> np.ndarray:
         """Points along each link, shape (..., 3 * len(link_fracs), 3)."""
-        a, b = pts[..., :3, None, :], pts[..., 1:, None, :]
-        samples = a + (b - a) * self.link_fracs[:, None]
-        return samples.reshape(pts.shape[:-2] + (-1, 3))
+        return link_samples(pts, self.link_fracs)
+
+    def sweep(
+        self, frames: np.ndarray, origins: np.ndarray, q_open: np.ndarray, q_closed: np.ndarray
+    ) -> np.ndarray:
+        """Points (C, n, 3) along every link of chains (C) closing from ``q_open`` to
+        ``q_closed`` (:func:`closing_sweep`)."""
+        return closing_sweep(self.hand, frames, origins, q_open, q_closed, self.link_fracs)
+
+    def free_space(self, swept: np.ndarray, n_free: int) -> list[np.ndarray]:
+        """Of each hand's swept points (B, n, 3), at most ``n_free`` (farthest point sampling,
+        no random numbers) of those in the cube [-0.5, 0.5]^3 (outside it all is empty anyway),
+        outside the object and ``FREE_CLEARANCE`` from it."""
+        flat = swept.reshape(-1, 3)
+        free = (self.oracle.distance(flat) > FREE_CLEARANCE) & ~self.oracle.contains(flat)
+        free &= np.all(np.abs(flat) <= 0.5, axis=1)
+        free = free.reshape(swept.shape[:2])
+        return [farthest_points(swept[b][free[b]], n_free) for b in range(len(swept))]
 
     # ---------------------------------------------------------------- the simulation
 
@@ -196,13 +287,8 @@ class _Simulator:
         azimuth = rng.uniform(0.0, 2 * np.pi, size=n)
         side = np.sqrt(1 - up**2)
         z = -np.stack([side * np.cos(azimuth), side * np.sin(azimuth), up], axis=1)
-        helper = np.where(np.abs(z[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-        x0 = np.cross(helper, z)
-        x0 /= np.linalg.norm(x0, axis=1, keepdims=True)
-        y0 = np.cross(z, x0)
-        roll = self.pick_roll(rng, x0, y0)[:, None]
-        x = np.cos(roll) * x0 + np.sin(roll) * y0
-        rot = np.stack([x, np.cross(z, x), z], axis=2)
+        x0, y0 = approach_axes(z)
+        rot = hand_rotations(z, self.pick_roll(rng, x0, y0))
 
         q = np.empty((n, N_FINGERS, N_JOINTS))
         q[..., 0] = -rng.uniform(0.2, 1.3, size=(n, 1)) + rng.uniform(-0.1, 0.1, (n, N_FINGERS))
@@ -210,6 +296,16 @@ class _Simulator:
         q = np.clip(q, self.lower, self.upper)
 
         start = aim - 1.5 * z
+        travel = self.free_travel(rot, start, q) - rng.uniform(0.002, 0.03, size=n)
+        valid = np.isfinite(travel) & (travel > 0)
+        pos = start + np.where(valid, travel, 0.0)[:, None] * rot[:, :, 2]
+        return rot, pos, q, valid
+
+    def free_travel(self, rot: np.ndarray, start: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """How far (n,) each open hand (rotations (n, 3, 3), palm centres (n, 3), joint angles
+        (n, 4, 3)) may move along its approach (z) before a palm or finger point touches."""
+        n = len(rot)
+        z = rot[:, :, 2]
         frames, origins = self.chains(rot, start)
         pts = self.points(frames.reshape(-1, 3, 3), origins.reshape(-1, 3), q.reshape(-1, 3))
         fingers = self.link_samples(pts).reshape(n, -1, 3)
@@ -217,11 +313,7 @@ class _Simulator:
         probe = np.concatenate([palm, fingers], axis=1)
         dirs = np.broadcast_to(z[:, None], probe.shape)
         t, _ = self.oracle.cast_rays(probe.reshape(-1, 3), dirs.reshape(-1, 3))
-        travel = np.minimum(t.reshape(n, -1).min(axis=1), self.palm_travel(rot, start))
-        travel -= rng.uniform(0.002, 0.03, size=n)
-        valid = np.isfinite(travel) & (travel > 0)
-        pos = start + np.where(valid, travel, 0.0)[:, None] * z
-        return rot, pos, q, valid
+        return np.minimum(t.reshape(n, -1).min(axis=1), self.palm_travel(rot, start))
 
     def palm_travel(self, rot: np.ndarray, start: np.ndarray) -> np.ndarray:
         """How far (n,) each palm may move along its z before a mesh vertex reaches it.
@@ -306,22 +398,34 @@ class _Simulator:
         hits = origins.reshape(-1, 3) + np.where(ok, t, 0.0)[:, None] * flat_dirs
         return [(chain[i], hits[i], normals[i]) for i in np.flatnonzero(ok)]
 
-    def run(self, rng: np.random.Generator, n: int, max_contacts: int) -> list[Grasp]:
+    def run(
+        self, rng: np.random.Generator, n: int, max_contacts: int, n_free: int = 0
+    ) -> list[Grasp]:
         """Simulate n tries; return every grasp with its quality (not yet thresholded)."""
         rot, pos, q, valid = self.approach(rng, n)
-        rot, pos, q = rot[valid], pos[valid], q[valid]
+        return [g for g in self.grasp_from(rot[valid], pos[valid], q[valid], max_contacts, n_free)
+                if g is not None and len(g.contacts)]  # fmt: skip
+
+    def grasp_from(
+        self, rot: np.ndarray, pos: np.ndarray, q: np.ndarray, max_contacts: int, n_free: int
+    ) -> list[Grasp | None]:
+        """Close hands placed at rotations (B, 3, 3), palm centres (B, 3), open joint angles
+        (B, 4, 3): one entry per hand, ``None`` where its open fingers already cut the object
+        or its closed hand reaches into it; a grasp may hold no contact (nothing touched)."""
+        out: list[Grasp | None] = [None] * len(rot)
         if len(rot) == 0:
-            return []
+            return out
         frames, origins = self.chains(rot, pos)
         frames, origins, qc = frames.reshape(-1, 3, 3), origins.reshape(-1, 3), q.reshape(-1, 3)
         free = ~self.collides(self.points(frames, origins, qc), 0).reshape(len(rot), N_FINGERS)
-        keep = free.all(axis=1)
+        keep = np.flatnonzero(free.all(axis=1))
+        if len(keep) == 0:
+            return out
         rot, pos = rot[keep], pos[keep]
-        if len(rot) == 0:
-            return []
         frames = frames.reshape(-1, N_FINGERS, 3, 3)[keep].reshape(-1, 3, 3)
         origins = origins.reshape(-1, N_FINGERS, 3)[keep].reshape(-1, 3)
         qc = qc.reshape(-1, N_FINGERS, 3)[keep].reshape(-1, 3)
+        q_open = qc.copy()
 
         found = self.close(frames, origins, qc)
         pts = self.points(frames, origins, qc)
@@ -333,31 +437,43 @@ class _Simulator:
         probe = np.concatenate([palm, samples], axis=1)
         inside = self.oracle.contains(probe.reshape(-1, 3)).reshape(len(rot), -1).any(axis=1)
 
-        if not found:
-            return []
-        chain = np.array([f[0] for f in found])
-        all_points = np.array([f[1] for f in found])
-        all_normals = np.array([f[2] for f in found])
-        grasps = []
+        chain = np.array([f[0] for f in found], dtype=np.int64)
+        all_points = np.array([f[1] for f in found]).reshape(-1, 3)
+        all_normals = np.array([f[2] for f in found]).reshape(-1, 3)
+        free_points = [np.zeros((0, 3))] * len(rot)
+        if n_free > 0:
+            swept = self.sweep(frames, origins, q_open, qc).reshape(len(rot), -1, 3)
+            free_points = self.free_space(swept, n_free)
         for b in range(len(rot)):
-            mine = np.flatnonzero(chain // N_FINGERS == b)
-            if inside[b] or len(mine) == 0:
+            if inside[b]:
                 continue
+            mine = np.flatnonzero(chain // N_FINGERS == b)
             finger = (chain[mine] % N_FINGERS).astype(np.int8)
             points, normals = all_points[mine], all_normals[mine]
             keep_idx = _spread(points, finger, max_contacts)
             base = np.eye(4)
             base[:3, :3], base[:3, 3] = rot[b], pos[b]
-            grasps.append(
-                _make_grasp(
-                    self.hand,
-                    points[keep_idx],
-                    normals[keep_idx],
-                    finger[keep_idx],
-                    config_from_pose(base, qc.reshape(-1, N_FINGERS, 3)[b]),
-                )
+            out[keep[b]] = _make_grasp(
+                self.hand,
+                points[keep_idx],
+                normals[keep_idx],
+                finger[keep_idx],
+                config_from_pose(base, qc.reshape(-1, N_FINGERS, 3)[b]),
+                free_points[b],
             )
-        return grasps
+        return out
+
+
+def farthest_points(points: np.ndarray, n: int) -> np.ndarray:
+    """At most ``n`` of ``points`` (m, 3) spread by farthest point sampling (open3d's, from the
+    first point: no random numbers), float32 (min(n, m), 3)."""
+    import open3d as o3d
+
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(points) <= n:
+        return points.astype(np.float32)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    return np.asarray(cloud.farthest_point_down_sample(n).points, dtype=np.float32)
 
 
 def _spread(points: np.ndarray, finger: np.ndarray, k: int, min_gap: float = 2e-3) -> np.ndarray:
@@ -365,6 +481,8 @@ def _spread(points: np.ndarray, finger: np.ndarray, k: int, min_gap: float = 2e-
 
     Points closer than ``min_gap`` to a chosen one are dropped as duplicates.
     """
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
     _, firsts = np.unique(finger, return_index=True)
     chosen = list(np.sort(firsts)[:k])
     dist = np.min(np.linalg.norm(points[:, None] - points[chosen][None], axis=-1), axis=1)
@@ -383,6 +501,7 @@ def _make_grasp(
     normals: np.ndarray,
     finger: np.ndarray,
     config: np.ndarray,
+    free_points: np.ndarray | None = None,
 ) -> Grasp:
     config32 = config.astype(np.float32)
     pose = hand.forward_kinematics(config32)
@@ -395,6 +514,9 @@ def _make_grasp(
         base_pose=pose.base_pose.astype(np.float32),
         hand_config=config32,
         quality=grasp_quality(normals, finger),
+        free_points=np.zeros((0, 3), np.float32)
+        if free_points is None
+        else np.asarray(free_points, np.float32).reshape(-1, 3),
     )
 
 
@@ -410,6 +532,7 @@ def simulate_grasps(
     batch_size: int = 16,
     step: float = 0.03,
     pad_reach: float = 0.01,
+    n_free: int = 0,
 ) -> list[Grasp]:
     """Simulate grasps of one object and keep those of quality >= ``min_quality``.
 
@@ -437,6 +560,9 @@ def simulate_grasps(
         Largest joint step while closing, radians (a finger tip moves ~0.25 * step).
     pad_reach : float
         How far from a link a pad ray may meet the surface and count as a contact.
+    n_free : int
+        Free-space points kept per grasp (``Grasp.free_points``; 0: none). They draw no random
+        numbers, so the grasps are the same with and without them.
 
     Returns
     -------
@@ -451,7 +577,42 @@ def simulate_grasps(
     while len(out) < n_grasps and tries < max_tries:
         n = min(batch_size, max_tries - tries)
         tries += n
-        for grasp in sim.run(rng, n, max_contacts):
+        for grasp in sim.run(rng, n, max_contacts, n_free):
             if grasp.quality >= min_quality and len(out) < n_grasps:
                 out.append(grasp)
     return out
+
+
+def execute_touch(
+    mesh: trimesh.Trimesh,
+    oracle: OccupancyOracle,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    joints: np.ndarray,
+    hand: HandModel | None = None,
+    max_contacts: int = 16,
+    n_free: int = 0,
+    gap: float = 0.01,
+) -> Grasp | None:
+    """One planned touch on the true shape: a guarded move, then closing.
+
+    The open hand (``joints`` (4, 3)) comes from 1 cube unit behind the planned pose
+    (``rotation`` (3, 3), palm centre ``position`` (3,)) along its approach (z), and stops at
+    the planned pose or ``gap`` before its palm or a finger would touch, whichever is first;
+    there the fingers close as in :func:`simulate_grasps`. Nothing of the shape goes into the
+    plan: only the execution meets it.
+
+    Returns:
+        The grasp, its contacts possibly empty (the fingers closed on nothing: all of the swept
+        region is free space), or ``None`` when the fingers cannot close from where the hand
+        stopped (they already cut the object, or the closed hand reaches into it).
+    """
+    sim = _Simulator(mesh, oracle, hand or HandModel(), 0.03, n_bisect=6, pad_reach=0.01)
+    rot = np.asarray(rotation, dtype=np.float64)[None]
+    q = np.asarray(joints, dtype=np.float64).reshape(1, N_FINGERS, N_JOINTS)
+    z = rot[:, :, 2]
+    start = np.asarray(position, dtype=np.float64)[None] - z
+    travel = np.minimum(sim.free_travel(rot, start, q) - gap, 1.0)
+    if not travel[0] > 0:
+        return None
+    return sim.grasp_from(rot, start + travel[:, None] * z, q, max_contacts, n_free)[0]

@@ -19,6 +19,8 @@ Points = Literal["contacts", "fingertips"]
 
 #: number of fingertip points: the 4 fingertips and the hand base
 N_FINGERTIP_POINTS = 5
+#: the batch keys of the free-space points (:func:`with_free_space`)
+FREE_KEYS = ("free_points", "free_mask")
 
 
 def point_keys(points: str, orientations: bool) -> tuple[str, ...]:
@@ -82,3 +84,24 @@ def grasp_points(
         pads = batch["fingertip_rot"][..., :, 0]  # (B, 4, 3): column x of each rotation
         directions = torch.cat([pads, base[:, None, :3, 2]], dim=1)
     return xyz, directions, mask
+
+
+def with_free_space(
+    batch: dict[str, torch.Tensor], x: torch.Tensor, mask: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Measured points ``x (B, P, C)`` (xyz first) with ``mask (B, P)`` joined by the batch's
+    free-space points: returns ``(B, P + F, C + 1)`` and ``(B, P + F)``, the last channel 0 for
+    a measured point and 1 for free space, free points' other channels beyond xyz zero."""
+    missing = [k for k in FREE_KEYS if k not in batch]
+    if missing:
+        raise KeyError(
+            f"free_space: true reads batch keys {FREE_KEYS}; the batch lacks {missing}: set "
+            "data.free_points > 0 (points swept by the closing fingers)"
+        )
+    free = batch["free_points"].to(x.dtype)
+    B, F = free.shape[:2]
+    pad = x.new_zeros(B, F, x.shape[-1] - 3)
+    flag_measured = x.new_zeros(B, x.shape[1], 1)
+    measured = torch.cat([x, flag_measured], dim=-1)
+    free_x = torch.cat([free, pad, x.new_ones(B, F, 1)], dim=-1)
+    return torch.cat([measured, free_x], dim=1), torch.cat([mask, batch["free_mask"].bool()], dim=1)

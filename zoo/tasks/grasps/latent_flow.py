@@ -30,8 +30,10 @@ from zoo.models.objectives import Objective
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS, Factory
 from zoo.tasks.grasps.figures import ShapeEstimateFigures
+from zoo.tasks.grasps.refine import refine_latents, touch_constraints
 from zoo.tasks.grasps.retrieval import ContactRetrieval
 from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, PAIRED, ShapeRowMetrics
+from zoo.tasks.grasps.touches import TOUCH_KEYS, draw_touches, gather_touches, union_of_touches
 from zoo.tasks.latent_generative import LatentGenerativeTask
 from zoo.tasks.lr_schedule import LRSchedule
 from zoo.tasks.shape_data import ShapeData, check_shape_data
@@ -72,6 +74,16 @@ class LatentFlowTask(LatentGenerativeTask):
             nearest training shape) beside the model.
         probability_samples: latents sampled for each pictured val shape; their mean decoded
             occupancy is pictured beside the estimates (the seed's Fig. 5; 0: none).
+        touches: the most touches of one shape a training condition unites
+            (:mod:`zoo.tasks.grasps.touches`): each training item draws ``k`` from 1 to
+            min(``touches``, its shape's grasps); 1: one grasp, as the seed. Validation and
+            the evaluation table condition on one grasp.
+        refine_steps: Adam steps of contact-consistent refinement on every sampled latent
+            (:mod:`zoo.tasks.grasps.refine`) in the evaluation's ``<model>_refined`` row and in
+            ``zoo sample``; 0: none (an evaluation setting).
+        refine_lr: the refinement's step size, in units of the training latents' spread.
+        refine_prior: weight of the refinement's pull towards the sample.
+        refine_offset: distance of the solid and the empty point from each contact.
 
     Latents are standardised per dimension with the training set's mean and standard
     deviation (saved with the model), so that one source scale suits every VAE.
@@ -104,6 +116,11 @@ class LatentFlowTask(LatentGenerativeTask):
         batch_size: int | None = None,
         baselines: bool = True,
         probability_samples: int = 24,
+        touches: int = 1,
+        refine_steps: int = 0,
+        refine_lr: float = 0.05,
+        refine_prior: float = 1.0,
+        refine_offset: float = 0.02,
     ) -> None:
         super().__init__(
             latent_shape=(vae.latent_dim,),
@@ -137,6 +154,22 @@ class LatentFlowTask(LatentGenerativeTask):
             )
         self._cond_latents: dict[str, torch.Tensor] = {}
         self.val_iou = OccupancyIoU()
+        if touches < 1 or refine_steps < 0:
+            raise ValueError(
+                f"need touches >= 1 and refine_steps >= 0, got {touches}, {refine_steps}"
+            )
+        if touches > 1:
+            keys = set(self.conditioner.batch_keys) if self.conditioner is not None else set()
+            if not keys or not keys <= set(TOUCH_KEYS):
+                raise RecipeError(
+                    f"task.touches={touches} unites contacts and free space; the conditioner "
+                    f"reads {sorted(keys) or 'nothing'}: use conditioner/pointnet on contacts"
+                )
+        self.touches = touches
+        self.refine_steps = refine_steps
+        self.refine_lr = refine_lr
+        self.refine_prior = refine_prior
+        self.refine_offset = refine_offset
 
     @property
     def has_latent_condition(self) -> bool:
@@ -206,6 +239,8 @@ class LatentFlowTask(LatentGenerativeTask):
         grasps of ``split``, computed once per grasp by :meth:`_grasp_latents`; for a batch of
         no split, computed here) projects it to the condition, and the warm source is centred
         on it, so condition and source see the same encoding, in training as in sampling."""
+        if split == "train" and self.touches > 1:
+            batch = self.touch_batch(batch)
         if not self.has_latent_condition:
             return super().condition_and_source(batch, n, split, rng)
         if split is not None and "grasp" in batch:
@@ -217,6 +252,35 @@ class LatentFlowTask(LatentGenerativeTask):
         if self.source == "gaussian":
             return cond, noise
         return cond, self.normalize(mu_c) + self.warm_sigma * noise
+
+    def touch_batch(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """A training batch whose grasps are replaced by touch sets of up to ``touches`` grasps
+        of each item's shape (:func:`~zoo.tasks.grasps.touches.draw_touches`; the item's own
+        grasp first; drawn from torch's global generator, which training seeds step by
+        step). ``grasp`` is dropped: the condition is no longer one stored grasp's."""
+        keys = [k for k in TOUCH_KEYS if k in self.conditioner.batch_keys]
+        arrays = self.shape_data.split_arrays("train", ("grasp_mask", *keys))
+        index = batch["index"].cpu()
+        valid = torch.from_numpy(arrays["grasp_mask"][index.numpy()])
+        grasps, chosen = draw_touches(valid, batch["grasp"].cpu(), self.touches, None)
+        union = union_of_touches(gather_touches(arrays, index, grasps), chosen)
+        out = {k: v for k, v in batch.items() if k != "grasp"}
+        out.update({k: v.to(self.device) for k, v in union.items()})
+        return out
+
+    def refine(self, z: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Latents ``z (B, D)`` refined to agree with ``batch``'s touches (contacts, and free
+        space where the batch has it) by ``refine_steps`` steps (:mod:`.refine`)."""
+        points, solid, mask = touch_constraints(batch, self.refine_offset)
+        return refine_latents(
+            lambda latents, p: self.vae.decode(p, latents), z, points.to(z), solid, mask,
+            self.refine_steps, self.refine_lr, self.refine_prior, self.latent_std.view(-1),
+        )  # fmt: skip
+
+    @property
+    def refined_row(self) -> str:
+        """The evaluation row of the refined estimates."""
+        return f"{self.row_name}_refined"
 
     # -- validation -------------------------------------------------------------------------------
 
@@ -252,6 +316,8 @@ class LatentFlowTask(LatentGenerativeTask):
         """The model's and the compared rows, then the baselines: the VAE's reconstruction, a
         random training latent and (conditional models) the nearest training shape."""
         rows = super().eval_rows()
+        if self.refine_steps > 0 and self.conditional:
+            rows.insert(1, self.refined_row)
         if self.baselines:
             rows += ["vae_recon", "random_latent"]
             if self.conditional:
@@ -279,6 +345,8 @@ class LatentFlowTask(LatentGenerativeTask):
             batch = {k: v[keep] for k, v in batch.items()}
         real = self.target_latents(batch, split)
         latents = {self.row_name: self.generate(batch, split=split)}
+        if self.refine_steps > 0 and self.conditional:
+            latents[self.refined_row] = self.refine(latents[self.row_name], batch)
         for other in self.compared.values():
             latents[other.row_name] = other.generate(batch, split=split)
         train_latents = self.split_latents("train")
@@ -314,6 +382,8 @@ class LatentFlowTask(LatentGenerativeTask):
         """The rows the model is compared with shape by shape: each compared stage and the
         retrieval baseline (``nearest_shape``)."""
         rows = [other.row_name for other in self.compared.values()]
+        if self.refine_steps > 0 and self.conditional:
+            rows.insert(0, self.refined_row)
         return rows + (["nearest_shape"] if self.conditional and self.baselines else [])
 
     def _log_differences(self) -> None:

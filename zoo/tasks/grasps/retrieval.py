@@ -21,10 +21,11 @@ class ContactRetrieval:
         """Indices ``(B,)`` of the best-fitting training shapes for ``contacts (B, K, 3)`` with
         ``mask (B, K)`` (padded contacts left out)."""
         B, K, _ = contacts.shape
-        flat = contacts.reshape(-1, 3)
-        weights = mask.reshape(B, K).astype(np.float64)
-        weights /= np.maximum(weights.sum(1, keepdims=True), 1)
-        scores = np.stack(
-            [(tree.query(flat)[0].reshape(B, K) * weights).sum(1) for tree in self.trees], axis=1
-        )
+        mask = mask.reshape(B, K).astype(bool)
+        real = contacts[mask]  # only the real contacts are queried: padding weighs nothing
+        item = np.nonzero(mask)[0]
+        weights = 1.0 / np.maximum(mask.sum(1), 1)[item]
+        scores = np.zeros((B, len(self.trees)))
+        for s, tree in enumerate(self.trees):
+            np.add.at(scores[:, s], item, tree.query(real)[0] * weights)
         return scores.argmin(axis=1)

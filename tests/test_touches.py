@@ -1,0 +1,110 @@
+"""Several touches as one condition, and the active choice of the next touch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from zoo.models.conditioners.pointnet import PointNetEncoder
+from zoo.tasks.grasps.active_touch import (
+    candidate_scores,
+    choose_touch,
+    doubt_scores,
+    touch_candidates,
+)
+from zoo.tasks.grasps.touches import draw_touches, gather_touches, union_of_touches
+
+B, G, K, F = 3, 4, 5, 6
+
+
+@pytest.fixture
+def grasps() -> dict[str, torch.Tensor]:
+    """Per-grasp arrays (B, G, ...) with some padded contact and free-point slots."""
+    gen = torch.Generator().manual_seed(0)
+    return {
+        "contacts": torch.rand(B, G, K, 3, generator=gen) - 0.5,
+        "normals": torch.nn.functional.normalize(torch.randn(B, G, K, 3, generator=gen), dim=-1),
+        "contact_mask": torch.rand(B, G, K, generator=gen) > 0.3,
+        "free_points": torch.rand(B, G, F, 3, generator=gen) - 0.5,
+        "free_mask": torch.rand(B, G, F, generator=gen) > 0.3,
+    }
+
+
+@pytest.mark.parametrize("free_space", [False, True])
+def test_one_touch_is_the_one_grasp_condition(grasps, free_space) -> None:
+    torch.manual_seed(0)
+    encoder = PointNetEncoder(
+        "contacts", normals=True, cond_dim=8, hidden=16, free_space=free_space
+    )
+    g = 2
+    one = {k: v[:, g] for k, v in grasps.items()}  # grasp g as the dataset gives it
+    chosen = torch.zeros(B, G, dtype=torch.bool)
+    chosen[:, g] = True
+    union = union_of_touches(grasps, chosen)
+    assert union["contacts"].shape == (B, G * K, 3) and union["free_points"].shape == (B, G * F, 3)
+    torch.testing.assert_close(encoder(union).pooled, encoder(one).pooled)
+
+
+def test_the_union_holds_every_chosen_touch_and_nothing_else(grasps) -> None:
+    chosen = torch.tensor([[True, True, False, False]] * B)
+    union = union_of_touches(grasps, chosen)
+    for b in range(B):
+        got = union["contacts"][b][union["contact_mask"][b]]
+        want = torch.cat([grasps["contacts"][b, t][grasps["contact_mask"][b, t]] for t in (0, 1)])
+        torch.testing.assert_close(got, want)
+
+
+def test_drawn_touch_sets_start_with_the_items_grasp_and_take_valid_grasps_only() -> None:
+    valid = torch.tensor(
+        [[True, True, True, True], [True, False, True, False], [False, True, False, False]]
+    )
+    first = torch.tensor([3, 2, 1])
+    counts = {b: set() for b in range(3)}
+    for seed in range(50):
+        picked, chosen = draw_touches(valid, first, 5, torch.Generator().manual_seed(seed))
+        assert picked.shape == chosen.shape == (3, 4)
+        assert torch.equal(picked[:, 0], first) and chosen[:, 0].all()
+        for b in range(3):
+            taken = picked[b][chosen[b]]
+            assert valid[b, taken].all() and len(set(taken.tolist())) == len(taken)
+            counts[b].add(int(chosen[b].sum()))
+    assert counts == {0: {1, 2, 3, 4}, 1: {1, 2}, 2: {1}}  # k from 1 to min(5, valid grasps)
+
+
+def test_gather_touches_reads_the_named_shapes_and_grasps() -> None:
+    arrays = {"contacts": np.arange(2 * 3 * 1 * 3, dtype=np.float32).reshape(2, 3, 1, 3)}
+    out = gather_touches(arrays, torch.tensor([1]), torch.tensor([[2, 0]]))
+    np.testing.assert_array_equal(out["contacts"][0, 0], arrays["contacts"][1, 2])
+    np.testing.assert_array_equal(out["contacts"][0, 1], arrays["contacts"][1, 0])
+
+
+def test_the_active_policy_takes_the_candidate_the_model_doubts_most() -> None:
+    probability = torch.tensor([[0.95, 0.9, 0.97], [0.5, 0.6, 0.4], [0.0, 1.0, 0.02]])
+    mask = torch.ones(3, 3, dtype=torch.bool)
+    scores = doubt_scores(probability, mask)
+    torch.testing.assert_close(scores, (probability * (1 - probability)).mean(1))
+    rng = np.random.default_rng(0)
+    assert choose_touch("active", set(), 3, rng, scores) == 1
+    assert choose_touch("active", {1}, 3, rng, scores) == 0  # a taken candidate is not retaken
+    for _ in range(20):
+        assert choose_touch("random", {0, 2}, 3, rng) == 1
+    with pytest.raises(ValueError, match="all 3 candidates are taken"):
+        choose_touch("random", {0, 1, 2}, 3, rng)
+
+
+def test_candidate_scores_read_the_mean_of_the_samples_at_the_swept_points() -> None:
+    candidates = touch_candidates(4, 2, sweep_points=16)
+    assert candidates.sweeps.shape == (8, 16, 3) and candidates.sweep_mask.all()
+    assert np.abs(candidates.sweeps).max() <= 0.5  # swept points inside the cube only
+    # samples that agree on every point but those of candidate 5's region, where they split
+    target = torch.from_numpy(candidates.sweeps[5])
+
+    def decode(points: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        exact = "donot_use_mm_for_euclid_dist"
+        near = torch.cdist(points, target, compute_mode=exact).min(dim=1).values < 1e-6
+        return torch.where(near[None], z[:, :1] * 50, torch.full((len(z), len(points)), -50.0))
+
+    latents = torch.tensor([[1.0], [-1.0]])  # one sample solid there, one empty
+    scores = candidate_scores(decode, latents, candidates)
+    assert int(scores.argmax()) == 5 and scores[5] == pytest.approx(0.25, abs=1e-4)
