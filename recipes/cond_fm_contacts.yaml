@@ -4,9 +4,10 @@
 # Gaussian source. It is evaluated on val and on the held-out family beside the seed's own
 # encoding (the frozen VAE encoder with warm init, recipes/cond_fm_contacts_warm.yaml), the
 # VAE's reconstruction (the ceiling), a random training latent, and the training shape nearest
-# to the contacts (retrieval), with paired bootstrap intervals of the model minus each. CPU
-# size: the whole job runs on a 2-core machine in about 10 minutes; recipes/paper/ has the
-# seed's sizes.
+# to the contacts (retrieval), with paired bootstrap intervals of the model minus each; the
+# model's samples refined to agree with the touch (contacts and the fingers' free space) are a
+# row of their own. CPU size: the whole job runs on a 2-core machine in about 10 minutes;
+# recipes/paper/ has the seed's sizes.
 base: [cond_fm_contacts_warm.yaml]
 description: latent FM from contacts + normals (PointNet), Gaussian source, CPU size
 requires:
@@ -18,4 +19,8 @@ task:
   # sampling from half the source's spread: samples nearer each grasp's most likely shape
   # (val IoU 0.551 -> 0.586 for the same weights, docs/results/main_job.md)
   sample_temperature: 0.5
+  # contact-consistent refinement of every sample (its own row in the table, flow_gaussian_refined):
+  # on val IoU +0.012, extDF and RayV lower, each paired interval excluding 0; on the held-out
+  # family every interval holds 0 (docs/results/main_job.md)
+  refine_steps: 20
   compare_with: [warm]
