@@ -272,9 +272,14 @@ class LatentFlowTask(LatentGenerativeTask):
         """Latents ``z (B, D)`` refined to agree with ``batch``'s touches (contacts, and free
         space where the batch has it) by ``refine_steps`` steps (:mod:`.refine`)."""
         points, solid, mask = touch_constraints(batch, self.refine_offset)
+        if self.refine_steps == 0 or not mask.any():
+            return z
+        with torch.inference_mode(False):  # the points' part of the decoder, once for all steps
+            features = self.vae.point_features(points.to(z).clone())
         return refine_latents(
-            lambda latents, p: self.vae.decode(p, latents), z, points.to(z), solid, mask,
-            self.refine_steps, self.refine_lr, self.refine_prior, self.latent_std.view(-1),
+            lambda latents, _: self.vae.decode_features(features, latents), z, points.to(z),
+            solid, mask, self.refine_steps, self.refine_lr, self.refine_prior,
+            self.latent_std.view(-1),
         )  # fmt: skip
 
     @property
