@@ -108,3 +108,13 @@ def test_candidate_scores_read_the_mean_of_the_samples_at_the_swept_points() -> 
     latents = torch.tensor([[1.0], [-1.0]])  # one sample solid there, one empty
     scores = candidate_scores(decode, latents, candidates)
     assert int(scores.argmax()) == 5 and scores[5] == pytest.approx(0.25, abs=1e-4)
+
+
+def test_only_conditioners_on_contacts_and_free_space_read_a_union_of_touches() -> None:
+    from zoo.tasks.grasps.touches import touch_keys_read
+
+    contacts = PointNetEncoder("contacts", normals=True, cond_dim=8, hidden=8, free_space=True)
+    assert touch_keys_read(contacts) == {"contacts", "normals", "contact_mask", "free_points",
+                                         "free_mask"}  # fmt: skip
+    assert touch_keys_read(PointNetEncoder("fingertips", cond_dim=8, hidden=8)) is None
+    assert touch_keys_read(None) is None

@@ -267,21 +267,27 @@ def cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_eval(args: argparse.Namespace) -> int:
+def _evaluation_settings(items: Sequence[str], sections: Sequence[str]) -> dict[str, dict]:
+    """``section.key=value`` items (``task.sample_steps=5``) by section, each of ``sections``
+    present; a malformed item or another section is a :class:`UsageError`."""
     from zoo.recipe import parse_value
-    from zoo.run_folder import write_json_atomic
-    from zoo.runs import evaluate_checkpoint, is_primary_process
 
-    settings: dict[str, dict] = {"task": {}, "trainer": {}}
-    for item in args.settings:
+    settings: dict[str, dict] = {section: {} for section in sections}
+    for item in items:
         key, sep, value = item.partition("=")
         section, _, name = key.partition(".")
         if not sep or section not in settings or not name or "." in name:
-            raise UsageError(
-                f"{item!r}: evaluation settings look like task.<key>=<value> or "
-                "trainer.<key>=<value>"
-            )
+            forms = " or ".join(f"{s}.<key>=<value>" for s in sections)
+            raise UsageError(f"{item!r}: evaluation settings look like {forms}")
         settings[section][name] = parse_value(value)
+    return settings
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from zoo.run_folder import write_json_atomic
+    from zoo.runs import evaluate_checkpoint, is_primary_process
+
+    settings = _evaluation_settings(args.settings, ("task", "trainer"))
     result = evaluate_checkpoint(args.checkpoint, settings["task"], settings["trainer"])
     if is_primary_process():
         print(format_metrics(result))
@@ -403,17 +409,10 @@ def cmd_sample(args: argparse.Namespace) -> int:
 
 def cmd_touches(args: argparse.Namespace) -> int:
     from zoo.checkpoint import load, recipe_datamodule
-    from zoo.recipe import parse_value
     from zoo.tasks.grasps import LatentFlowTask
     from zoo.touch_experiment import TouchExperiment, TouchSettings, write_touch_results
 
-    settings = {}
-    for item in args.settings:
-        key, sep, value = item.partition("=")
-        if not sep or not key.startswith("task.") or "." in key[5:]:
-            raise UsageError(f"{item!r}: model settings look like task.<key>=<value>")
-        settings[key[5:]] = parse_value(value)
-    task = load(args.checkpoint, settings)
+    task = load(args.checkpoint, _evaluation_settings(args.settings, ("task",))["task"])
     if not isinstance(task, LatentFlowTask):
         raise UsageError(
             f"{args.checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"

@@ -48,7 +48,7 @@ from zoo.tasks.grasps.active_touch import (
 )
 from zoo.tasks.grasps.retrieval import ContactRetrieval
 from zoo.tasks.grasps.shape_metrics import ShapeRowMetrics
-from zoo.tasks.grasps.touches import TOUCH_KEYS, union_of_touches
+from zoo.tasks.grasps.touches import TOUCH_KEYS, touch_keys_read, union_of_touches
 
 #: the estimates scored after each touch: the model's, and retrieval's from the same contacts
 ESTIMATES = ("model", "retrieval")
@@ -92,11 +92,12 @@ class TouchExperiment:
     """The experiment of the module docstring for one checkpoint and its dataset."""
 
     def __init__(self, task: LatentFlowTask, data: Any, settings: TouchSettings) -> None:
-        keys = set(task.conditioner.batch_keys) if task.conditioner is not None else set()
-        if not keys or not keys <= set(TOUCH_KEYS):
+        keys = touch_keys_read(task.conditioner)
+        if keys is None:
+            reads = sorted(getattr(task.conditioner, "batch_keys", ())) or "no condition"
             raise UsageError(
                 f"zoo touches needs a flow model conditioned on contacts (conditioner/pointnet); "
-                f"this one reads {sorted(keys) or 'no condition'}"
+                f"this one reads {reads}"
             )
         if settings.touches < 1 or settings.samples < 1:
             raise UsageError("--touches and --samples must be at least 1")

@@ -33,7 +33,13 @@ from zoo.tasks.grasps.figures import ShapeEstimateFigures
 from zoo.tasks.grasps.refine import refine_latents, touch_constraints
 from zoo.tasks.grasps.retrieval import ContactRetrieval
 from zoo.tasks.grasps.shape_metrics import HIGHER_IS_BETTER, PAIRED, ShapeRowMetrics
-from zoo.tasks.grasps.touches import TOUCH_KEYS, draw_touches, gather_touches, union_of_touches
+from zoo.tasks.grasps.touches import (
+    TOUCH_KEYS,
+    draw_touches,
+    gather_touches,
+    touch_keys_read,
+    union_of_touches,
+)
 from zoo.tasks.latent_generative import LatentGenerativeTask
 from zoo.tasks.lr_schedule import LRSchedule
 from zoo.tasks.shape_data import ShapeData, check_shape_data
@@ -158,13 +164,12 @@ class LatentFlowTask(LatentGenerativeTask):
             raise ValueError(
                 f"need touches >= 1 and refine_steps >= 0, got {touches}, {refine_steps}"
             )
-        if touches > 1:
-            keys = set(self.conditioner.batch_keys) if self.conditioner is not None else set()
-            if not keys or not keys <= set(TOUCH_KEYS):
-                raise RecipeError(
-                    f"task.touches={touches} unites contacts and free space; the conditioner "
-                    f"reads {sorted(keys) or 'nothing'}: use conditioner/pointnet on contacts"
-                )
+        if touches > 1 and touch_keys_read(self.conditioner) is None:
+            reads = sorted(getattr(self.conditioner, "batch_keys", ())) or "nothing"
+            raise RecipeError(
+                f"task.touches={touches} unites contacts and free space; the conditioner "
+                f"reads {reads}: use conditioner/pointnet on contacts"
+            )
         self.touches = touches
         self.refine_steps = refine_steps
         self.refine_lr = refine_lr
@@ -272,8 +277,6 @@ class LatentFlowTask(LatentGenerativeTask):
         """Latents ``z (B, D)`` refined to agree with ``batch``'s touches (contacts, and free
         space where the batch has it) by ``refine_steps`` steps (:mod:`.refine`)."""
         points, solid, mask = touch_constraints(batch, self.refine_offset)
-        if self.refine_steps == 0 or not mask.any():
-            return z
         with torch.inference_mode(False):  # the points' part of the decoder, once for all steps
             features = self.vae.point_features(points.to(z).clone())
         return refine_latents(

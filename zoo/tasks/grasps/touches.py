@@ -27,6 +27,14 @@ _MASK_OF = {
 }
 
 
+def touch_keys_read(conditioner: object | None) -> set[str] | None:
+    """The batch keys a conditioner reads, or ``None`` when it cannot read a union of touches
+    (no conditioner, or one that reads more than :data:`TOUCH_KEYS`: fingertips, the hand's
+    configuration)."""
+    keys = set(getattr(conditioner, "batch_keys", ()) or ())
+    return keys if keys and keys <= set(TOUCH_KEYS) else None
+
+
 def union_of_touches(
     grasps: Mapping[str, torch.Tensor | np.ndarray], chosen: torch.Tensor | np.ndarray
 ) -> dict[str, torch.Tensor]:
