@@ -9,6 +9,7 @@ import pytest
 import torch
 from scipy.spatial.distance import pdist
 
+import zoo.metrics.prdc as prdc_module
 from zoo.metrics import MMD2, Coverage, Density
 from zoo.registry import METRICS
 
@@ -86,6 +87,29 @@ def test_mmd2_merges_across_processes_like_one_instance():
     assert rank0.compute().item() == pytest.approx(whole.compute().item(), rel=1e-6)
 
 
+def dense_mmd2(x: np.ndarray, y: np.ndarray, h: float) -> float:
+    """The previous implementation's formula: full float64 kernel matrices."""
+
+    def k(a, b):
+        return np.exp(-((a[:, None] - b[None]) ** 2).sum(-1) / (2 * h * h))
+
+    def off_diagonal_mean(m):
+        return (m.sum() - np.trace(m)) / (len(m) * (len(m) - 1))
+
+    return off_diagonal_mean(k(x, x)) + off_diagonal_mean(k(y, y)) - 2 * k(x, y).mean()
+
+
+@pytest.mark.parametrize("block_pairs", [2**20, 50, 1])
+def test_mmd2_in_64_dimensions_is_the_dense_computation_for_every_block_size(block_pairs):
+    rng = np.random.default_rng(8)
+    x, y = rng.normal(0.1, 1.05, size=(45, 64)), rng.normal(size=(38, 64))
+    metric = MMD2(block_pairs=block_pairs)
+    metric.update(t(x), t(y))
+    expected = dense_mmd2(x, y, float(np.median(pdist(y))))
+    assert expected > 0.005
+    assert metric.compute().item() == pytest.approx(expected, rel=1e-5, abs=1e-7)
+
+
 def test_mmd2_needs_two_samples_per_set():
     metric = MMD2()
     metric.update(torch.zeros(1, 2), torch.randn(5, 2))
@@ -108,6 +132,53 @@ def test_coverage_and_density_match_brute_force(k):
     assert 0 < expected_coverage < 1 and expected_density > 0
     assert coverage.compute().item() == pytest.approx(expected_coverage, rel=1e-6)
     assert density.compute().item() == pytest.approx(expected_density, rel=1e-6)
+
+
+@pytest.mark.parametrize("dim", [2, 3, 64])
+@pytest.mark.parametrize(
+    ("method", "block_pairs"), [("auto", 2**20), ("kdtree", 2**20), ("blocks", 7)]
+)
+def test_coverage_and_density_equal_brute_force_with_ties(dim, method, block_pairs, monkeypatch):
+    monkeypatch.setattr(prdc_module, "_last_counts", None)
+    rng = np.random.default_rng(dim)
+    real, fake = np.round(rng.normal(size=(70, dim)) * 2), np.round(rng.normal(size=(50, dim)) * 2)
+    fake[:8] = real[:8]  # fakes on reals: at distance 0, and exactly at others' radii
+    coverage = Coverage(k=2, method=method, block_pairs=block_pairs)
+    density = Density(k=2, method=method, block_pairs=block_pairs)
+    for metric in (coverage, density):
+        metric.update(t(fake), t(real))
+    expected_coverage, expected_density = brute_prdc(real, fake, 2)
+    assert coverage.compute().item() == pytest.approx(expected_coverage, rel=1e-6)
+    assert density.compute().item() == pytest.approx(expected_density, rel=1e-6)
+
+
+def test_coverage_and_density_share_counts_only_for_the_same_sets(monkeypatch):
+    radii_computed = []
+    knn_radii = prdc_module.knn_radii
+    monkeypatch.setattr(
+        prdc_module, "knn_radii", lambda *a: radii_computed.append(1) or knn_radii(*a)
+    )
+    monkeypatch.setattr(prdc_module, "_last_counts", None)
+    rng = np.random.default_rng(9)
+    real, fake = rng.normal(size=(60, 16)), rng.normal(0.4, 1.0, size=(40, 16))
+    other = fake + 0.5
+    for k, generated, computed in ((3, fake, 1), (3, other, 2), (4, other, 3), (3, fake, 4)):
+        coverage, density = Coverage(k=k), Density(k=k, method="kdtree")
+        for metric in (coverage, density):
+            metric.update(t(generated), t(real))
+        expected_coverage, expected_density = brute_prdc(real, generated, k)
+        assert coverage.compute().item() == pytest.approx(expected_coverage, rel=1e-6)
+        assert density.compute().item() == pytest.approx(expected_density, rel=1e-6)
+        assert len(radii_computed) == computed  # once per sets and k, not once per metric
+
+
+def test_set_metrics_refuse_non_finite_vectors_and_bad_block_sizes():
+    for metric in (Coverage(), Density(), MMD2()):
+        with pytest.raises(ValueError, match="preds holds NaN or infinite values"):
+            metric.update(torch.tensor([[0.0, float("nan")]]), torch.zeros(6, 2))
+    for make in (Coverage, Density, MMD2):
+        with pytest.raises(ValueError, match="block_pairs must be a whole number of at least 1"):
+            make(block_pairs=0)
 
 
 def test_fakes_equal_to_reals_cover_everything():

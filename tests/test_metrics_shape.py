@@ -107,11 +107,15 @@ def test_chamfer_matches_brute_force_on_tensors():
     assert metric.compute().item() == pytest.approx(expected, rel=1e-5)
 
 
-def test_chamfer_matches_brute_force_on_ragged_lists():
+@pytest.mark.parametrize(
+    ("method", "block_pairs"),
+    [("auto", 2**20), ("kdtree", 2**20), ("blocks", 2**20), ("blocks", 3)],
+)
+def test_chamfer_matches_brute_force_on_ragged_lists(method, block_pairs):
     rng = np.random.default_rng(1)
     preds = [rng.normal(size=(n, 3)) for n in (5, 31, 1)]
     target = [rng.normal(size=(m, 3)) for m in (17, 2, 9)]
-    metric = ChamferDistance()
+    metric = ChamferDistance(method=method, block_pairs=block_pairs)
     metric.update([torch.from_numpy(p) for p in preds], [torch.from_numpy(t) for t in target])
     expected = np.mean([brute_chamfer(p, t) for p, t in zip(preds, target, strict=True)])
     assert metric.compute().item() == pytest.approx(expected, rel=1e-5)

@@ -3,18 +3,19 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
-import numpy as np
 import torch
-from scipy.spatial import cKDTree
 from torchmetrics import Metric
 
+from zoo.metrics.neighbours import NeighbourMethod, nearest_distances
+from zoo.metrics.pairwise import DEFAULT_BLOCK_PAIRS, check_block_pairs
 from zoo.registry import METRICS
 
 PointSets = torch.Tensor | Sequence[torch.Tensor]
 
 
-def _as_list(points: PointSets, name: str) -> list[np.ndarray]:
+def _as_list(points: PointSets, name: str) -> list[torch.Tensor]:
     if isinstance(points, torch.Tensor):
         if points.ndim != 3:
             raise ValueError(
@@ -35,15 +36,21 @@ def _as_list(points: PointSets, name: str) -> list[np.ndarray]:
                 f"ChamferDistance: {name}[{i}] is empty; every shape needs at least one point "
                 "(drop the shape, or sample points from it first)"
             )
-        out.append(p.detach().to("cpu", torch.float64).numpy())
+        out.append(p.detach().double())
     return out
 
 
-def chamfer_l1(a: np.ndarray, b: np.ndarray) -> float:
-    """``0.5 * (mean_a min_b |a - b| + mean_b min_a |a - b|)`` of two ``(N, D)`` point sets."""
-    d_ab, _ = cKDTree(b).query(a, k=1)
-    d_ba, _ = cKDTree(a).query(b, k=1)
-    return 0.5 * (float(np.mean(d_ab)) + float(np.mean(d_ba)))
+def chamfer_l1(
+    a: torch.Tensor,
+    b: torch.Tensor,
+    method: NeighbourMethod = "auto",
+    block_pairs: int = DEFAULT_BLOCK_PAIRS,
+) -> float:
+    """``0.5 * (mean_a min_b |a - b| + mean_b min_a |a - b|)`` of two ``(N, D)`` point sets,
+    nearest neighbours by :func:`~zoo.metrics.neighbours.nearest_distances`."""
+    d_ab = nearest_distances(a, b, method, block_pairs)
+    d_ba = nearest_distances(b, a, method, block_pairs)
+    return 0.5 * (float(d_ab.mean()) + float(d_ba.mean()))
 
 
 @METRICS.register("chamfer_distance")
@@ -56,11 +63,17 @@ class ChamferDistance(Metric):
 
         CD(P, Q) = 0.5 * (mean_{p in P} min_{q in Q} |p - q| + mean_{q in Q} min_{p in P} |p - q|)
 
-    Nearest neighbours come from a KD-tree (``scipy.spatial.cKDTree``), never an N x M matrix.
+    Nearest neighbours are exact and never an N x M matrix: KD-trees (``scipy.spatial.cKDTree``,
+    queried on every core for many points) in 3-D (:mod:`zoo.metrics.neighbours`).
 
     ``update(preds, target)`` takes point sets ``(B, N, 3)`` and ``(B, M, 3)``, or lists of length
     ``B`` of ``(N_i, 3)`` and ``(M_i, 3)`` tensors (meshes sampled to ragged counts). A shape with
     no points is an error naming the input.
+
+    Args:
+        method: ``"auto"``, ``"kdtree"`` or ``"blocks"`` (:mod:`zoo.metrics.neighbours`); every
+            method gives the same value.
+        block_pairs: pairs per block of the ``"blocks"`` method.
 
     Example:
         >>> metric = ChamferDistance()
@@ -73,8 +86,15 @@ class ChamferDistance(Metric):
     is_differentiable = False
     full_state_update = False
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(
+        self,
+        method: NeighbourMethod = "auto",
+        block_pairs: int = DEFAULT_BLOCK_PAIRS,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(**kwargs)
+        self.method = method
+        self.block_pairs = check_block_pairs(block_pairs, "ChamferDistance")
         self.add_state("cd_sum", torch.tensor(0.0, dtype=torch.float64), dist_reduce_fx="sum")
         self.add_state("count", torch.tensor(0, dtype=torch.long), dist_reduce_fx="sum")
 
@@ -92,7 +112,7 @@ class ChamferDistance(Metric):
                     f"ChamferDistance: preds[{i}] has points of dimension {a.shape[1]} and "
                     f"target[{i}] of dimension {b.shape[1]}; they must match"
                 )
-            self.cd_sum += chamfer_l1(a, b)
+            self.cd_sum += chamfer_l1(a, b, self.method, self.block_pairs)
         self.count += len(p)
 
     def compute(self) -> torch.Tensor:

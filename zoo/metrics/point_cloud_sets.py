@@ -34,6 +34,7 @@ from typing import Any
 
 import torch
 
+from zoo.metrics.pairwise import augmented, full_precision_matmul
 from zoo.metrics.vector_sets import VectorSetMetric
 from zoo.registry import METRICS
 
@@ -42,20 +43,20 @@ def pointflow_chamfer(a: torch.Tensor, b: torch.Tensor, chunk: int = 2) -> torch
     """PointFlow's Chamfer distance of every pair: ``a (P, N, 3)``, ``b (Q, M, 3)`` ->
     ``(P, Q)`` float64 (module docstring).
 
-    The squared distances of a pair come from one matrix product of augmented coordinates,
-    ``[x, |x|^2, 1] . [-2y, 1, |y|^2] = |x - y|^2``, for blocks of ``chunk x chunk`` pairs
-    (``chunk**2 * N * M * 4`` bytes at a time).
+    The squared distances of a pair come from one float32 matrix product of augmented
+    coordinates (:func:`zoo.metrics.pairwise.augmented`) on the clouds' device, for blocks of
+    ``chunk x chunk`` pairs (``chunk**2 * N * M * 4`` bytes at a time).
     """
     out = torch.empty(len(a), len(b), dtype=torch.float64, device=a.device)
-    a, b = a.float(), b.float()
-    xa = torch.cat([a, a.pow(2).sum(-1, keepdim=True), torch.ones_like(a[..., :1])], dim=-1)
-    yb = torch.cat([-2 * b, torch.ones_like(b[..., :1]), b.pow(2).sum(-1, keepdim=True)], dim=-1)
-    for i in range(0, len(a), chunk):
-        x = xa[i : i + chunk, None]  # (c, 1, N, 5)
-        for j in range(0, len(b), chunk):
-            d = torch.matmul(x, yb[None, j : j + chunk].transpose(-1, -2)).clamp_(min=0)
-            both = d.amin(dim=3).mean(dim=2) + d.amin(dim=2).mean(dim=2)  # (c, c')
-            out[i : i + chunk, j : j + chunk] = both.double()
+    left, _ = augmented(a.float())
+    _, right = augmented(b.float())
+    with full_precision_matmul():
+        for i in range(0, len(a), chunk):
+            x = left[i : i + chunk, None]  # (c, 1, N, 5)
+            for j in range(0, len(b), chunk):
+                d = torch.matmul(x, right[None, j : j + chunk].mT).clamp_(min=0)
+                both = d.amin(dim=3).mean(dim=2) + d.amin(dim=2).mean(dim=2)  # (c, c')
+                out[i : i + chunk, j : j + chunk] = both.double()
     return out
 
 

@@ -2,71 +2,79 @@
 
 from __future__ import annotations
 
-import numpy as np
-import torch
-from scipy.spatial import cKDTree
+import hashlib
+from typing import Any
 
+import torch
+
+from zoo.metrics.neighbours import NeighbourMethod, count_within, knn_radii
+from zoo.metrics.pairwise import DEFAULT_BLOCK_PAIRS, check_block_pairs
 from zoo.metrics.vector_sets import VectorSetMetric
 from zoo.registry import METRICS
 
-# Relative margin around each radius inside which a KD-tree count is rechecked exactly.
-_MARGIN = 1e-9
+# The counts of the last (real, fake, k) computed, under a digest of the sets: a Coverage and a
+# Density of the same sets (the usual pair) share one computation. One tuple, replaced whole,
+# so a thread reads a key and its own counts.
+_last_counts: tuple[bytes, torch.Tensor] | None = None
 
 
-def _norm(diff: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.square(diff).sum(axis=-1))
+def _digest(real: torch.Tensor, fake: torch.Tensor, k: int) -> bytes:
+    """BLAKE2 of both sets' shapes, dtypes and bytes, and ``k``: a few milliseconds at
+    10,000 x 64, where the counts take most of a second."""
+    digest = hashlib.blake2b(digest_size=16)
+    for part in (real, fake):
+        digest.update(repr((tuple(part.shape), part.dtype)).encode())
+        digest.update(part.detach().cpu().contiguous().numpy())  # its buffer, not a copy
+    digest.update(str(k).encode())
+    return digest.digest()
 
 
-def knn_radii(real: np.ndarray, k: int) -> np.ndarray:
-    """Distance of each real sample to its k-th nearest other real sample, ``(M,)``.
-
-    As ``prdc``: the ``k + 1``-th smallest distance, the sample itself (at 0) included.
-    """
-    _, idx = cKDTree(real).query(real, k=k + 1)
-    return _norm(real - real[idx[:, k]])
-
-
-def fakes_inside(real: np.ndarray, fake: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """For each real sample ``i``, how many fakes lie strictly within ``radii[i]``, ``(M,)``.
-
-    KD-tree counts with the radii shrunk and grown by a relative ``1e-9`` settle almost every
-    sample; those with a fake in between are recounted with exact distances, so that the test is
-    ``d < radius`` with ``d`` computed as the radii were.
-    """
-    tree = cKDTree(fake)
-    inner = tree.query_ball_point(real, radii * (1 - _MARGIN), return_length=True)
-    outer = tree.query_ball_point(real, radii * (1 + _MARGIN), return_length=True)
-    counts = np.where(radii > 0, inner, 0)  # a ball of radius 0 holds nothing strictly
-    for i in np.flatnonzero((outer > inner) & (radii > 0)):
-        near = np.asarray(tree.query_ball_point(real[i], radii[i] * (1 + _MARGIN)), dtype=np.intp)
-        counts[i] = np.count_nonzero(_norm(fake[near] - real[i]) < radii[i])
+def shared_counts(
+    real: torch.Tensor, fake: torch.Tensor, k: int, method: NeighbourMethod, block_pairs: int
+) -> torch.Tensor:
+    """For each real sample the number of fakes strictly inside its k-NN ball, ``(M,)``;
+    the last result is kept and reused for the same sets and ``k`` (the method and block size
+    change no count, so they are not in the key)."""
+    global _last_counts
+    key = _digest(real, fake, k)
+    last = _last_counts
+    if last is not None and last[0] == key:
+        return last[1].to(real.device)
+    radii = knn_radii(real, k, method, block_pairs)
+    counts = count_within(real, radii, fake, method, block_pairs)
+    _last_counts = (key, counts)
     return counts
 
 
 class _RealFakeNeighbours(VectorSetMetric):
     """Accumulates fake (preds) and real (target) feature sets; counts fakes in real k-NN balls."""
 
-    def __init__(self, k: int = 5, **kwargs) -> None:
+    def __init__(
+        self,
+        k: int = 5,
+        method: NeighbourMethod = "auto",
+        block_pairs: int = DEFAULT_BLOCK_PAIRS,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(**kwargs)
         if k < 1:
             raise ValueError(f"{type(self).__name__}: k must be at least 1, got {k}")
         self.k = k
+        self.method = method
+        self.block_pairs = check_block_pairs(block_pairs, type(self).__name__)
         self.add_set_state("preds")
         self.add_set_state("target")
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
         for name, x in (("preds", preds), ("target", target)):
-            if x.ndim != 2:
-                raise ValueError(
-                    f"{type(self).__name__}: {name} must be a set of vectors (N, D), got shape "
-                    f"{tuple(x.shape)}"
-                )
+            self.check_features(name, x)
         self.append_set("preds", preds)
         self.append_set("target", target)
 
-    def _counts(self) -> tuple[np.ndarray, int]:
-        """Per real sample the number of fakes strictly inside its k-NN ball, and the fake count."""
-        fake, real = (self.gathered_set(n).cpu().numpy() for n in ("preds", "target"))
+    def _counts(self) -> tuple[torch.Tensor, int]:
+        """Per real sample the number of fakes strictly inside its k-NN ball ``(M,)``, and the
+        number of fakes."""
+        fake, real = self.gathered_set("preds"), self.gathered_set("target")
         name = type(self).__name__
         if len(real) <= self.k:
             raise ValueError(
@@ -80,7 +88,7 @@ class _RealFakeNeighbours(VectorSetMetric):
                 f"{name}: preds have dimension {fake.shape[1]} and target {real.shape[1]}; "
                 "they must match"
             )
-        return fakes_inside(real, fake, knn_radii(real, self.k)), len(fake)
+        return shared_counts(real, fake, self.k, self.method, self.block_pairs), len(fake)
 
 
 @METRICS.register("coverage")
@@ -96,11 +104,15 @@ class Coverage(_RealFakeNeighbours):
 
     A diversity measure in ``[0, 1]``. ``update(preds, target)`` takes generated ``(N, D)`` and
     real ``(M, D)`` sets, accumulated over updates (and gathered across processes); ``compute``
-    needs more than ``k`` real samples. Radii and counts come from KD-trees
-    (``scipy.spatial.cKDTree``).
+    needs more than ``k`` real samples. Radii and counts are exact
+    (:mod:`zoo.metrics.neighbours`: float32 blocks on the sets' device, or KD-trees in low
+    dimensions).
 
     Args:
         k: the number of nearest neighbours that sets each real sample's radius.
+        method: ``"auto"`` (KD-trees for at most 8 dimensions, blocks otherwise),
+            ``"blocks"`` or ``"kdtree"``; every method gives the same value.
+        block_pairs: pairs per block of the ``"blocks"`` method; it changes no value.
 
     Example:
         >>> real = torch.arange(0.0, 12.0, 2.0).unsqueeze(1)  # 0, 2, ..., 10: every radius is 2
@@ -114,7 +126,7 @@ class Coverage(_RealFakeNeighbours):
 
     def compute(self) -> torch.Tensor:
         counts, _ = self._counts()
-        return torch.tensor(float(np.mean(counts > 0)))
+        return (counts > 0).double().mean().float()
 
 
 @METRICS.register("density")
@@ -131,10 +143,10 @@ class Density(_RealFakeNeighbours):
     A fidelity measure, about 1 when the two sets come from the same distribution, and not
     bounded above. ``update(preds, target)`` takes generated ``(N, D)`` and real ``(M, D)`` sets,
     accumulated over updates (and gathered across processes); ``compute`` needs more than ``k``
-    real samples. Radii and counts come from KD-trees (``scipy.spatial.cKDTree``).
+    real samples. Radii and counts are exact, as in :class:`Coverage`.
 
     Args:
-        k: the number of nearest neighbours that sets each real sample's radius.
+        k, method, block_pairs: as in :class:`Coverage`.
 
     Example:
         >>> real = torch.arange(0.0, 12.0, 2.0).unsqueeze(1)  # 0, 2, ..., 10: every radius is 2
@@ -148,4 +160,4 @@ class Density(_RealFakeNeighbours):
 
     def compute(self) -> torch.Tensor:
         counts, n_fake = self._counts()
-        return torch.tensor(float(counts.sum()) / (self.k * n_fake))
+        return torch.tensor(float(counts.sum()) / (self.k * n_fake), device=counts.device)

@@ -44,6 +44,21 @@ class VectorSetMetric(Metric):
         """Add ``vectors (N, D)`` to the set ``name`` (detached, float64)."""
         getattr(self, name).append(vectors.detach().to(torch.float64))
 
+    def check_features(self, name: str, vectors: torch.Tensor) -> torch.Tensor:
+        """``vectors`` when it is a finite ``(N, D)`` set; a ValueError naming the metric and
+        the input otherwise (a distance to NaN or infinity is not defined)."""
+        owner = type(self).__name__
+        if vectors.ndim != 2:
+            raise ValueError(
+                f"{owner}: {name} must be a set of vectors (N, D), got shape {tuple(vectors.shape)}"
+            )
+        if not torch.isfinite(vectors).all():
+            raise ValueError(
+                f"{owner}: {name} holds NaN or infinite values; pass finite vectors (drop the "
+                "diverged samples first)"
+            )
+        return vectors
+
     def gathered_set(self, name: str) -> torch.Tensor:
         """The set ``name`` as one ``(N, D)`` float64 tensor (every process's vectors after a
         sync); ``(0, 0)`` when it is empty."""
