@@ -71,8 +71,8 @@ class ChamferDistance(Metric):
     no points is an error naming the input.
 
     Args:
-        method: ``"auto"``, ``"kdtree"`` or ``"blocks"`` (:mod:`zoo.metrics.neighbours`); every
-            method gives the same value.
+        method: ``"auto"``, ``"kdtree"`` or ``"blocks"`` (:mod:`zoo.metrics.neighbours`); the
+            methods agree to the last bit of each distance.
         block_pairs: pairs per block of the ``"blocks"`` method.
 
     Example:
