@@ -152,18 +152,14 @@ def count_within(
 def _kth_smallest_blocks(
     queries: torch.Tensor, points: torch.Tensor, k: int, block_pairs: int
 ) -> torch.Tensor:
-    """The ``k + 4`` points of smallest float32 lower bound per query, over column blocks;
-    their exact distances give the k-th smallest among them, ``e``.
-
-    Every point left out has a lower bound at least the last kept one, ``L``: when ``L`` is
-    above ``e^2`` none of them can be nearer, and ``e`` is the answer. Otherwise (a near-tie at
-    the k-th) the query's whole row is computed exactly.
-    """
+    """The ``k + 4`` points of smallest float32 lower bound per query, over column blocks, then
+    :func:`_kth_from_candidates`: every point left out is at least the last kept lower bound
+    away."""
     n_points = len(points)
     keep = min(k + _EXTRA, n_points)
     distances = BlockDistances(queries, points, lower_bounds=True)
-    out = torch.empty(len(queries), dtype=torch.float64, device=queries.device)
-    near_tie = torch.zeros(len(queries), dtype=torch.bool, device=queries.device)
+    candidates = torch.empty(len(queries), keep, dtype=torch.long, device=queries.device)
+    farther = torch.empty(len(queries), dtype=torch.float64, device=queries.device)
     row_count, column_count = block_shape(n_points, block_pairs)
     with full_precision_matmul():
         for rows in slices(len(queries), row_count):
@@ -178,10 +174,29 @@ def _kth_smallest_blocks(
                     values, order = values.topk(min(keep, values.shape[1]), dim=1, largest=False)
                     index = index.gather(1, order)
                 best_values, best_index = values, index
-            out[rows] = _kth_exact_among(queries[rows], points, best_index, k)
-            if keep < n_points:
-                bar = distances.to_block_units(out[rows].square())
-                near_tie[rows] = best_values[:, -1].double() <= bar
+            candidates[rows] = best_index
+            farther[rows] = best_values[:, -1].double() / distances.to_block_units(1.0)
+    if keep == n_points:  # every point is a candidate
+        farther.fill_(torch.inf)
+    return _kth_from_candidates(queries, points, candidates, k, farther)
+
+
+def _kth_from_candidates(
+    queries: torch.Tensor,
+    points: torch.Tensor,
+    candidates: torch.Tensor,
+    k: int,
+    farther: torch.Tensor,
+) -> torch.Tensor:
+    """The k-th smallest exact distance of each query, from its ``candidates (Q, C)`` and
+    ``farther (Q,)``, a lower bound of the squared distance of every point not among them.
+
+    Where ``farther`` is above the square of the k-th smallest exact distance among the
+    candidates, that is the answer; otherwise (a near-tie at the k-th) the query's whole row is
+    computed exactly.
+    """
+    out = _kth_exact_among(queries, points, candidates, k)
+    near_tie = farther <= out.square()
     if near_tie.any():
         out[near_tie] = _kth_smallest_exact(queries[near_tie], points, k)
     return out
@@ -278,21 +293,18 @@ def _kth_smallest_kdtree(queries: torch.Tensor, points: torch.Tensor, k: int) ->
 
     The tree sums its distances in another order than :func:`exact_distances`, so its k-th
     need not be the exact k-th where two distances tie to within the last bit. Every point the
-    tree left out is at least the last kept tree distance away (to a relative ``1e-9``): when
-    that is beyond the exact k-th, it is the answer; otherwise the row is computed exactly.
+    tree left out is at least the last kept tree distance away (to a relative ``1e-9``), which
+    :func:`_kth_from_candidates` compares with the exact k-th.
     """
     keep = min(k + _EXTRA, len(points))
     tree_distances, index = _tree(points).query(
         _numpy(queries), k=list(range(1, keep + 1)), workers=_workers(len(queries))
     )
+    farther = torch.from_numpy(tree_distances[:, -1] * (1 - _KDTREE_MARGIN)).square()
+    if keep == len(points):  # every point is a candidate
+        farther.fill_(torch.inf)
     index = torch.from_numpy(index).to(points.device)
-    out = _kth_exact_among(queries, points, index, k)
-    if keep < len(points):
-        last = torch.from_numpy(tree_distances[:, -1]).to(out.device)
-        near_tie = last * (1 - _KDTREE_MARGIN) <= out
-        if near_tie.any():
-            out[near_tie] = _kth_smallest_exact(queries[near_tie], points, k)
-    return out
+    return _kth_from_candidates(queries, points, index, k, farther.to(queries.device))
 
 
 def _count_within_kdtree(
