@@ -192,8 +192,8 @@ class MMD2(VectorSetMetric):
         self.add_set_state("target")
 
     def update(self, preds: torch.Tensor, target: torch.Tensor) -> None:
-        self.append_set("preds", self.check_features("preds", preds).detach())
-        self.append_set("target", self.check_features("target", target).detach())
+        self.append_set("preds", self.check_features("preds", preds))
+        self.append_set("target", self.check_features("target", target))
 
     def compute(self) -> torch.Tensor:
         x, y = self.gathered_set("preds"), self.gathered_set("target")
@@ -202,10 +202,7 @@ class MMD2(VectorSetMetric):
                 f"MMD2 needs at least 2 samples in each set, got {len(x)} preds and {len(y)} "
                 "target; update with more samples before compute"
             )
-        if x.shape[1] != y.shape[1]:
-            raise ValueError(
-                f"MMD2: preds have dimension {x.shape[1]} and target {y.shape[1]}; they must match"
-            )
+        self.check_same_width(x, y)
         h = self.bandwidth or median_pairwise_distance(y, self.block_pairs)
         if not h > 0:
             raise ValueError(

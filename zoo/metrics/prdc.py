@@ -83,11 +83,7 @@ class _RealFakeNeighbours(VectorSetMetric):
             )
         if len(fake) == 0:
             raise ValueError(f"{name} needs at least one generated (preds) sample, got none")
-        if fake.shape[1] != real.shape[1]:
-            raise ValueError(
-                f"{name}: preds have dimension {fake.shape[1]} and target {real.shape[1]}; "
-                "they must match"
-            )
+        self.check_same_width(fake, real)
         return shared_counts(real, fake, self.k, self.method, self.block_pairs), len(fake)
 
 

@@ -59,6 +59,15 @@ class VectorSetMetric(Metric):
             )
         return vectors
 
+    def check_same_width(self, preds: torch.Tensor, target: torch.Tensor) -> None:
+        """A ValueError naming the metric unless the gathered ``preds (N, D)`` and
+        ``target (M, D)`` sets have the same ``D``."""
+        if preds.shape[1] != target.shape[1]:
+            raise ValueError(
+                f"{type(self).__name__}: preds have dimension {preds.shape[1]} and target "
+                f"{target.shape[1]}; they must match"
+            )
+
     def gathered_set(self, name: str) -> torch.Tensor:
         """The set ``name`` as one ``(N, D)`` float64 tensor (every process's vectors after a
         sync); ``(0, 0)`` when it is empty."""
