@@ -1,0 +1,33 @@
+"""Each system's main recipe, fitted at tiny size in a fresh process, gives the committed
+``metrics`` dict exactly: a reorganisation of zoo's modules changes no result.
+
+``tests/fixtures/tiny_metrics.json`` was written by ``python tests/fixtures/tiny_runs.py
+metrics`` at the commit before the systems moved into ``zoo/systems/``; two such runs in fresh
+processes gave equal dicts (``==``). A change that means to alter results regenerates it in a
+commit that says why. The values hold for this machine's torch build and one intra-op thread.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "fixtures"))
+from tiny_runs import MAIN_RECIPES, fit_tiny  # noqa: E402
+
+FIXTURE = Path(__file__).resolve().parent / "fixtures" / "tiny_metrics.json"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", sorted(MAIN_RECIPES))
+def test_a_main_recipe_at_tiny_size_gives_the_committed_metrics(system):
+    committed = json.loads(FIXTURE.read_text())[system]
+    with tempfile.TemporaryDirectory() as home:
+        metrics = fit_tiny(MAIN_RECIPES[system], Path(home))["metrics"]
+    differ = {k: (committed.get(k), metrics.get(k)) for k in {*committed, *metrics}
+              if committed.get(k) != metrics.get(k)}  # fmt: skip
+    assert not differ, f"metrics moved (committed, now): {differ}"
