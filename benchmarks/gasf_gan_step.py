@@ -1,4 +1,4 @@
-"""Seed 002's GAN: zoo's training steps per second against a plain PyTorch loop of the same
+"""The Vision2Touch paper's GAN: zoo's training steps per second against a plain PyTorch loop of the same
 networks and losses, and images per second at inference.
 
 Both loops train ``task/gasf_gan`` as ``recipes/vision_to_touch.yaml`` builds it (U-Net
@@ -8,7 +8,7 @@ their properties, one after the other in this process, alternating rounds:
 
 - plain: per batch, the critic's WGAN-GP step, then on every ``n_critic``-th batch the
   generator's (adversarial + feature matching + estimation) step, written out with
-  :mod:`zoo.tasks.tactile.gan_losses` in a Python loop;
+  :mod:`zoo.systems.vision_to_touch.gan_losses` in a Python loop;
 - zoo: ``lightning.Trainer.fit`` of the task with zoo's callbacks (per-step seeds, one step a
   batch, the non-finite-loss guard, the epoch summary, a checkpoint), without logger or
   progress bar.
@@ -32,7 +32,7 @@ import train_overhead  # benchmarks/: the same Lightning fit, timed the same way
 from zoo.callbacks import NonFiniteLoss, OneStepPerBatch, StepSeed
 from zoo.recipe import load_recipe
 from zoo.registry import TASKS
-from zoo.tasks.tactile.gan_losses import (
+from zoo.systems.vision_to_touch.gan_losses import (
     estimation_loss,
     feature_matching_loss,
     gradient_penalty,

@@ -1,14 +1,14 @@
-"""Throughput of seed 001's pre-grasp pipeline on one mesh of each built-in family.
+"""Throughput of the pre-grasp paper's pre-grasp pipeline on one mesh of each built-in family.
 
 Three stages, timed separately on the same meshes and views (one depth view each, the
 settings of ``recipes/grasp_net.yaml``'s data node):
 
 1. **Sampling and collision checking against the seen cloud**
-   (:func:`zoo.geometry.antipodal.sample_candidates`): candidates proposed (seen pairs and
+   (:func:`zoo.systems.pregrasp.antipodal.sample_candidates`): candidates proposed (seen pairs and
    one-contact axes, ``approaches`` each) and checked against every seen point in one
    broadcast, per second; the kept ones per second beside it. Goal (issue 18): >= 1,000
    candidates sampled and collision-checked a second on this 2-core CPU.
-2. **Judging on the true mesh** (:func:`zoo.geometry.grasp_quality.judge_grasps`): the open
+2. **Judging on the true mesh** (:func:`zoo.systems.pregrasp.grasp_quality.judge_grasps`): the open
    gripper's collision query, the pads' ray casts and the Ferrari-Canny metric, per candidate.
 3. **Scoring** by the grasp model (``task/grasp_net``'s PointNet at the recipe's size, untrained:
    the cost does not depend on the weights): candidates scored a second at one view's 64
@@ -28,20 +28,20 @@ from functools import partial
 import numpy as np
 import torch
 
-from zoo.datamodules.grasp_views import ViewSettings
-from zoo.geometry.antipodal import sample_candidates
-from zoo.geometry.depth_view import depth_view, random_camera
-from zoo.geometry.grasp_quality import (
+from zoo.geometry.occupancy import OccupancyOracle
+from zoo.geometry.shapes import FAMILIES, make_shape
+from zoo.recipe import load_recipe
+from zoo.registry import GRASP_EVALUATORS
+from zoo.systems.pregrasp.antipodal import sample_candidates
+from zoo.systems.pregrasp.datamodule import ViewSettings
+from zoo.systems.pregrasp.depth_view import depth_view, random_camera
+from zoo.systems.pregrasp.grasp_quality import (
     TORSIONAL_FRICTION_M,
     close_jaws,
     ferrari_canny,
     judge_grasps,
     mass_properties,
 )
-from zoo.geometry.occupancy import OccupancyOracle
-from zoo.geometry.shapes import FAMILIES, make_shape
-from zoo.recipe import load_recipe
-from zoo.registry import GRASP_EVALUATORS
 
 
 def settings_of(recipe: str) -> tuple[ViewSettings, dict]:

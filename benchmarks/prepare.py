@@ -1,11 +1,11 @@
 """Dataset preparation throughput (shapes/s) with 1 and with 2 worker processes, same shapes.
 
-What runs: ``zoo.datamodules.grasp_data.write_dataset`` on the main job's procedural specs
+What runs: ``zoo.systems.shape_from_grasp.grasp_data.write_dataset`` on the main job's procedural specs
 (three training families, the ``composite`` family held out, one shape in 20) at the
 datamodule's default settings (512 + 512 query points, a 32^3 grid, 2048 surface samples,
 4 grasps per shape), once per worker count, each into a fresh folder, in the order given by
 ``--workers`` and alternating order over ``--rounds``. The time is the whole call: the spawned
-pool's start (each worker imports `zoo.datamodules.grasp_data`: numpy, trimesh, open3d; not
+pool's start (each worker imports `zoo.systems.shape_from_grasp.grasp_data`: numpy, trimesh, open3d; not
 torch), every shape, the ``.npz`` writes, their
 sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64) ``write_dataset`` does not start a
 pool at all, so ``--shapes`` must be at least that.
@@ -43,8 +43,9 @@ from pathlib import Path
 
 import numpy as np
 
-from zoo.datamodules.cache import POOL_MIN_JOBS, CacheFolder
-from zoo.datamodules.grasp_data import (
+from zoo.data.cache import POOL_MIN_JOBS, CacheFolder
+from zoo.geometry.shapes import FAMILIES
+from zoo.systems.shape_from_grasp.grasp_data import (
     FORMAT_VERSION,
     PreparedSplit,
     ShapeSpec,
@@ -52,7 +53,6 @@ from zoo.datamodules.grasp_data import (
     procedural_specs,
     write_dataset,
 )
-from zoo.geometry.shapes import FAMILIES
 
 
 def main_job_specs(n_shapes: int, seed: int) -> dict[str, list[ShapeSpec]]:
@@ -68,7 +68,9 @@ def cpu_seconds() -> float:
 
 def data_settings(touch: bool):
     """The datamodule's default preparation settings, or (``touch``) the main job's."""
-    from zoo.datamodules import GraspDataModule  # here: spawned workers re-import this script
+    from zoo.systems.shape_from_grasp.datamodule import (
+        GraspDataModule,  # here: spawned workers re-import this script
+    )
 
     extra = {"free_points": 64, "eval_grasps_per_shape": 8} if touch else {}
     return GraspDataModule(**extra).settings
@@ -98,7 +100,7 @@ def pool_start_seconds(workers: int) -> float:
 
 
 def _import_grasp_data(_: int) -> int:
-    import zoo.datamodules.grasp_data  # noqa: F401  (open3d, trimesh, torch with it)
+    import zoo.systems.shape_from_grasp.grasp_data  # noqa: F401  (open3d, trimesh, torch with it)
 
     return os.getpid()
 

@@ -1,4 +1,4 @@
-"""Frames per second of seed 003's autoregressive rollout at 64x64: zoo's world model
+"""Frames per second of the visual-prediction paper's autoregressive rollout at 64x64: zoo's world model
 (``recipes/world_model_diff.yaml``: ``denoiser/unet`` with ``dims: 2``, the action conditioner,
 the task's rollout loop) beside diffusers' ``UNet2DModel`` at the same channels, blocks and
 attention levels, in the same run.

@@ -13,7 +13,7 @@ trained flow checkpoint (``zoo fit recipes/cond_fm_contacts_warm.yaml``) and gra
 val split. Without one (the default), the paper-size decoder is fitted for ``--fit-steps`` Adam
 steps (bf16 autocast, 4096 points a step: seconds on an idle CPU) to the occupancy of one
 procedural shape per ``--families`` entry (``zoo.geometry.make_shape``, labels from
-``OccupancyOracle``, the seed's uniform + near-surface query points), with the latent's weights
+``OccupancyOracle``, the paper's uniform + near-surface query points), with the latent's weights
 (``decoder_latent``) held at zero. Why at zero: every latent, the untrained flow model's
 estimate included, then decodes to the fitted shape, while every decode still computes the
 latent's part (a zero matrix costs the same), so the end-to-end run decodes a real surface at a
@@ -28,7 +28,7 @@ Timed side by side in one process, in alternating order each round, medians over
 2. multires: ``decode_grid_multires`` at 64^3 from a 16^3 base + ``grid_to_mesh``;
 3. end to end for one grasp: ``task.generate`` (condition encoding + 10 warm-init Euler steps)
    + contact-consistent refinement (``--refine-steps`` Adam steps on the latent against the
-   grasp's contacts and its 64 free-space points, ``zoo.tasks.grasps.refine``; 0: off)
+   grasp's contacts and its 64 free-space points, ``zoo.systems.shape_from_grasp.refine``; 0: off)
    + multires decode + marching cubes.
 
 Reported: the speed ratio dense / multires (decode alone and decode + mesh), the IoU of the two
@@ -69,7 +69,7 @@ from zoo.models.multires import MultiresStats, decode_grid_multires, surface_ban
 from zoo.models.vae import OccupancyVAE, decode_grid
 from zoo.recipe import load_recipe
 from zoo.registry import TASKS
-from zoo.sampling import grasp_batch
+from zoo.systems.shape_from_grasp.sample import grasp_batch
 
 GOALS = {"ratio": 10.0, "iou": 0.99, "latency_ms": 150.0}
 TORCH_THREADS = torch.get_num_threads()  # torch's default, before --threads
@@ -121,8 +121,8 @@ def fit_decoder(vae: OccupancyVAE, oracle: OccupancyOracle, mesh, steps: int, se
 
 def simulated_grasp(mesh, oracle: OccupancyOracle, seed: int) -> dict[str, np.ndarray]:
     """One grasp of the shape (the dataset's simulator); surface points if none is found."""
-    from zoo.geometry.grasps import simulate_grasps
     from zoo.geometry.occupancy import sample_surface
+    from zoo.systems.shape_from_grasp.grasp_simulation import simulate_grasps
 
     rng = np.random.default_rng(seed)
     grasps = simulate_grasps(mesh, oracle, rng, 1, n_free=64)
@@ -378,7 +378,7 @@ def main() -> None:
     if args.ckpt:
         from pathlib import Path
 
-        from zoo.sampling import load_flow_task, val_grasp
+        from zoo.systems.shape_from_grasp.sample import load_flow_task, val_grasp
 
         task = load_flow_task(Path(args.ckpt))
         for i in range(args.val_shapes):

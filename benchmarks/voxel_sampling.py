@@ -1,4 +1,4 @@
-"""Seconds per object for 100 sampling steps of seed 001's voxel latent diffusion: zoo's UNet
+"""Seconds per object for 100 sampling steps of the pre-grasp paper's voxel latent diffusion: zoo's UNet
 (``denoiser/unet`` as ``recipes/voxel_ldm_class.yaml`` configures it) beside MONAI's
 ``DiffusionModelUNet`` (``spatial_dims=3``) at the same configuration, in the same run.
 
@@ -11,10 +11,10 @@ MONAI's ``class_labels`` embedding) and as one cross-attention token (``context`
 Timed in one process, the two networks alternating each round, the median over ``--rounds``,
 at batch 1 and batch 16 (objects sampled together; the network sees twice as many with CFG).
 Reported beside the timings: parameters, the checkpoint size of the CPU model (UNet + VAE,
-as ``torch.save`` writes the weights) against the seed's 1.4 GB, and the paper-size model of
+as ``torch.save`` writes the weights) against the paper's 1.4 GB, and the paper-size model of
 ``recipes/paper/voxel_ldm_class.yaml``, timed for a few steps and extrapolated (``--paper``).
 
-Goals (issue 12): at most 6 s per object at 100 steps with CFG (the seed's figure on an RTX
+Goals (issue 12): at most 6 s per object at 100 steps with CFG (the paper's figure on an RTX
 4090), and at least as fast as MONAI's UNet at equal size.
 
 Usage: ``pip install -e ".[bench]"`` (MONAI), then

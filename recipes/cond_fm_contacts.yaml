@@ -1,13 +1,13 @@
-# The main job: tactile shape estimation from one grasp (seed 000). The occupancy VAE stage
+# The main job: tactile shape estimation from one grasp (shape from grasp). The occupancy VAE stage
 # (reused when already fitted), then conditional latent flow matching on the grasp's contacts
 # and normals through a PointNet trained with the flow (the best encoder of Table III), with a
-# Gaussian source. It is evaluated on val and on the held-out family beside the seed's own
+# Gaussian source. It is evaluated on val and on the held-out family beside the paper's own
 # encoding (the frozen VAE encoder with warm init, recipes/cond_fm_contacts_warm.yaml), the
 # VAE's reconstruction (the ceiling), a random training latent, and the training shape nearest
 # to the contacts (retrieval), with paired bootstrap intervals of the model minus each; the
 # model's samples refined to agree with the touch (contacts and the fingers' free space) are a
 # row of their own. CPU size: the whole job runs on a 2-core machine in about 10 minutes;
-# recipes/paper/ has the seed's sizes.
+# recipes/paper/ has the paper's sizes.
 base: [cond_fm_contacts_warm.yaml]
 description: latent FM from contacts + normals (PointNet), Gaussian source, CPU size
 requires:

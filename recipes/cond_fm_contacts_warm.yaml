@@ -1,6 +1,6 @@
 # Conditional latent flow matching on contacts + normals through the frozen VAE encoder, with
-# the seed's warm init: the source distribution's mean is the VAE encoding of the contacts
-# (seed 000, Sec. III-D, last row of Table III). CPU size; evaluated beside the Gaussian-source
+# the paper's warm init: the source distribution's mean is the VAE encoding of the contacts
+# (shape from grasp, Sec. III-D, last row of Table III). CPU size; evaluated beside the Gaussian-source
 # model by recipes/cond_fm_contacts.yaml.
 description: latent FM from contacts + normals (VAE encoder), warm-init source, CPU size
 requires: {vae: vae_occupancy.yaml}
@@ -11,7 +11,7 @@ task:
   vae: ${requires.vae.task.vae}
   denoiser:
     name: resmlp
-    hidden: 256              # the seed's 512 costs 3.5x the time on a CPU
+    hidden: 256              # the paper's 512 costs 3.5x the time on a CPU
     blocks: 4
     time_dim: 32
     time_mode: film

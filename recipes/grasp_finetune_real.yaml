@@ -1,4 +1,4 @@
-# The control of seed 001's experiment: grasp_net.yaml's model fine-tuned on M = 500 more real
+# The control of the pre-grasp paper's experiment: grasp_net.yaml's model fine-tuned on M = 500 more real
 # shapes (data split `extra`), which neither it nor the voxel LDM has seen; the same steps,
 # batch and learning rate as the fine-tuning on generated shapes (grasp_finetune_generated.yaml).
 description: grasp evaluator fine-tuned on 500 more real shapes (the control)

@@ -1,4 +1,4 @@
-# The class-conditional voxel LDM of seed 001's grasp experiment: voxel_ldm_class.yaml with
+# The class-conditional voxel LDM of the pre-grasp paper's grasp experiment: voxel_ldm_class.yaml with
 # its VAE (and so its data, and its classifier's) on the grasp model's 500 training shapes only
 # (grasp_voxel_vae.yaml). grasp_finetune_generated.yaml generates its 500 shapes from it. It
 # validates once, at its last step, so that its weights are the last ones, not picked by the

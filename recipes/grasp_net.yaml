@@ -1,4 +1,4 @@
-# Seed 001's grasp model: a PointNet evaluator of parallel-jaw candidates (6-DOF GraspNet's
+# The pre-grasp paper's grasp model: a PointNet evaluator of parallel-jaw candidates (6-DOF GraspNet's
 # evaluator, on the seen cloud in each candidate's hand frame), trained on N = 500 real built-in
 # shapes: one depth view each, up to 64 antipodal candidates a view, each labelled by force
 # closure on the true mesh (datamodule/grasp_views). The shapes are the voxel data's of
@@ -31,7 +31,7 @@ task:
   lr: 1.0e-3
   weight_decay: 1.0e-4
   ks: [1, 5, 10]
-  tau: 50                   # seen points between the jaws, the seed's criterion (a quarter of candidates have fewer)
+  tau: 50                   # seen points between the jaws, the paper's criterion (a quarter of candidates have fewer)
   pictures: 4
 trainer:
   max_epochs: 6

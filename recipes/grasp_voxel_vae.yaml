@@ -1,4 +1,4 @@
-# The voxel VAE of seed 001's grasp experiment: voxel_vae.yaml on the 556 shapes of
+# The voxel VAE of the pre-grasp paper's grasp experiment: voxel_vae.yaml on the 556 shapes of
 # grasp_net.yaml's data (500 train + 56 val, the same split), so that the LDM built on it
 # (grasp_ldm_class.yaml) has seen the grasp model's 500 training shapes and no other. It
 # validates once, at its last step, so that its weights are the last ones, not the best on the

@@ -1,11 +1,11 @@
-# Seed 002's model: a conditional WGAN-GP from a surface's -45° image to the GASF code of its 15
+# The Vision2Touch paper's model: a conditional WGAN-GP from a surface's -45° image to the GASF code of its 15
 # tactile properties (U-Net generator, PatchGAN critic, gradient penalty, feature matching,
 # visual-tactile cluster fusion), the properties read back from the code's diagonal. It prints
-# the seed's Table 1: per-property R² and MAE, their means and FID of the GAN, the CNN regressor
+# the paper's Table 1: per-property R² and MAE, their means and FID of the GAN, the CNN regressor
 # (tactile_regression.yaml, required) and the training mean, on val and on the held-out types.
 # Stages: surfaces, FID features, clusters, CNN regressor, GAN; from an empty cache in about
 # 20 minutes here (the CPU size; recipes/paper/vision_to_touch.yaml is the paper's).
-# Table 2: recipes/sweeps/seed002_ablation.yaml (README, "Seed 002").
+# Table 2: recipes/sweeps/seed002_ablation.yaml (README, "Vision to touch").
 description: Vision to touch, conditional GAN of GASF codes with cluster fusion, CPU size
 seed: 0
 requires:

@@ -1,5 +1,5 @@
 # A small 3D CNN that tells the training families apart from their 32^3 grids: it scores the
-# class-conditional samples of recipes/voxel_ldm_class.yaml (seed 001). CPU size, about a minute.
+# class-conditional samples of recipes/voxel_ldm_class.yaml (voxel LDM). CPU size, about a minute.
 description: 3D CNN classifier of the voxel shapes' families, CPU size
 seed: 0
 data: ${requires.vae.data}

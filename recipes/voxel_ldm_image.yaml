@@ -1,4 +1,4 @@
-# Seed 001's image-conditional voxel latent diffusion: the voxel VAE and the classifier stages of
+# The pre-grasp paper's image-conditional voxel latent diffusion: the voxel VAE and the classifier stages of
 # voxel_ldm_class.yaml (reused when fitted), then flow matching in the VAE's 8^3 x 4 latent space
 # with the attention 3D UNet reading one 64x64 depth+normal view (camera 0, fixed in the world
 # frame, so the shape's yaw is visible) through cross-attention (the CNN's 8x8 tokens) and FiLM.

@@ -1,9 +1,9 @@
-# Seed 001's text-conditional voxel latent diffusion: the voxel VAE and the classifier stages of
+# The pre-grasp paper's text-conditional voxel latent diffusion: the voxel VAE and the classifier stages of
 # voxel_ldm_class.yaml (reused when fitted), then flow matching in the VAE's 8^3 x 4 latent space
 # with the attention 3D UNet reading a prompt through cross-attention (its tokens) and FiLM (their
 # mean). The prompts come from the shapes' generator parameters by a fixed grammar (docs/DATA.md);
 # the `text` conditioner is a small transformer trained with the model, the offline stand-in for
-# the seed's CLIP (conditioner `text_clip` reads a local CLIP folder). 10% of the prompts are
+# the paper's CLIP (conditioner `text_clip` reads a local CLIP folder). 10% of the prompts are
 # dropped for classifier-free guidance. Evaluated on val and on the held-out family: PointFlow's
 # set metrics, the classifier's accuracy against the family the prompt names (val), and whether
 # the samples are as tall or flat as their prompts say; beside unconditional samples, the training

@@ -1,6 +1,6 @@
-# Seed 001's 3D convolutional VAE of 32^3 occupancy grids to 8^3 x 4 latents, the `light`
+# The pre-grasp paper's 3D convolutional VAE of 32^3 occupancy grids to 8^3 x 4 latents, the `light`
 # variant (one conv per level, pooling down, nearest up, window attention at the end), at a size
-# that learns on a 2-core CPU in a few minutes. variant: xcube is the seed's other
+# that learns on a 2-core CPU in a few minutes. variant: xcube is the paper's other
 # implementation. The shapes are the grasp data's (same families, seeds and splits).
 description: voxel VAE (light) on the built-in shapes, 32^3 -> 8^3 x 4, CPU size
 seed: 0

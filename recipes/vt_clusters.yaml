@@ -1,4 +1,4 @@
-# Seed 002's visual-tactile clusters (Sec. 3.2): Deep Adaptive Clustering of joint embeddings of
+# The Vision2Touch paper's visual-tactile clusters (Sec. 3.2): Deep Adaptive Clustering of joint embeddings of
 # a surface's image and its 15 tactile properties, and an image-only head that predicts the
 # cluster where no tactile data exists (test time). The GAN (vision_to_touch.yaml) requires it
 # and reuses it by hash. About a minute here; validated once, at the end, so that its best

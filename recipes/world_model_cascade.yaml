@@ -1,4 +1,4 @@
-# Seed 003's cascaded UNets (its Sections 3.4 and 4.3): a chain of N world models, each trained
+# The visual-prediction paper's cascaded UNets (its Sections 3.4 and 4.3): a chain of N world models, each trained
 # on the predictions of the one before it. Stage 1 is the difference model on ground-truth
 # windows; before stage i trains, stage i - 1 rolls min(i - 1, 5) frames forward from a true
 # window (feeding back its own predictions), and those frames become the last ones of stage i's
@@ -6,7 +6,7 @@
 # (`zoo fit recipes/world_model_cascade.yaml cascade.stages=5` reuses the first 3 stages).
 # CPU size, smaller than world_model_diff.yaml so that a stage, its predictions included, trains
 # in under 5 minutes here: 32x32 wrist frames, 1,000 steps, 2,048 predicted training windows a
-# stage. About 10 minutes for 3 stages from an empty cache. recipes/paper/ has the seed's size.
+# stage. About 10 minutes for 3 stages from an empty cache. recipes/paper/ has the paper's size.
 base: [world_model_diff.yaml]
 description: cascaded flow-matching UNets (difference target), each stage trained on the previous one's predictions, CPU size
 cascade:

@@ -1,9 +1,9 @@
-# world_model_cascade.yaml with seed 003's other UNet (its Sections 3.5 and 4.4): every stage's
+# world_model_cascade.yaml with the visual-prediction paper's other UNet (its Sections 3.5 and 4.4): every stage's
 # denoiser is a UNet whose encoder is a ResNet-34 (denoiser/resnet_unet, torchvision's parameter
 # names), FiLM of the actions and the time right after its bottleneck and in the decoder's
 # blocks. Here the encoder starts from scratch; with torchvision's ImageNet file on your disk,
 # `zoo fit recipes/world_model_cascade_resnet.yaml task.denoiser.weights=/path/to/resnet34-b627a593.pth`
-# starts it from ImageNet (the seed's choice), and world_model_cascade_pretrained.yaml from a
+# starts it from ImageNet (the paper's choice), and world_model_cascade_pretrained.yaml from a
 # stage pretrained on the frames. N = cascade.stages, 1 for the single model. The ResNet-34's
 # 21 M parameters make a step about 2.3 times as slow as world_model_cascade.yaml's UNet here:
 # 700 steps, and 1,024 predicted windows a stage, keep a stage's training within 5 minutes on

@@ -1,14 +1,14 @@
-# Seed 003's action-conditioned visual prediction, its main variant: flow matching of the wrist
+# The visual-prediction paper's action-conditioned visual prediction, its main variant: flow matching of the wrist
 # camera's next frame from the 5 past frames (stacked on the UNet's input channels) and the 5
 # actions (joint velocities and gripper command, through an MLP into FiLM: h' = FC(a) h + FC(t)),
-# the target re-parameterised as the difference to the last past frame (the seed's Section 3.3).
+# the target re-parameterised as the difference to the last past frame (the paper's Section 3.3).
 # 10% of the actions are dropped for classifier-free guidance over actions. Data: the built-in
 # robot video (datamodule/robot_video, docs/DATA.md), 216 training episodes of 40 steps.
 # Evaluated by autoregressive rollouts of 10 frames (10 Euler steps a frame) on val and on the
 # held-out episodes (block colours never seen in training): PSNR and SSIM per step, beside the
 # same rollouts with zeroed and with shuffled actions and the copy-last-frame baseline.
-# CPU size: about 13 minutes here from an empty cache. recipes/paper/ has the seed's size.
-# On DROID-100 (a LeRobot dataset on your disk), see the README's "Seed 003" section.
+# CPU size: about 13 minutes here from an empty cache. recipes/paper/ has the paper's size.
+# On DROID-100 (a LeRobot dataset on your disk), see the README's "World model" section.
 description: action-conditioned next-frame prediction (flow matching, 2D UNet, FiLM), difference target, CPU size
 seed: 0
 data:
@@ -36,7 +36,7 @@ task:
     blocks: 1
     attention_levels: [2]
     heads: 4
-    embedding: multiplicative # the seed's FiLM: the actions scale, the time shifts
+    embedding: multiplicative # the paper's FiLM: the actions scale, the time shifts
   objective: {name: flow_matching, sampler: euler}
   conditioner: {name: actions, dim: 128, hidden: 256}
   p_uncond: 0.1

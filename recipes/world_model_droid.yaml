@@ -1,5 +1,5 @@
-# Seed 003's difference-prediction world model (world_model_diff.yaml) on a LeRobot dataset on
-# your disk: DROID-100, the seed's data, or any other (datamodule/lerobot reads the v2.x and v3.0
+# The visual-prediction paper's difference-prediction world model (world_model_diff.yaml) on a LeRobot dataset on
+# your disk: DROID-100, the paper's data, or any other (datamodule/lerobot reads the v2.x and v3.0
 # layouts; nothing is downloaded). Point data.root at the folder holding meta/, data/ and
 # videos/:
 #   zoo fit recipes/world_model_droid.yaml data.root=/path/to/droid_100

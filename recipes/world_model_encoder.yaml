@@ -1,8 +1,8 @@
-# The stage that pretrains seed 003's ResNet-34 encoder where ImageNet weights cannot be had:
+# The stage that pretrains the visual-prediction paper's ResNet-34 encoder where ImageNet weights cannot be had:
 # denoising autoencoding of single training frames (task/frame_denoiser), the frames of
 # world_model_cascade.yaml's data (32x32 wrist camera). world_model_cascade_pretrained.yaml
 # starts every stage's encoder from this one's; with torchvision's ImageNet file on your disk,
-# run world_model_cascade_resnet.yaml with task.denoiser.weights instead (README, "Seed 003").
+# run world_model_cascade_resnet.yaml with task.denoiser.weights instead (README, "World model").
 # About 3 minutes here.
 description: ResNet-34 UNet as a denoising autoencoder of the training frames (encoder pretraining), CPU size
 seed: 0

@@ -1,4 +1,4 @@
-# Seed 003's first world model (its Section 4.1): world_model_diff.yaml with the next frame
+# The visual-prediction paper's first world model (its Section 4.1): world_model_diff.yaml with the next frame
 # itself as the flow-matching target instead of its difference to the last past frame. The
 # seed found that this model largely ignores the actions; the rollout table's zero_actions and
 # shuffled_actions rows (how far the rollout moves, how much worse it gets) measure that here.

@@ -1,4 +1,4 @@
-"""Small ACRONYM grasp files written by the tests, in ACRONYM's layout (zoo.datamodules.acronym)."""
+"""Small ACRONYM grasp files written by the tests, in ACRONYM's layout (zoo.systems.pregrasp.acronym)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import h5py
 import numpy as np
 import trimesh
 
-from zoo.geometry.gripper import ParallelJawGripper, pose_from_axes
+from zoo.systems.pregrasp.gripper import ParallelJawGripper, pose_from_axes
 
 
 def write_acronym(root: Path, name: str, ident: str = "ab" * 8, drop: str | None = None) -> Path:
-    """An ACRONYM file (the keys of zoo.datamodules.acronym) for a box mesh ``meshes/<name>.obj``
+    """An ACRONYM file (the keys of zoo.systems.pregrasp.acronym) for a box mesh ``meshes/<name>.obj``
     in millimetres (``scale`` to metres), with 6 grasps: 3 across its narrow x faces (flex
     successes) and 3 far away (failures)."""
     scale = 0.002

@@ -41,7 +41,7 @@ TINY_TRAIN = [
     "logger=none",
 ]
 TINY = TINY_DATA + TINY_TRAIN
-# The same for the voxel data (seed 001): 16^3 grids, 8 shapes of three training families.
+# The same for the voxel data (voxel LDM): 16^3 grids, 8 shapes of three training families.
 TINY_VOXELS = [
     "data.n_shapes=9",
     "data.n_heldout=2",
@@ -49,7 +49,7 @@ TINY_VOXELS = [
     "data.resolution=16",
     "data.batch_size=4",
 ]
-# The same for the robot video (seed 003): 6 + 2 episodes of 12 steps.
+# The same for the robot video (world model): 6 + 2 episodes of 12 steps.
 TINY_ROBOT_VIDEO = [
     "data.n_episodes=6",
     "data.n_heldout=2",
@@ -60,7 +60,7 @@ TINY_ROBOT_VIDEO = [
 # A LeRobot recipe also needs a dataset: the test writes one (tests/lerobot_files.py) and
 # points data.root at it.
 TINY_LEROBOT = ["data.batch_size=4", "data.val_fraction=0.25", "task.action_dim=4"]
-# The same for the surfaces (seed 002): 10 + 4 materials of 16x16 pixels at three angles.
+# The same for the surfaces (vision to touch): 10 + 4 materials of 16x16 pixels at three angles.
 TINY_SURFACES = [
     "data.n_materials=10",
     "data.n_heldout=4",
@@ -69,7 +69,7 @@ TINY_SURFACES = [
     "data.view_angles=[-45,-40,-10]",
     "data.batch_size=4",
 ]
-# The same for the grasp views (seed 001's pre-grasps): the voxel data's 9 shapes, 3 extra,
+# The same for the grasp views (the pre-grasp paper's pre-grasps): the voxel data's 9 shapes, 3 extra,
 # 8 candidates a 32 x 32 view.
 TINY_GRASP_VIEWS = [
     "data.n_shapes=9",

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from conftest import TINY_DATA, ZOO
 
-from zoo.datamodules import GraspDataModule
-from zoo.datamodules.grasp_data import BrokenCacheError, load_prepared
 from zoo.recipe import load_recipe
 from zoo.registry import DATAMODULES
+from zoo.systems.shape_from_grasp.datamodule import GraspDataModule
+from zoo.systems.shape_from_grasp.grasp_data import BrokenCacheError, load_prepared
 
 OVERRIDES = (*TINY_DATA, "data.seed=21", "data.prepare_workers=1")
 
@@ -191,9 +191,9 @@ def test_a_killed_preparation_leaves_no_cache_and_the_next_one_rebuilds(tmp_path
 
 
 def test_the_cache_module_serves_any_datamodule(tmp_path):
-    """What a new datamodule gets from zoo.datamodules.cache: an atomic write, a checked read,
+    """What a new datamodule gets from zoo.data.cache: an atomic write, a checked read,
     and a broken entry rebuilt with a warning."""
-    from zoo.datamodules.cache import CacheFolder
+    from zoo.data.cache import CacheFolder
 
     frames = {"frames": np.arange(24, dtype=np.uint8).reshape(2, 3, 4)}
     calls = []

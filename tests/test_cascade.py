@@ -1,4 +1,4 @@
-"""Seed 003's cascades: the recipe's chain of stages and their hashes, the training windows of a
+"""The visual-prediction paper's cascades: the recipe's chain of stages and their hashes, the training windows of a
 stage (the previous stage's own rollouts, cached by its hash), and the ResNet-34 encoder option
 (torchvision's names, a weight file, a stage that pretrains it)."""
 
@@ -14,7 +14,7 @@ from zoo.models.resnet import ResNet34Encoder, load_resnet_weights, read_weight_
 from zoo.paths import cache_root
 from zoo.recipe import load_recipe
 from zoo.runs import fit
-from zoo.tasks.world_model import WorldModelTask
+from zoo.systems.world_model import WorldModelTask
 
 CASCADE = REPO / "recipes/world_model_cascade.yaml"
 

@@ -10,13 +10,14 @@ import pytest
 import trimesh
 from conftest import TINY_DATA
 
-import zoo.datamodules.grasp_data as grasp_data
-from zoo.datamodules import GraspDataModule
+import zoo.data.shape_specs as shape_specs
+import zoo.systems.shape_from_grasp.grasp_data as grasp_data
 from zoo.errors import UsageError, ZooError
-from zoo.geometry.grasp_file import read_grasp_file
 from zoo.geometry.mesh_io import load_mesh
 from zoo.recipe import load_recipe
 from zoo.registry import DATAMODULES
+from zoo.systems.shape_from_grasp.datamodule import GraspDataModule
+from zoo.systems.shape_from_grasp.grasp_file import read_grasp_file
 
 
 @pytest.fixture(autouse=True)
@@ -137,7 +138,7 @@ def test_a_procedural_shape_with_non_finite_arrays_is_named_by_family_and_seed(
     corrupt_first_shape(key, monkeypatch)
     dm = tiny_datamodule("data.n_shapes=4", "data.n_heldout=0", "data.heldout_family=null")
     c = dm.config
-    specs = grasp_data.procedural_specs(4, c["families"], None, 0, c["val_fraction"], c["seed"])
+    specs = shape_specs.procedural_specs(4, c["families"], None, 0, c["val_fraction"], c["seed"])
     first = specs["train"][0]  # prepared first
     with pytest.raises(ZooError) as info:
         dm.prepare_data(progress=False)

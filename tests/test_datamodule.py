@@ -11,10 +11,10 @@ import torch
 import trimesh
 from conftest import TINY_DATA, ZOO, zoo_env
 
-from zoo.datamodules import GraspDataModule
-from zoo.geometry.hand import HandModel
 from zoo.recipe import load_recipe
 from zoo.registry import DATAMODULES, RegistryError
+from zoo.systems.shape_from_grasp.datamodule import GraspDataModule
+from zoo.systems.shape_from_grasp.hand import HandModel
 
 
 def tiny_datamodule(*overrides: str) -> GraspDataModule:
@@ -71,7 +71,7 @@ def test_preparation_does_not_depend_on_the_number_of_processes():
     one = tiny_datamodule("data.seed=9", "data.prepare_workers=1", "data.n_shapes=20")
     two = tiny_datamodule("data.seed=9", "data.prepare_workers=2", "data.n_shapes=20")
     assert one.cache_dir == two.cache_dir
-    from zoo.datamodules.grasp_data import load_prepared
+    from zoo.systems.shape_from_grasp.grasp_data import load_prepared
 
     a_dir = one.prepare_data(progress=False)
     a, _ = load_prepared(a_dir)

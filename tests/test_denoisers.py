@@ -21,7 +21,7 @@ TINY = {
     "dit": {"width": 32, "depth": 2, "heads": 2},
 }
 
-# The variants of the seed's Table II, each trained below.
+# The variants of the paper's Table II, each trained below.
 VARIANTS = {
     "mlp-concat": ("mlp", {"time_mode": "concat"}),
     "mlp-film": ("mlp", {"time_mode": "film"}),

@@ -1,4 +1,4 @@
-"""Seed 002's GAN: the gradient penalty against a hand computation, the PatchGAN's receptive
+"""The Vision2Touch paper's GAN: the gradient penalty against a hand computation, the PatchGAN's receptive
 field against the gradient of one score, DAC's pair loss, the critic/generator schedule and
 both optimisers in the checkpoint, exact resume, a non-finite loss, and the recipe's Table 1
 with `zoo eval` and `zoo sample` at tiny size."""
@@ -16,13 +16,13 @@ from conftest import REPO, ZOO, Crash, crash_at, kill_after_first_checkpoint, ti
 from torch import nn
 
 from zoo.errors import RecipeError, ZooError
-from zoo.geometry.surfaces import PROPERTY_NAMES
 from zoo.models.gan import Discriminator, PatchCritic, UNetGenerator, receptive_field
 from zoo.recipe import load_recipe
 from zoo.runs import RunFolder, compose, fit
-from zoo.tasks.tactile.clusters import dac_loss, dac_thresholds
-from zoo.tasks.tactile.gan import GASFGANTask
-from zoo.tasks.tactile.gan_losses import feature_matching_loss, gradient_penalty
+from zoo.systems.vision_to_touch.clusters import dac_loss, dac_thresholds
+from zoo.systems.vision_to_touch.gan import GASFGANTask
+from zoo.systems.vision_to_touch.gan_losses import feature_matching_loss, gradient_penalty
+from zoo.systems.vision_to_touch.materials import PROPERTY_NAMES
 
 RECIPE = "recipes/vision_to_touch.yaml"
 

@@ -18,14 +18,14 @@ from lerobot_files import (
     write_lerobot_dataset,
 )
 
-from zoo.datamodules.lerobot import (
+from zoo.errors import UsageError
+from zoo.systems.world_model.lerobot import (
     LeRobotDataModule,
     list_episodes,
     read_episode,
     read_info,
     square_frame,
 )
-from zoo.errors import UsageError
 
 LENGTHS = [7, 9, 8, 10]
 

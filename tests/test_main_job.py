@@ -212,8 +212,9 @@ def _two_touch_files(tmp_path: Path) -> list[Path]:
     """Two simulated grasps of one procedural shape as grasp files, with their free space."""
     import numpy as np
 
-    from zoo.geometry import OccupancyOracle, make_shape, simulate_grasps
-    from zoo.geometry.grasp_file import write_grasp_file
+    from zoo.geometry import OccupancyOracle, make_shape
+    from zoo.systems.shape_from_grasp.grasp_file import write_grasp_file
+    from zoo.systems.shape_from_grasp.grasp_simulation import simulate_grasps
 
     mesh = make_shape("box", np.random.default_rng(5))
     grasps = simulate_grasps(mesh, OccupancyOracle(mesh), np.random.default_rng(0), 2, n_free=8)
@@ -223,7 +224,7 @@ def _two_touch_files(tmp_path: Path) -> list[Path]:
 def test_sample_unites_several_grasp_files_and_names_the_next_touch(main_run, tmp_path):
     import numpy as np
 
-    from zoo.geometry.grasp_file import read_grasp_file
+    from zoo.systems.shape_from_grasp.grasp_file import read_grasp_file
 
     home, result, _ = main_run
     files = _two_touch_files(tmp_path)

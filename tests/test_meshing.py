@@ -7,11 +7,15 @@ import json
 import numpy as np
 import pytest
 
-from zoo.geometry.grasp_file import GraspFileError, read_grasp_file, write_grasp_file
-from zoo.geometry.grasps import Grasp
 from zoo.geometry.meshing import grid_to_mesh, sample_mesh_surface
 from zoo.geometry.occupancy import grid_points
-from zoo.tasks.grasps import ContactRetrieval
+from zoo.systems.shape_from_grasp import ContactRetrieval
+from zoo.systems.shape_from_grasp.grasp_file import (
+    GraspFileError,
+    read_grasp_file,
+    write_grasp_file,
+)
+from zoo.systems.shape_from_grasp.grasp_simulation import Grasp
 
 
 def test_grid_to_mesh_of_a_sphere_has_its_volume_and_place():

@@ -88,5 +88,5 @@ def test_latent_every_layer_adds_a_projection_of_z_to_each_hidden_layer():
     flat = vae.point_features(points.reshape(-1, 3))
     gathered = vae.decode_gathered(flat, z, torch.arange(2).repeat_interleave(5))
     assert torch.allclose(gathered, expected.flatten(), atol=1e-6)
-    # the default decoder (the seed's) feeds z to its first layer only
+    # the default decoder (the paper's) feeds z to its first layer only
     assert OccupancyVAE(4, 8, 3).decoder_latent_layers is None

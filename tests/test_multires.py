@@ -171,7 +171,7 @@ def test_base_resolution_for():
 
 
 def test_zoo_sample_estimate_is_multires_by_default_and_dense_on_request():
-    from zoo.sampling import estimate_shape
+    from zoo.systems.shape_from_grasp.sample import estimate_shape
 
     vae = AnalyticVAE()
     samples = torch.tensor([[0.25, 1.0], [0.3, 1.0]])

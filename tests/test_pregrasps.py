@@ -1,4 +1,4 @@
-"""Seed 001's pre-grasps: the gripper, antipodal candidates, jaw closing and force closure on
+"""The pre-grasp paper's pre-grasps: the gripper, antipodal candidates, jaw closing and force closure on
 shapes with known answers, ACRONYM's files, precision@k, and the experiment at a tiny size."""
 
 from __future__ import annotations
@@ -14,11 +14,16 @@ from acronym_files import write_acronym, write_acronym_set
 from conftest import REPO, tiny, zoo_at, zoo_in_process
 
 from zoo.errors import UsageError
-from zoo.geometry.antipodal import antipodal_pairs, sample_candidates
-from zoo.geometry.grasp_quality import close_jaws, ferrari_canny, judge_grasps, mass_properties
-from zoo.geometry.gripper import ParallelJawGripper, pose_from_axes
 from zoo.geometry.occupancy import OccupancyOracle
 from zoo.metrics import PrecisionAtK, paired_bootstrap
+from zoo.systems.pregrasp.antipodal import antipodal_pairs, sample_candidates
+from zoo.systems.pregrasp.grasp_quality import (
+    close_jaws,
+    ferrari_canny,
+    judge_grasps,
+    mass_properties,
+)
+from zoo.systems.pregrasp.gripper import ParallelJawGripper, pose_from_axes
 
 SCALE = 1 / 0.15  # the built-in shapes' gripper scale (cube units a metre)
 GRIPPER = ParallelJawGripper.franka().scaled(SCALE)
@@ -123,8 +128,8 @@ def test_ferrari_canny_of_a_two_finger_pinch_of_a_cube_equals_the_hand_computati
 
 
 def test_candidates_from_one_view_are_collision_free_against_what_was_seen():
-    from zoo.geometry.depth_view import depth_view, random_camera
     from zoo.geometry.shapes import make_shape
+    from zoo.systems.pregrasp.depth_view import depth_view, random_camera
 
     rng = np.random.default_rng(0)
     mesh = make_shape("superquadric", rng)
@@ -204,7 +209,7 @@ def test_paired_bootstrap_brackets_the_mean_difference_and_is_zero_for_equal_met
 
 
 def test_acronym_files_are_read_and_normalised_with_their_grasps(tmp_path: Path):
-    from zoo.datamodules.acronym import normalize_acronym, read_acronym
+    from zoo.systems.pregrasp.acronym import normalize_acronym, read_acronym
 
     grasps = read_acronym(write_acronym(tmp_path, "Mug"))
     assert grasps.category == "Mug" and grasps.transforms.shape == (6, 4, 4)
@@ -221,7 +226,7 @@ def test_acronym_files_are_read_and_normalised_with_their_grasps(tmp_path: Path)
 
 
 def test_an_h5_file_without_an_acronym_key_names_the_key(tmp_path: Path):
-    from zoo.datamodules.acronym import read_acronym
+    from zoo.systems.pregrasp.acronym import read_acronym
 
     path = write_acronym(tmp_path, "Bowl", drop="grasps/qualities/flex/object_in_gripper")
     with pytest.raises(UsageError, match="lacks the key 'grasps/qualities/flex/object_in_gripper'"):
@@ -229,7 +234,7 @@ def test_an_h5_file_without_an_acronym_key_names_the_key(tmp_path: Path):
 
 
 def test_the_acronym_datamodule_labels_views_with_the_files_grasps(tmp_path: Path):
-    from zoo.datamodules.acronym import AcronymDataModule
+    from zoo.systems.pregrasp.acronym import AcronymDataModule
 
     files = write_acronym_set(tmp_path)
     data = AcronymDataModule(

@@ -1,12 +1,11 @@
-"""Seed 001's prompt grammar: deterministic per shape, every family covered, a fixed vocabulary."""
+"""The pre-grasp paper's prompt grammar: deterministic per shape, every family covered, a fixed vocabulary."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from zoo.datamodules.grasp_data import ShapeSpec
-from zoo.datamodules.voxels import voxelize
+from zoo.data.shape_specs import ShapeSpec
 from zoo.geometry.prompts import (
     HEIGHT_CLASSES,
     MAX_TOKENS,
@@ -23,6 +22,7 @@ from zoo.geometry.prompts import (
     tokenize,
 )
 from zoo.geometry.shapes import FAMILIES, make_shape
+from zoo.systems.voxel_ldm.datamodule import voxelize
 
 #: the nouns each family's prompts may use
 FAMILY_NOUNS = {

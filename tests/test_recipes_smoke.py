@@ -28,7 +28,7 @@ def shared_home(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("path", RECIPES, ids=str)
 def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
     # every component the recipes name (each encoding, denoiser, objective and conditioner of
-    # seed 000's tables) trains a few steps and is evaluated
+    # the tactile-exploration paper's tables) trains a few steps and is evaluated
     monkeypatch.setenv("ZOO_HOME", str(shared_home))
     overrides = tiny(path, pictures=False)
     if load_recipe(path).cfg["data"]["name"] == "lerobot":  # a dataset on disk: write one

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from zoo.tasks.grasps.refine import constraint_loss, refine_latents, touch_constraints
+from zoo.systems.shape_from_grasp.refine import constraint_loss, refine_latents, touch_constraints
 
 
 def toy_logits(z: torch.Tensor, points: torch.Tensor) -> torch.Tensor:

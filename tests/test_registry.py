@@ -204,10 +204,10 @@ def test_a_factory_made_in_python_filters_and_builds():
 
 
 def test_the_component_index_lists_every_component_zoo_registers():
-    """zoo lists its components from zoo/component_index.py without importing them; the
+    """zoo lists its components from zoo/registry/component_index.py without importing them; the
     index must name exactly what zoo's modules register (regenerate it when this fails)."""
-    from zoo.component_index import COMPONENTS
     from zoo.registry import INDEX_COMMAND, scan_builtin_components
+    from zoo.registry.component_index import COMPONENTS
 
     assert scan_builtin_components() == COMPONENTS, f"stale index: run `{INDEX_COMMAND}`"
 

@@ -17,7 +17,7 @@ from zoo.cli import main
 from zoo.errors import ZooError
 from zoo.recipe import load_recipe
 from zoo.runs import RunFolder, fit
-from zoo.tasks.vae import VAETask
+from zoo.systems.shape_from_grasp.vae import VAETask
 
 # 36 training shapes in batches of 4: 9 steps an epoch, a resumable checkpoint every 4 steps,
 # no validation during training (so the tested weights are the final ones).

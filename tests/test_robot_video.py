@@ -1,4 +1,4 @@
-"""The procedural robot video of seed 003: the arm's physics, the cameras, the splits."""
+"""The procedural robot video of world model: the arm's physics, the cameras, the splits."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from conftest import run_zoo
 
-from zoo.datamodules.robot_video import RobotVideoDataModule
 from zoo.errors import RecipeError
-from zoo.geometry import tabletop as tt
-from zoo.geometry.tabletop_render import render
+from zoo.systems.world_model import tabletop as tt
+from zoo.systems.world_model.robot_video import RobotVideoDataModule
+from zoo.systems.world_model.tabletop_render import render
 
 TINY = {"n_episodes": 6, "n_heldout": 2, "val_fraction": 0.34, "steps": 12, "batch_size": 4}
 
@@ -87,7 +87,7 @@ def test_the_wrist_camera_turns_with_the_gripper_and_the_exterior_one_stays():
     # a block's centre on the exterior view: the fixed camera maps table points to pixels
     block = scene(blocks=[(0.4, 0.3, 0.0)], q=(0.5, -0.5, 0.0))
     image = render(block, "exterior")
-    from zoo.geometry.tabletop_render import EXTERIOR_CENTRE, EXTERIOR_HALF_WIDTH
+    from zoo.systems.world_model.tabletop_render import EXTERIOR_CENTRE, EXTERIOR_HALF_WIDTH
 
     col = int((0.4 - EXTERIOR_CENTRE[0] + EXTERIOR_HALF_WIDTH) / (2 * EXTERIOR_HALF_WIDTH) * 64)
     row = int((EXTERIOR_HALF_WIDTH - (0.3 - EXTERIOR_CENTRE[1])) / (2 * EXTERIOR_HALF_WIDTH) * 64)

@@ -118,7 +118,7 @@ def test_checkpoint_without_weights_is_not_a_zoo_checkpoint(tmp_path, capsys):
 def test_prepared_data_cache_with_an_object_array_is_refused(tmp_path):
     # a real tiny cache, its train split given an object array that would run code, and its
     # meta.json made to match (checksums guard against damage, not against an attacker)
-    from zoo.datamodules.grasp_data import load_prepared
+    from zoo.systems.shape_from_grasp.grasp_data import load_prepared
 
     datamodule = compose(load_recipe("recipes/vae_occupancy.yaml", TINY)).datamodule
     folder = tmp_path / "prepared"
@@ -143,7 +143,7 @@ def test_prepared_data_cache_with_an_object_array_is_refused(tmp_path):
 
 
 def test_grasp_file_with_an_object_array_is_refused(tmp_path):
-    from zoo.geometry.grasp_file import GraspFileError, read_grasp_file
+    from zoo.systems.shape_from_grasp.grasp_file import GraspFileError, read_grasp_file
 
     marker = tmp_path / "pwned"
     evil = np.empty(1, dtype=object)

@@ -1,4 +1,4 @@
-"""Seed 002's surfaces: the built-in materials (properties as documented, splits by material and
+"""The Vision2Touch paper's surfaces: the built-in materials (properties as documented, splits by material and
 by type, views), and the folder + CSV loader of real data with its errors."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from zoo.datamodules.surfaces import SurfaceDataModule
 from zoo.errors import RecipeError, UsageError
-from zoo.geometry import surfaces as sf
+from zoo.systems.vision_to_touch import materials as sf
+from zoo.systems.vision_to_touch.datamodule import SurfaceDataModule
 
 TINY = {
     "n_materials": 10, "n_heldout": 4, "val_fraction": 0.3, "image_size": 16,

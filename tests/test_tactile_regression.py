@@ -1,4 +1,4 @@
-"""Seed 002's measuring stick: per-property R² and MAE against scikit-learn, FID against a
+"""The Vision2Touch paper's measuring stick: per-property R² and MAE against scikit-learn, FID against a
 Fréchet distance computed by hand, each perturbation as documented, and the regression recipe
 at tiny size (its table, its FID stage reused, `zoo eval` under a perturbation)."""
 
@@ -14,10 +14,10 @@ from scipy import linalg
 from sklearn.metrics import mean_absolute_error, r2_score
 from torch import nn
 
-from zoo.geometry.surfaces import PROPERTY_NAMES
 from zoo.models.item_random import ItemRandom
-from zoo.tasks.tactile import perturbations as pt
-from zoo.tasks.tactile.property_rows import PropertyRowMetrics
+from zoo.systems.vision_to_touch import perturbations as pt
+from zoo.systems.vision_to_touch.materials import PROPERTY_NAMES
+from zoo.systems.vision_to_touch.property_rows import PropertyRowMetrics
 
 RECIPE = "recipes/tactile_regression.yaml"
 

@@ -7,13 +7,13 @@ import pytest
 import torch
 
 from zoo.models.conditioners.pointnet import PointNetEncoder
-from zoo.tasks.grasps.active_touch import (
+from zoo.systems.shape_from_grasp.active_touch import (
     candidate_scores,
     choose_touch,
     doubt_scores,
     touch_candidates,
 )
-from zoo.tasks.grasps.touches import draw_touches, gather_touches, union_of_touches
+from zoo.systems.shape_from_grasp.touches import draw_touches, gather_touches, union_of_touches
 
 B, G, K, F = 3, 4, 5, 6
 
@@ -111,7 +111,7 @@ def test_candidate_scores_read_the_mean_of_the_samples_at_the_swept_points() -> 
 
 
 def test_only_conditioners_on_contacts_and_free_space_read_a_union_of_touches() -> None:
-    from zoo.tasks.grasps.touches import touch_keys_read
+    from zoo.systems.shape_from_grasp.touches import touch_keys_read
 
     contacts = PointNetEncoder("contacts", normals=True, cond_dim=8, hidden=8, free_space=True)
     assert touch_keys_read(contacts) == {"contacts", "normals", "contact_mask", "free_points",

@@ -1,4 +1,4 @@
-"""Seed 001's depth+normal views: against a ray-box intersection computed by hand, PNG files
+"""The pre-grasp paper's depth+normal views: against a ray-box intersection computed by hand, PNG files
 written and read back, and the errors of a wrong image."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from PIL import Image
 
 from zoo.errors import UsageError
 from zoo.geometry.occupancy import OccupancyOracle
-from zoo.geometry.views import (
+from zoo.systems.voxel_ldm.views import (
     FAR,
     N_VIEWS,
     NEAR,

@@ -1,4 +1,4 @@
-"""Seed 001's text- and image-conditional voxel latent diffusion: the conditioners train, the rows
+"""The pre-grasp paper's text- and image-conditional voxel latent diffusion: the conditioners train, the rows
 carry their measures, the retrieval baselines and ``zoo sample --prompt/--image``, and the
 pretrained encoders read from local folders (tiny random models written by save_pretrained)."""
 
@@ -16,16 +16,16 @@ from conftest import tiny, zoo_at
 from zoo.checkpoint import load
 from zoo.errors import RecipeError
 from zoo.geometry.prompts import tokenize
-from zoo.geometry.views import write_view_png
 from zoo.recipe import load_recipe
 from zoo.registry import DATAMODULES
 from zoo.runs import fit
-from zoo.tasks.voxels.evaluation import (
+from zoo.systems.voxel_ldm.evaluation import (
     RowMeasures,
     VoxelRowMetrics,
     nearest_with_ties,
     word_counts,
 )
+from zoo.systems.voxel_ldm.views import write_view_png
 
 TEXT = "recipes/voxel_ldm_text.yaml"
 IMAGE = "recipes/voxel_ldm_image.yaml"
@@ -119,7 +119,7 @@ def test_paired_and_attribute_measures_against_hand_counts():
 
 def test_the_attribute_is_read_off_the_prompt_given():
     from zoo.geometry.prompts import prompt_height
-    from zoo.tasks.voxels.evaluation import prompt_heights
+    from zoo.systems.voxel_ldm.evaluation import prompt_heights
 
     ids = np.stack([tokenize(p)[0] for p in ("a tall box", "a box that is flat", "the box")])
     assert [prompt_height(i) for i in ids] == [1, 2, 0]

@@ -1,4 +1,4 @@
-"""Seed 001's voxel system at tiny size: the voxel data, both VAE variants, the class-conditional
+"""The pre-grasp paper's voxel system at tiny size: the voxel data, both VAE variants, the class-conditional
 latent diffusion under every objective, its evaluation table, `zoo sample`, and bad input."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import pytest
 import torch
 from conftest import run_zoo, tiny, zoo_at
 
-from zoo.datamodules.grasps import GraspDataModule
-from zoo.datamodules.voxels import VoxelDataModule
 from zoo.geometry.prompts import MAX_TOKENS
 from zoo.recipe import load_recipe
 from zoo.runs import fit
+from zoo.systems.shape_from_grasp.datamodule import GraspDataModule
+from zoo.systems.voxel_ldm.datamodule import VoxelDataModule
 
 RECIPE = "recipes/voxel_ldm_class.yaml"
 
@@ -30,7 +30,7 @@ zoo = zoo_at
 
 
 def test_voxel_grids_are_the_grasp_datas_shapes(zoo_home):
-    """The same families, seeds and splits as seed 000's data: its shapes, voxelised alike."""
+    """The same families, seeds and splits as the tactile-exploration paper's data: its shapes, voxelised alike."""
     common = {"n_shapes": 9, "n_heldout": 2, "val_fraction": 0.34, "batch_size": 4}
     voxels = VoxelDataModule(resolution=16, **common)
     grasps = GraspDataModule(grid_resolution=16, n_surface_samples=16, grasps_per_shape=1,

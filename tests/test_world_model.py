@@ -1,4 +1,4 @@
-"""Seed 003's world model: targets and their inverse, the rollout metrics, guidance over actions,
+"""The visual-prediction paper's world model: targets and their inverse, the rollout metrics, guidance over actions,
 tiny fits of both recipes, and `zoo sample`."""
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from zoo.models.objectives import FlowMatching
 from zoo.recipe import load_recipe
 from zoo.registry import Factory
 from zoo.runs import fit
-from zoo.tasks.world_model import RolloutMetrics, WorldModelTask
+from zoo.systems.world_model import RolloutMetrics, WorldModelTask
 
 TINY = [*TINY_ROBOT_VIDEO, *TINY_TRAIN, *TINY_TASK["world_model"]]
 
@@ -165,7 +165,7 @@ def fitted(module_home):
 
 
 def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
-    from zoo.datamodules.robot_video import RobotVideoDataModule
+    from zoo.systems.world_model.robot_video import RobotVideoDataModule
 
     _, result = fitted
     metrics = result.metrics["metrics"]
@@ -294,7 +294,7 @@ def test_a_rollout_does_not_depend_on_its_batch(fitted):
     """Each item's noise comes from its own key: alone or batched, the same rollouts (so the
     table does not depend on the batch size or on the number of processes)."""
     from zoo.checkpoint import load
-    from zoo.datamodules.robot_video import RobotVideoDataModule
+    from zoo.systems.world_model.robot_video import RobotVideoDataModule
 
     _, result = fitted
     task = load(result.run.best_checkpoint).eval()

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
-__version__ = "0.1.0"
+from zoo import moved
+
+__version__ = "0.2.0"
+
+moved.install()  # the import paths of zoo 0.1.0 (zoo.moved.MOVED), for one release
 
 
 def load(path: Any) -> Any:

@@ -1,4 +1,9 @@
-"""Loading a trained task from its checkpoint alone."""
+"""Loading a trained task from its checkpoint alone, and reading a checkpoint's parts.
+
+This module sits below the task layer (pyproject.toml's contracts): a task that loads a
+required stage's weights (:func:`load_submodule`) or a whole required stage (:func:`load`)
+imports it at its top, and it knows tasks only through the ``task`` registry.
+"""
 
 from __future__ import annotations
 
@@ -7,14 +12,16 @@ import re
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
 from zoo.errors import RecipeError, UsageError
 from zoo.recipe import Recipe
 from zoo.registry import TASKS
-from zoo.tasks.base import Task
+
+if TYPE_CHECKING:
+    from zoo.tasks.base import Task
 
 
 def read_checkpoint(path: str | Path) -> dict:

@@ -2,7 +2,7 @@
 
 A sweep file (``recipes/sweeps/*.yaml``)::
 
-    description: Table I of seed 000, VAE variants
+    description: Table I of shape from grasp, VAE variants
     name: table1_vae                     # the state's and wandb group's name (default: the stem)
     recipe: ../vae_occupancy.yaml        # the base recipe, relative to this file
     set: {trainer.max_steps: 1200}       # settings of every point (dotted keys)

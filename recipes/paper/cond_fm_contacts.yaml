@@ -1,8 +1,8 @@
-# The main job at the seed's sizes (VAE 4 x 256 on all 1,024 points, FM ResMLP 512, 100
+# The main job at the paper's sizes (VAE 4 x 256 on all 1,024 points, FM ResMLP 512, 100
 # sampling steps), for a GPU: contacts + normals through a PointNet, Gaussian source, beside
-# the seed's warm-init VAE encoding.
+# the paper's warm-init VAE encoding.
 base: [cond_fm_contacts_warm.yaml]
-description: latent FM from contacts + normals (PointNet), Gaussian source, the seed's sizes
+description: latent FM from contacts + normals (PointNet), Gaussian source, the paper's sizes
 requires:
   vae: vae_occupancy.yaml
   warm: cond_fm_contacts_warm.yaml

@@ -1,6 +1,6 @@
-# Warm-init conditional latent flow matching at the seed's sizes, for a GPU.
+# Warm-init conditional latent flow matching at the paper's sizes, for a GPU.
 base: [../cond_fm_contacts_warm.yaml]
-description: latent FM from contacts + normals (VAE encoder), warm-init source, the seed's sizes
+description: latent FM from contacts + normals (VAE encoder), warm-init source, the paper's sizes
 requires: {vae: vae_occupancy.yaml}
 task:
   conditioner: {n_points: 1024}

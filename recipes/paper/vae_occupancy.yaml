@@ -1,7 +1,7 @@
-# Occupancy VAE at the seed's sizes (Sec. III-B: 4 hidden layers of 256, bottleneck 32,
+# Occupancy VAE at the paper's sizes (Sec. III-B: 4 hidden layers of 256, bottleneck 32,
 # sinusoidal encoding, max pooling, all 1024 points), for a GPU.
 base: [../vae_occupancy.yaml]
-description: occupancy VAE on the built-in grasp dataset, the seed's sizes
+description: occupancy VAE on the built-in grasp dataset, the paper's sizes
 task:
   vae:
     hidden: 256

@@ -1,9 +1,9 @@
-# Seed 001's class-conditional voxel latent diffusion at about the seed's size (1.4 GB of
+# The pre-grasp paper's class-conditional voxel latent diffusion at about the paper's size (1.4 GB of
 # weights): a UNet of 224 / 448 / 896 channels, two blocks a level, attention at 4^3 and 2^3,
 # 100 sampling steps. For a GPU: benchmarks/voxel_sampling.py --paper times a few steps of it
 # on this machine and extrapolates.
 base: [../voxel_ldm_class.yaml]
-description: class-conditional voxel LDM at the seed's size, for a GPU
+description: class-conditional voxel LDM at the paper's size, for a GPU
 task:
   denoiser:
     channels: 224

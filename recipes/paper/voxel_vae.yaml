@@ -1,6 +1,6 @@
-# Seed 001's voxel VAE (light) at a GPU size: channels 32 / 64 / 128, trained longer. The seed
+# The pre-grasp paper's voxel VAE (light) at a GPU size: channels 32 / 64 / 128, trained longer. The seed
 # gives no layer widths; this size and the UNet of voxel_ldm_class.yaml put the whole model near
-# the seed's 1.4 GB of weights.
+# the paper's 1.4 GB of weights.
 base: [../voxel_vae.yaml]
 description: voxel VAE (light), GPU size
 task:

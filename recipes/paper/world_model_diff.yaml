@@ -1,8 +1,8 @@
-# Seed 003's difference-prediction world model at about the seed's size, for a GPU: a UNet of
+# The visual-prediction paper's difference-prediction world model at about the paper's size, for a GPU: a UNet of
 # hidden width 256 at its widest (64 / 128 / 256 channels, two blocks a level, attention at
 # 16^2 and 8^2), horizon 10, 50 epochs over 2,000 episodes.
 base: [../world_model_diff.yaml]
-description: action-conditioned next-frame prediction at the seed's size (hidden 256), for a GPU
+description: action-conditioned next-frame prediction at the paper's size (hidden 256), for a GPU
 data:
   n_episodes: 2000
   n_heldout: 100

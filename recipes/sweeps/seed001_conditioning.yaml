@@ -1,11 +1,11 @@
-# Seed 001: conditioning (class / text / image) x objective (flow matching, DDPM, EDM) of the
+# Voxel LDM: conditioning (class / text / image) x objective (flow matching, DDPM, EDM) of the
 # voxel latent diffusion, every point the main recipe of its condition with the objective
 # swapped, at a third of the main recipes' budget (840 steps, 15 epochs) and the first 50 shapes
 # of val and of the held-out family evaluated, so that the nine points run in about an hour on a
 # quiet 2-core CPU. The VAE and classifier stages are shared by every point (reused by hash).
 # Run: zoo sweep recipes/sweeps/seed001_conditioning.yaml
 # Table: zoo compare recipes/sweeps/seed001_conditioning.yaml --out docs/results/seed001_conditioning
-description: "Seed 001: conditioning x objective of the voxel LDM (CPU size)"
+description: "Voxel LDM: conditioning x objective of the voxel LDM (CPU size)"
 recipe: ../voxel_ldm_class.yaml
 set:
   trainer.max_steps: 840

@@ -1,4 +1,4 @@
-# Seed 003's comparison (its Sections 4.1-4.4) at the CPU size of recipes/world_model_cascade.yaml
+# The visual-prediction paper's comparison (its Sections 4.1-4.4) at the CPU size of recipes/world_model_cascade.yaml
 # (32x32 frames, 1,000 steps a stage): next-frame flow matching, the difference target (= a
 # cascade of 1), cascades of 3 and 5 (and of 3 whose stages start from the previous stage's
 # weights instead of a new network), the ResNet-34 encoder pretrained on the training frames
@@ -8,8 +8,8 @@
 # shuffled-action rollouts) are the first row's. The exterior camera has its own table
 # (recipes/sweeps/seed003_exterior.yaml), beside its own copy-last-frame.
 # Run:   zoo sweep recipes/sweeps/seed003_cascade.yaml
-# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/seed003_cascade_table
-description: "Seed 003: frame and difference targets, cascades of 1, 3 and 5, a pretrained encoder (CPU size)"
+# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/world_model_cascade_table
+description: "World model: frame and difference targets, cascades of 1, 3 and 5, a pretrained encoder (CPU size)"
 recipe: ../world_model_cascade.yaml
 points:
   - {label: "difference (cascade of 1)", set: {cascade.stages: 1}}

@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from zoo.geometry import OccupancyOracle, make_shape, simulate_grasps
-from zoo.geometry.grasps import FREE_CLEARANCE, execute_touch
-from zoo.tasks.grasps.active_touch import touch_candidates
+from zoo.geometry import OccupancyOracle, make_shape
+from zoo.systems.shape_from_grasp.active_touch import touch_candidates
+from zoo.systems.shape_from_grasp.grasp_simulation import (
+    FREE_CLEARANCE,
+    execute_touch,
+    simulate_grasps,
+)
 
 HALF = np.array([0.2, 0.15, 0.3])  # the box's half extents
 

@@ -8,15 +8,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from zoo.geometry import (
+from zoo.geometry import FAMILIES, OccupancyOracle, make_shape
+from zoo.systems.shape_from_grasp.grasp_simulation import (
     DEFAULT_MIN_QUALITY,
-    FAMILIES,
-    HandModel,
-    OccupancyOracle,
     grasp_quality,
-    make_shape,
     simulate_grasps,
 )
+from zoo.systems.shape_from_grasp.hand import HandModel
 
 
 def _surface_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:

@@ -6,14 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from zoo.geometry import (
-    HAND_CONFIG_DIM,
-    HandModel,
-    OccupancyOracle,
-    config_from_pose,
-    make_shape,
-    simulate_grasps,
-)
+from zoo.geometry import OccupancyOracle, make_shape
+from zoo.systems.shape_from_grasp.grasp_simulation import simulate_grasps
+from zoo.systems.shape_from_grasp.hand import HAND_CONFIG_DIM, HandModel, config_from_pose
 
 
 def test_straight_fingers_at_the_identity_pose() -> None:

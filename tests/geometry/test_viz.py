@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from zoo.geometry import OccupancyOracle, make_shape, simulate_grasps
-from zoo.viz import plot_shapes_with_grasps
+from zoo.geometry import OccupancyOracle, make_shape
+from zoo.systems.shape_from_grasp.grasp_figure import plot_shapes_with_grasps
+from zoo.systems.shape_from_grasp.grasp_simulation import simulate_grasps
 
 
 def test_plot_shapes_with_grasps_writes_a_png(tmp_path) -> None:

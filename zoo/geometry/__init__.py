@@ -1,12 +1,11 @@
-"""Meshes, occupancy labelling, ray casting and grasp simulation (no torch).
+"""What the systems share of geometry (no torch): shapes, occupancy, mesh files and meshing.
 
-The procedural stand-in for the seed's "ShapeNet meshes + DLR-Hand-II grasp simulation":
-:func:`make_shape` draws watertight shapes, :class:`OccupancyOracle` labels points,
-:func:`simulate_grasps` closes a kinematic :class:`HandModel` on them.
+:func:`make_shape` draws the procedural watertight shapes, :class:`OccupancyOracle` labels
+points inside them, :func:`load_mesh` reads a user's mesh as a normalised watertight volume,
+:func:`grid_to_mesh` meshes an occupancy grid. A system's own simulator (the four-finger hand,
+the parallel-jaw gripper, the table scene) lives in its folder (``zoo/systems/<name>/``).
 """
 
-from zoo.geometry.grasps import DEFAULT_MIN_QUALITY, Grasp, grasp_quality, simulate_grasps
-from zoo.geometry.hand import HAND_CONFIG_DIM, HandModel, HandPose, config_from_pose
 from zoo.geometry.mesh_io import MeshError, load_mesh
 from zoo.geometry.meshing import grid_to_mesh, sample_mesh_surface
 from zoo.geometry.occupancy import (
@@ -17,18 +16,12 @@ from zoo.geometry.occupancy import (
     sample_surface,
 )
 from zoo.geometry.shapes import FAMILIES, make_shape, normalize_mesh
+from zoo.moved import moved_name
 
 __all__ = [
-    "DEFAULT_MIN_QUALITY",
     "FAMILIES",
-    "HAND_CONFIG_DIM",
-    "Grasp",
-    "HandModel",
-    "HandPose",
     "MeshError",
     "OccupancyOracle",
-    "config_from_pose",
-    "grasp_quality",
     "grid_points",
     "grid_to_mesh",
     "load_mesh",
@@ -38,5 +31,8 @@ __all__ = [
     "sample_mesh_surface",
     "sample_query_points",
     "sample_surface",
-    "simulate_grasps",
 ]
+
+
+def __getattr__(name: str):  # the grasp simulation's names, exported here before 0.2.0
+    return moved_name(__name__, name)

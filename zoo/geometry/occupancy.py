@@ -1,4 +1,4 @@
-"""Occupancy labels and ray casts for a watertight mesh, and the seed's query-point sampling.
+"""Occupancy labels and ray casts for a watertight mesh, and the paper's query-point sampling.
 
 The oracle wraps open3d's ``RaycastingScene`` (about 8 M occupancy labels a second on two
 cores, against 5-10x slower for trimesh with embree and ~1000x without).
@@ -158,7 +158,7 @@ def sample_query_points(
     surface_sampler: Literal["uniform", "sharp_edges"] = "uniform",
     sharp_angle: float = 30.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The seed's occupancy training points: uniform in the cube, then near the surface.
+    """The paper's occupancy training points: uniform in the cube, then near the surface.
 
     Parameters
     ----------
@@ -177,7 +177,7 @@ def sample_query_points(
         Noise scale in units of the cube's side.
     surface_sampler : str
         Where the near-surface points start: ``uniform`` surface samples, or ``sharp_edges``
-        (Dora's sharp edge sampling, seed 001 Sec. 4.2.5): half of them on the salient edges
+        (Dora's sharp edge sampling, voxel LDM Sec. 4.2.5): half of them on the salient edges
         (:func:`zoo.geometry.sharp_edges.sample_sharp_edges`, dihedral angle above
         ``sharp_angle`` degrees), the rest, and all of them on a smooth mesh, uniform.
     sharp_angle : float

@@ -1,4 +1,4 @@
-"""Text prompts of shapes from a fixed grammar: seed 001's text condition, offline.
+"""Text prompts of shapes from a fixed grammar: the pre-grasp paper's text condition, offline.
 
 A shape's words come from its generator's parameters (``mesh.metadata["parameters"]``,
 :data:`zoo.geometry.shapes.PARAMETER_KEYS`) and from its occupancy grid's bounding box, so that

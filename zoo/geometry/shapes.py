@@ -1,4 +1,4 @@
-"""Procedural watertight shapes: a stand-in for the seed's Manifold-repaired ShapeNet meshes.
+"""Procedural watertight shapes: a stand-in for the paper's Manifold-repaired ShapeNet meshes.
 
 Four families, all upright (z up, the base at the lowest z), yawed at random about z only and
 normalised into the cube [-0.5, 0.5]^3 by :func:`normalize_mesh`:
@@ -16,7 +16,7 @@ near-copies of a new one.
 Each mesh carries the generator's discrete choices in ``mesh.metadata["parameters"]``
 (:data:`PARAMETER_KEYS`): its ``kind`` (``"bottle"``, ``"box"``, ``"mug_with_handle"``, ...) and
 the parts and styles that were drawn. Recording them draws no random number, so the shapes are
-those of a generator without it; seed 001's prompts are made from them
+those of a generator without it; the pre-grasp paper's prompts are made from them
 (:mod:`zoo.geometry.prompts`).
 
 Examples

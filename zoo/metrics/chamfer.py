@@ -1,4 +1,4 @@
-"""Chamfer distance of point sets (the seed's CD_mesh, Occupancy Networks' Chamfer-L1)."""
+"""Chamfer distance of point sets (the paper's CD_mesh, Occupancy Networks' Chamfer-L1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Exterior distance-field error of occupancy grids (the seed's extDF)."""
+"""Exterior distance-field error of occupancy grids (the paper's extDF)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def exterior_distance_field(occupied: np.ndarray) -> np.ndarray:
 class ExteriorDistanceFieldError(PerShapeGridMetric):
     """Mean absolute difference of the exterior distance fields of two grids, averaged over shapes.
 
-    The seed's extDF (Sec. III-E): it compares the free space around two shapes and ignores how
+    The paper's extDF (Sec. III-E): it compares the free space around two shapes and ignores how
     their interiors are filled. Per grid, enclosed cavities are filled
     (``scipy.ndimage.binary_fill_holes``, background 6-connected), then the Euclidean distance
     transform of the exterior (``scipy.ndimage.distance_transform_edt``) gives every voxel its

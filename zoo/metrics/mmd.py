@@ -1,4 +1,4 @@
-"""Squared maximum mean discrepancy of two sets of vectors (the seed's MMD^2 of latent codes)."""
+"""Squared maximum mean discrepancy of two sets of vectors (the paper's MMD^2 of latent codes)."""
 
 from __future__ import annotations
 
@@ -145,7 +145,7 @@ def gaussian_kernel_mean(
 class MMD2(VectorSetMetric):
     """Unbiased estimate of the squared maximum mean discrepancy with a Gaussian kernel.
 
-    Gretton et al. 2012, "A Kernel Two-Sample Test" (the unbiased ``MMD^2_u``), as in the seed's
+    Gretton et al. 2012, "A Kernel Two-Sample Test" (the unbiased ``MMD^2_u``), as in the paper's
     Table II on latent codes. With ``k(x, y) = exp(-|x - y|^2 / (2 h^2))``, generated samples
     ``x_i`` (``N`` of them) and real samples ``y_j`` (``M``)::
 

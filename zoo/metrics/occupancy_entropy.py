@@ -1,4 +1,4 @@
-"""Mean binary entropy of predicted occupancy: the seed's "entropy" of Table I (confidence)."""
+"""Mean binary entropy of predicted occupancy: the paper's "entropy" of Table I (confidence)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Volumetric IoU of occupancy grids (the seed's IoU_mesh, Occupancy Networks' IoU)."""
+"""Volumetric IoU of occupancy grids (the paper's IoU_mesh, Occupancy Networks' IoU)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Spread of a VAE posterior's standard deviation over latent dimensions: the seed's
+"""Spread of a VAE posterior's standard deviation over latent dimensions: the paper's
 "std(σ/dim)" of Table I."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Coverage and Density of generated samples (Naeem et al. 2020), as in the seed's Table II."""
+"""Coverage and Density of generated samples (Naeem et al. 2020), as in the paper's Table II."""
 
 from __future__ import annotations
 

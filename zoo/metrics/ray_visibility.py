@@ -1,4 +1,4 @@
-"""Ray visibility error of occupancy grids (the seed's RayV)."""
+"""Ray visibility error of occupancy grids (the paper's RayV)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def ray_lengths(occupied: torch.Tensor) -> torch.Tensor:
 class RayVisibilityError(PerShapeGridMetric):
     """Mean absolute difference of axis-aligned ray lengths into two grids, averaged over shapes.
 
-    The seed's RayV (Sec. III-E): it mimics collision anticipation by casting rays from the box
+    The paper's RayV (Sec. III-E): it mimics collision anticipation by casting rays from the box
     surfaces until they hit an occupied voxel. Grids are indexed ``[x, y, z]``. From every
     boundary pixel of the 6 faces a ray runs along the grid axis into the box (from the face
     ``x = 0`` along +x, from ``x = R - 1`` along -x, likewise for y and z: ``6 R^2`` rays). Its

@@ -26,7 +26,7 @@ class PositionalEncoding(nn.Module):
 
 @ENCODINGS.register("none")
 class IdentityEncoding(PositionalEncoding):
-    """Raw coordinates, unchanged (the "pos enc: none" row of the seed's Table I)."""
+    """Raw coordinates, unchanged (the "pos enc: none" row of the paper's Table I)."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return x

@@ -8,7 +8,7 @@ wrapper sits between any objective and any denoiser: scale 1 is the conditional 
 unconditional one, above 1 guidance towards the condition.
 
 The null condition is learned: a pooled vector, and one token (with a mask that keeps it), so
-that no attention row is ever all-masked. Only the fields in ``fields`` are dropped; seed 003
+that no attention row is ever all-masked. Only the fields in ``fields`` are dropped; world model
 guides on the actions (its ``pooled``/``tokens``) and keeps its past frames (``concat``).
 """
 

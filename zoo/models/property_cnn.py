@@ -1,4 +1,4 @@
-"""A small CNN from an RGB image to property values: seed 002's single-image regression baseline."""
+"""A small CNN from an RGB image to property values: the Vision2Touch paper's single-image regression baseline."""
 
 from __future__ import annotations
 

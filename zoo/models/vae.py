@@ -1,4 +1,4 @@
-"""Occupancy VAE of the seed's Sec. III-B: a PointNet-style encoder of labelled points to a
+"""Occupancy VAE of the paper's Sec. III-B: a PointNet-style encoder of labelled points to a
 Gaussian latent, and an MLP decoder of occupancy at query points given the latent."""
 
 from __future__ import annotations
@@ -36,11 +36,11 @@ class OccupancyVAE(nn.Module):
     Networks' conditional batch norm does everywhere), again computed once per shape.
 
     Args:
-        latent_dim: size of ``z`` (the seed's bottleneck is 32).
+        latent_dim: size of ``z`` (the paper's bottleneck is 32).
         hidden: width of every hidden layer, in encoder and decoder.
-        layers: hidden layers in encoder and decoder (the seed's best model has 4 of 256).
+        layers: hidden layers in encoder and decoder (the paper's best model has 4 of 256).
         encoding: positional encoding of the coordinates (``None``: raw coordinates).
-        pool: ``max`` (the seed's choice) or ``mean`` over the points.
+        pool: ``max`` (the paper's choice) or ``mean`` over the points.
         latent_every_layer: feed ``z`` to every hidden layer of the decoder, not only the first.
 
     Shapes:

@@ -1,6 +1,6 @@
-"""Seed 001's 3D convolutional VAE of occupancy grids, ``vae/voxel``: ``R^3 -> (C, R/4, R/4, R/4)``.
+"""The pre-grasp paper's 3D convolutional VAE of occupancy grids, ``vae/voxel``: ``R^3 -> (C, R/4, R/4, R/4)``.
 
-Both of the seed's implementations (its Sec. 5.1), behind ``variant``:
+Both of the paper's implementations (its Sec. 5.1), behind ``variant``:
 
 - ``xcube`` (after XCube's VAE, adapted to dense grids): two convolutions per level, average
   pooling down, self-attention at the bottleneck, and up-sampling by a transposed convolution

@@ -1,25 +1,18 @@
-"""LightningModules that wire models, objectives and metrics into a trainable stage.
+"""The shared task layer: LightningModules that wire models, objectives and metrics into a stage.
 
-:class:`Task` is the base of every stage; :class:`LatentGenerativeTask` the generic core of the
-latent generative models, of which ``task/latent_flow`` (:mod:`zoo.tasks.grasps`) and
-``task/voxel_ldm`` (:mod:`zoo.tasks.voxels`) and ``task/world_model`` (:mod:`zoo.tasks.world_model`)
-are specialisations.
+:class:`Task` is the base of every stage; :class:`EvaluationTableTask` the base of a stage
+evaluated as a table of rows; :class:`LatentGenerativeTask` the generic core of the latent
+generative models, of which the systems' ``task/latent_flow``, ``task/voxel_ldm`` and
+``task/world_model`` (``zoo/systems/``) are specialisations. Nothing here knows a system.
 """
 
+from zoo.moved import moved_name
 from zoo.tasks.base import Task
-from zoo.tasks.grasps import LatentFlowTask
+from zoo.tasks.evaluation_table import EvaluationTableTask
 from zoo.tasks.latent_generative import LatentGenerativeTask
-from zoo.tasks.vae import VAETask
-from zoo.tasks.voxels import VoxelClassifierTask, VoxelLDMTask, VoxelVAETask
-from zoo.tasks.world_model import WorldModelTask
 
-__all__ = [
-    "LatentFlowTask",
-    "LatentGenerativeTask",
-    "Task",
-    "VAETask",
-    "VoxelClassifierTask",
-    "VoxelLDMTask",
-    "VoxelVAETask",
-    "WorldModelTask",
-]
+__all__ = ["EvaluationTableTask", "LatentGenerativeTask", "Task"]
+
+
+def __getattr__(name: str):  # the system tasks this package exported before 0.2.0
+    return moved_name(__name__, name)

@@ -1,5 +1,8 @@
-"""Pictures of what people would rather look at than read."""
+"""What zoo's pictures share: bare Agg figures, meshes and contacts on the cube's axes
+(:mod:`zoo.viz.figures`). Each system's pictures live in its folder (``zoo/systems/<name>/``)."""
 
-from zoo.viz.grasp_figure import plot_shapes_with_grasps
+from zoo.moved import moved_name
 
-__all__ = ["plot_shapes_with_grasps"]
+
+def __getattr__(name: str):  # plot_shapes_with_grasps, exported here before 0.2.0
+    return moved_name(__name__, name)

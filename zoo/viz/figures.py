@@ -78,3 +78,30 @@ def cube_axes(ax) -> None:
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_zticks([])
+
+
+def render_voxels(probs: np.ndarray, axis: int = 1, opacity: float = 0.6) -> np.ndarray:
+    """Front-to-back compositing of an occupancy grid along ``axis``: colour is depth, each
+    voxel's opacity is ``opacity * p`` (the paper's Fig. 3 style).
+
+    Args:
+        probs: ``(R, R, R)`` probabilities indexed ``[x, y, z]``.
+        axis: the viewing axis (1: look along +y, image axes x and z).
+        opacity: opacity of a voxel of probability 1.
+
+    Returns:
+        ``(R, R, 4)`` RGBA image, rows = the last remaining axis (z, upwards in the picture).
+    """
+    from matplotlib import colormaps
+
+    grid = np.moveaxis(np.asarray(probs, dtype=np.float64), axis, 0)  # depth first
+    depth = grid.shape[0]
+    colours = colormaps["viridis"](np.linspace(0.0, 1.0, depth))[:, :3]
+    image = np.zeros((*grid.shape[1:], 3))
+    transmitted = np.ones(grid.shape[1:])
+    for d in range(depth):
+        alpha = np.clip(opacity * grid[d], 0.0, 1.0)
+        image += (transmitted * alpha)[..., None] * colours[d]
+        transmitted *= 1.0 - alpha
+    rgba = np.concatenate([image, (1.0 - transmitted)[..., None]], axis=-1)
+    return np.transpose(rgba, (1, 0, 2))  # rows = z, columns = x

@@ -1,4 +1,4 @@
-# Seed 000, Table I, row "bottleneck = 64".
+# Shape from grasp, Table I, row "bottleneck = 64".
 base: [vae_default.yaml]
 description: "Table I: bottleneck = 64"
 task:

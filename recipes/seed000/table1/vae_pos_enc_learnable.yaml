@@ -1,4 +1,4 @@
-# Seed 000, Table I, row "pos enc: learnable": the sinusoidal octaves as trained parameters.
+# Shape from grasp, Table I, row "pos enc: learnable": the sinusoidal octaves as trained parameters.
 base: [vae_default.yaml]
 description: "Table I: pos enc: learnable"
 task:

@@ -1,4 +1,4 @@
-# Seed 000, Table I, row "pos enc: none": raw coordinates into the VAE.
+# Shape from grasp, Table I, row "pos enc: none": raw coordinates into the VAE.
 base: [vae_default.yaml]
 description: "Table I: pos enc: none"
 task:

@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "DiT - per dim tokenization".
+# Shape from grasp, Table II, row "DiT - per dim tokenization".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: DiT - per dim tokenization"
 task:

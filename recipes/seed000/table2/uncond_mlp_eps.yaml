@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "MLP Baseline - eps-pred".
+# Shape from grasp, Table II, row "MLP Baseline - eps-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: MLP Baseline - eps-pred"
 task:

@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "ResMLP - eps-pred".
+# Shape from grasp, Table II, row "ResMLP - eps-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP - eps-pred"
 task:

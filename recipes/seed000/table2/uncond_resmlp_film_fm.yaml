@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "ResMLP (FiLM) - FM".
+# Shape from grasp, Table II, row "ResMLP (FiLM) - FM".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP (FiLM) - FM"
 task:

@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "ResMLP - FM": unconditional latent generation. The frozen VAE of the
+# Shape from grasp, Table II, row "ResMLP - FM": unconditional latent generation. The frozen VAE of the
 # main job (reused by hash) encodes every training shape; a ResMLP (hidden 256, time embedding
 # concatenated to the input) learns to generate those latents by flow matching. Evaluation:
 # MMD², Coverage and Density of generated latents against the val latents, beside a random

@@ -1,4 +1,4 @@
-# Seed 000, Table II, row "ResMLP - v-pred".
+# Shape from grasp, Table II, row "ResMLP - v-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP - v-pred"
 task:

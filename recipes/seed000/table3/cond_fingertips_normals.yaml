@@ -1,4 +1,4 @@
-# Seed 000, Table III, row "FM FiLM, cond: fingertips+normals".
+# Shape from grasp, Table III, row "FM FiLM, cond: fingertips+normals".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, cond: fingertips+normals"
 task:

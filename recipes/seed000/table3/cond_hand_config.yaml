@@ -1,4 +1,4 @@
-# Seed 000, Table III, row "FM FiLM, cond: hand config".
+# Shape from grasp, Table III, row "FM FiLM, cond: hand config".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, cond: hand config"
 task:

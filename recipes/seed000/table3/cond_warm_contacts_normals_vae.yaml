@@ -1,4 +1,4 @@
-# Seed 000, Table III, row "FM FiLM, warm init, cond: contacts+normals (VAE)".
+# Shape from grasp, Table III, row "FM FiLM, warm init, cond: contacts+normals (VAE)".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, warm init, cond: contacts+normals (VAE)"
 task:

@@ -1,7 +1,7 @@
-# Seed 000, Table III at the seed's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
+# Shape from grasp, Table III at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
 # 100,000 steps a row, 100 sampling steps, every val and held-out shape evaluated.
 name: table3_cond_paper
-description: "Seed 000 Table III: conditional flow matching (the seed's sizes, GPU)"
+description: "Shape from grasp Table III: conditional flow matching (the paper's sizes, GPU)"
 recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml
 set:
   requires.vae.task.vae.hidden: 256

@@ -15,7 +15,7 @@ name                       Table III rows                              module
 ``hand_config``            hand config                                  :mod:`.hand_config`
 =========================  ==========================================  =====================
 
-Seed 001's voxel diffusion reads a class, a prompt or views; each of these returns a pooled
+The pre-grasp paper's voxel diffusion reads a class, a prompt or views; each of these returns a pooled
 vector and tokens (with their mask):
 
 =========================  ==========================================  =====================
@@ -28,7 +28,7 @@ name                       condition                                   module
 ``image_dinov2``           depth+normal views: DINOv2, frozen          :mod:`.pretrained`
 =========================  ==========================================  =====================
 
-Seed 003's world model reads the past frames and the actions:
+The visual-prediction paper's world model reads the past frames and the actions:
 
 =========================  ==========================================  =====================
 name                       condition                                   module

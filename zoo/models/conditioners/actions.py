@@ -1,4 +1,4 @@
-"""Seed 003's condition of the next frame, ``conditioner/actions``: the K past frames stacked on
+"""The visual-prediction paper's condition of the next frame, ``conditioner/actions``: the K past frames stacked on
 the input channels, and the K actions encoded into one vector (FiLM's ``a``).
 """
 

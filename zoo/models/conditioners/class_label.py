@@ -1,6 +1,6 @@
 """A class label by a learned embedding: ``conditioner/class_label``.
 
-Seed 001's class-conditional voxel latent diffusion: the shape's family is its class. The
+The pre-grasp paper's class-conditional voxel latent diffusion: the shape's family is its class. The
 embedding is both the pooled vector (FiLM) and a single token (cross-attention), so that it
 feeds either kind of denoiser.
 """

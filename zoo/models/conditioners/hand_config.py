@@ -14,7 +14,7 @@ from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.vae import mlp
 from zoo.registry import CONDITIONERS
 
-#: ``zoo.geometry.hand.HAND_CONFIG_DIM`` (not imported: models stay free of the mesh stack)
+#: ``zoo.systems.shape_from_grasp.hand.HAND_CONFIG_DIM`` (not imported: models stay free of the mesh stack)
 HAND_CONFIG_DIM = 18
 
 
@@ -24,7 +24,7 @@ class HandConfigMLP(Conditioner):
     linear layer to the condition.
 
     ``hand_config`` is ``[0:3]`` base position, ``[3:6]`` base rotation vector, ``[6:18]``
-    joint angles in radians (see :mod:`zoo.geometry.hand`).
+    joint angles in radians (see :mod:`zoo.systems.shape_from_grasp.hand`).
 
     Args:
         cond_dim: size of the condition.

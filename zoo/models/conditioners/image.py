@@ -1,9 +1,9 @@
 """Depth + normal views by a small CNN: ``conditioner/image``.
 
-Seed 001 encodes images with DINOv2; offline, this is the default: each chosen view
-(:mod:`zoo.geometry.views`, 4 channels) through one shared strided CNN to a grid of tokens,
+Voxel LDM encodes images with DINOv2; offline, this is the default: each chosen view
+(:mod:`zoo.systems.voxel_ldm.views`, 4 channels) through one shared strided CNN to a grid of tokens,
 with a learned position for every token of every view, trained with the denoiser.
-``image_dinov2`` (:mod:`.pretrained`) is the seed's frozen DINOv2.
+``image_dinov2`` (:mod:`.pretrained`) is the paper's frozen DINOv2.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The seed's pretrained encoders through ``transformers``, frozen, from local folders:
+"""The paper's pretrained encoders through ``transformers``, frozen, from local folders:
 ``conditioner/text_clip`` (CLIP's text tower) and ``conditioner/image_dinov2`` (DINOv2).
 
 Nothing is downloaded: ``path`` is a folder written by ``save_pretrained`` (``config.json`` and

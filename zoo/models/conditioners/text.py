@@ -1,9 +1,9 @@
 """A prompt by a small transformer over the grammar's words: ``conditioner/text``.
 
-Seed 001 encodes prompts with CLIP; offline, this is the default: the prompt's token ids
+Voxel LDM encodes prompts with CLIP; offline, this is the default: the prompt's token ids
 (:mod:`zoo.geometry.prompts`) through a learned embedding with learned positions and a few
 pre-norm transformer layers, trained with the denoiser. ``text_clip``
-(:mod:`.pretrained`) is the seed's frozen CLIP text tower.
+(:mod:`.pretrained`) is the paper's frozen CLIP text tower.
 """
 
 from __future__ import annotations

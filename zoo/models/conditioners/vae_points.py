@@ -25,7 +25,7 @@ class LatentConditioner(Conditioner):
     ``forward(batch) == project(latent(batch))``.
 
     :meth:`latent` does not depend on the trained weights, so a task may compute it once per
-    item and train on :meth:`project` of it; the seed's warm init centres its source on it. Its
+    item and train on :meth:`project` of it; the paper's warm init centres its source on it. Its
     random numbers come from ``rng`` (:mod:`zoo.models.item_random`; ``None``: torch's global
     generator), so that an item keyed by its shape and grasp gets one latent, whenever and in
     whichever process it is computed.
@@ -75,7 +75,7 @@ class VAEPointEncoder(LatentConditioner):
         normal_offset: distance of those points from the measured ones (cube side 1).
         n_points: size of the encoded point set (the VAE's training set size is a good choice);
             at least the number of points (doubled with ``normals``).
-        fill: ``random``: the seed's fixed-size set, the measured points among random empty
+        fill: ``random``: the paper's fixed-size set, the measured points among random empty
             ones; ``none``: the measured (and offset) points alone, the padded slots left out
             of the encoder's pool (:meth:`pool_mask`; a max-pool needs no fixed count).
 
@@ -194,7 +194,7 @@ class VAEContactEncoder(VAEPointEncoder):
         normals: add an empty point ``normal_offset`` outside each contact along its normal.
         normal_offset: distance of those points from the surface (cube side 1).
         n_points: size of the encoded point set, at least ``K`` (``2 K`` with ``normals``).
-        fill: ``random`` (the seed's random empty fill up to ``n_points``) or ``none`` (the
+        fill: ``random`` (the paper's random empty fill up to ``n_points``) or ``none`` (the
             contacts alone, padding masked out of the pool).
 
     Example:

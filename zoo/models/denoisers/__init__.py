@@ -10,11 +10,11 @@ condition's pooled vector (:class:`~zoo.models.denoisers.base.VectorDenoiser`).
 name       class                               architecture
 =========  ==================================  =============================================
 mlp        :class:`~.mlp.MLP`                  plain MLP, time concatenated or by FiLM
-resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the seed's best)
+resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the paper's best)
 unet1d     :class:`~.unet1d.UNet1D`            1D conv UNet over the latent dimensions
 dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim or flat tokens
 unet       :class:`~.unet.UNet`                2D/3D UNet of spatial latents (seeds 001, 003)
-resnet_    :class:`~.resnet_unet.ResNetUNet`   2D UNet with a ResNet-34 encoder (seed 003's
+resnet_    :class:`~.resnet_unet.ResNetUNet`   2D UNet with a ResNet-34 encoder (the visual-prediction paper's
 unet                                           pretrained option)
 =========  ==================================  =============================================
 

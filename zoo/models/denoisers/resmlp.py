@@ -32,7 +32,7 @@ class FiLMResBlock(nn.Module):
 
 @DENOISERS.register("resmlp")
 class ResMLP(VectorDenoiser):
-    """Residual MLP denoiser (the seed's best: hidden 512, FiLM on a 32-d time embedding).
+    """Residual MLP denoiser (the paper's best: hidden 512, FiLM on a 32-d time embedding).
 
     The time embedding goes through a small MLP; the condition's linear projection is added to
     it (:class:`~zoo.models.denoisers.base.TimeCondEmbedding`), and the sum modulates every

@@ -1,8 +1,8 @@
-"""A UNet whose encoder is a ResNet-34, ``denoiser/resnet_unet``: seed 003's pretrained option.
+"""A UNet whose encoder is a ResNet-34, ``denoiser/resnet_unet``: the visual-prediction paper's pretrained option.
 
 The encoder (:class:`~zoo.models.resnet.ResNet34Encoder`, torchvision's parameter names) reads
 the noisy frame with the condition's ``concat`` channels (the past frames) stacked on it; the
-time and the condition enter by FiLM right after its bottleneck (the seed's choice), and again
+time and the condition enter by FiLM right after its bottleneck (the paper's choice), and again
 in every residual block of the decoder (``denoiser/unet``'s :class:`ResBlock`), which climbs
 back to the input's size through the encoder's five feature maps and one of the input itself.
 
@@ -43,7 +43,7 @@ class ResNetUNet(Denoiser):
             multiples of 32.
         decoder_channels: channels of the decoder's levels from ``H/16`` up to ``H`` (five).
         blocks: residual blocks per decoder level.
-        embedding: ``multiplicative`` (seed 003's ``h' = FC(a) h + FC(t)``) or ``scale_shift``.
+        embedding: ``multiplicative`` (the visual-prediction paper's ``h' = FC(a) h + FC(t)``) or ``scale_shift``.
         time_dim: width of the sinusoidal time features; the embedding is ``emb_dim``.
         emb_dim: width of the time and condition embeddings.
         weights: a torchvision ResNet-34 weight file to start the encoder from when a fit starts

@@ -1,4 +1,4 @@
-"""One UNet for 2D and 3D latents, ``denoiser/unet``: seed 001's voxel denoiser and seed 003's
+"""One UNet for 2D and 3D latents, ``denoiser/unet``: the pre-grasp paper's voxel denoiser and the visual-prediction paper's
 video frames.
 
 After OpenAI's guided-diffusion ``unet.py`` (Dhariwal and Nichol 2021), written for zoo: one
@@ -62,7 +62,7 @@ class ResBlock(nn.Module):
 
     - ``scale_shift`` (guided-diffusion): ``norm(y) * (1 + s) + b``, ``(s, b) = Linear(emb)``,
       where ``emb`` sums the time embedding and the pooled condition's (FiLM);
-    - ``multiplicative`` (seed 003): ``h' = FC(a) * norm(y) + FC(t)``, the condition ``a``
+    - ``multiplicative`` (world model): ``h' = FC(a) * norm(y) + FC(t)``, the condition ``a``
       scaling and the time ``t`` shifting (the scale is ``1 + FC(a)``, zero-initialised).
 
     The second convolution is zero-initialised: the block starts as its skip path.
@@ -160,7 +160,7 @@ class UNet(Denoiser):
         blocks: residual blocks per level, on the way down and on the way up.
         attention_levels: levels with self-attention (and cross-attention to tokens).
         heads: attention heads (they divide every attended level's channels).
-        embedding: ``scale_shift`` or seed 003's ``multiplicative`` (:class:`ResBlock`).
+        embedding: ``scale_shift`` or the visual-prediction paper's ``multiplicative`` (:class:`ResBlock`).
         time_dim: width of the sinusoidal time features; the embedding is ``4 * channels``.
         dropout: dropout in the residual blocks.
         cond_dim: width of the condition's pooled vector, FiLM (supplied; 0: none).

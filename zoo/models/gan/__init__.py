@@ -1,4 +1,4 @@
-"""Networks of seed 002's conditional GAN: the ``generator`` and ``discriminator`` kinds (a U-Net
+"""Networks of the Vision2Touch paper's conditional GAN: the ``generator`` and ``discriminator`` kinds (a U-Net
 from an image to a code image, a PatchGAN critic of image and code pairs) and the cluster
 fusion branch that joins a material cluster's embedding to the generator's bottleneck."""
 

@@ -1,4 +1,4 @@
-"""Seed 002's cluster fusion module (Sec. 3.2, Fig. 2 (2)): a material cluster's embedding,
+"""The Vision2Touch paper's cluster fusion module (Sec. 3.2, Fig. 2 (2)): a material cluster's embedding,
 spread over the generator's bottleneck and passed through 4 residual blocks, joined with the
 generator's innermost features."""
 

@@ -1,4 +1,4 @@
-"""Image codes of tactile property vectors (``tactile_code/<name>``): seed 002 translates a
+"""Image codes of tactile property vectors (``tactile_code/<name>``): vision to touch translates a
 surface image into such a code image and reads the properties back from it."""
 
 from zoo.models.tactile_codes.base import TactileCode

@@ -1,4 +1,4 @@
-"""The Gramian Angular Summation Field of a tactile sequence, ``tactile_code/gasf`` (seed 002,
+"""The Gramian Angular Summation Field of a tactile sequence, ``tactile_code/gasf`` (vision to touch,
 Sec. 3.1, after Wang & Oates 2015).
 
 The ``L × P`` values of an item are ordered location-major into a sequence of ``n = L P``
@@ -17,7 +17,7 @@ an ``n × n`` image in ``[-1, 1]``. Its diagonal is ``cos(2φᵢ)``, from which 
 - ``size > n`` (``layout: pad``): the ``n × n`` field at the top left, the rest ``pad_value``;
   the inverse reads the first ``n`` diagonal pixels.
 
-A generated image's diagonal is clamped to ``[-1, 1]`` before the inverse. The seed's size:
+A generated image's diagonal is clamped to ``[-1, 1]`` before the inverse. The paper's size:
 ``n = 75`` (5 locations × 15 properties).
 
 Exact means exact in float64 (round trip within 1e-12). In float32 the square root of Eq. 4
@@ -46,7 +46,7 @@ class GASF(TactileCode):
         properties: ``P``, properties per location.
         size: the side of the code images (``null``: ``L P``, the field itself).
         layout: ``upsample`` (``size`` a multiple of ``L P``) or ``pad`` (``size >= L P``).
-        value_range: the values' fixed range, ``[0, value_range]`` (100 for the seed's).
+        value_range: the values' fixed range, ``[0, value_range]`` (100 for the paper's).
         pad_value: the value of the padding (``layout: pad``).
 
     Example:

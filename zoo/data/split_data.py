@@ -1,0 +1,292 @@
+"""What every built-in datamodule shares: splits held in memory, seeded resumable training
+order, evaluation shards per process, and the refusal of a process with nothing to evaluate.
+
+A subclass prepares and loads ``self.splits`` (name -> a sized split) in :meth:`setup` and says
+how a split becomes a dataset (:meth:`dataset`); the loaders come from here.
+"""
+
+from __future__ import annotations
+
+import inspect
+import logging
+import os
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+from torch.utils.data import DataLoader, Dataset
+
+from zoo.data.cache import (
+    POOL_MIN_JOBS,
+    BrokenCacheError,
+    CacheFolder,
+    CacheWriter,
+    parallel_map,
+)
+from zoo.data.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
+from zoo.errors import RecipeError
+from zoo.paths import cache_root
+from zoo.recipe import data_hash
+
+log = logging.getLogger("zoo")
+
+#: the splits of the built-in data, in order; evaluation runs on val and the held-out family
+SPLITS = ("train", "val", "heldout")
+EVAL_SPLITS = ("val", "heldout")
+
+
+class SplitDataModule(L.LightningDataModule):
+    """Base of the built-in datamodules (module docstring).
+
+    Args:
+        batch_size: items per batch.
+        num_workers: DataLoader worker processes.
+        seed: seed of the training order (zoo sets :attr:`train_seed` to the recipe's seed).
+    """
+
+    zoo_kind = "datamodule"
+    #: the word for one item in error messages
+    item_word = "shape"
+    #: the settings that make a split larger, for error messages
+    size_settings = "data.n_shapes, data.val_fraction, data.n_heldout"
+
+    def __init__(self, batch_size: int, num_workers: int, seed: int) -> None:
+        super().__init__()
+        # a split smaller than the number of processes leaves some without an item (the shard
+        # sampler repeats none); they still take part in every metric's synchronisation
+        self.allow_zero_length_dataloader_with_multiple_devices = True
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+        if num_workers < 0:
+            raise ValueError(f"num_workers must be >= 0, got {num_workers}")
+        self.batch_size = batch_size
+        self.num_workers = num_workers
+        #: seed of the training order; zoo sets it to the recipe's ``seed`` (so seeds of a
+        #: sweep vary the order, not the data)
+        self.train_seed = seed
+        self.splits: dict[str, Any] = {}
+
+    def dataset(self, split: str) -> Dataset:
+        """The items of ``split``."""
+        raise NotImplementedError(f"{type(self).__name__} must implement dataset(split)")
+
+    def _split(self, split: str) -> Any:
+        self.setup()
+        if split not in self.splits:
+            raise KeyError(f"split {split!r} is empty or unknown; splits: {', '.join(self.splits)}")
+        return self.splits[split]
+
+    @property
+    def eval_splits(self) -> list[str]:
+        """The splits evaluated after training, in the order of the test dataloaders."""
+        self.setup()
+        return [s for s in EVAL_SPLITS if s in self.splits]
+
+    def _process(self) -> tuple[int, int]:
+        """``(rank, world_size)`` of this process under the attached Trainer (``(0, 1)``
+        without one)."""
+        trainer = getattr(self, "trainer", None)
+        return (trainer.global_rank, trainer.world_size) if trainer is not None else (0, 1)
+
+    def _loader_options(self) -> dict[str, Any]:
+        return {
+            "batch_size": self.batch_size,
+            "num_workers": self.num_workers,
+            "persistent_workers": self.num_workers > 0,
+        }
+
+    def train_dataloader(self) -> DataLoader:
+        """Seeded order, resumable mid-epoch, an equal share per process (see
+        :mod:`zoo.data.samplers`)."""
+        dataset = self.dataset("train")
+        rank, world = self._process()
+        sampler = EpochShuffleSampler(len(dataset), self.train_seed, rank, world)
+        return ResumableLoader(
+            dataset,
+            sampler,
+            batches_done=self._train_batches_done,
+            drop_last=len(sampler) > self.batch_size,
+            **self._loader_options(),
+        )
+
+    def _train_batches_done(self) -> int:
+        if self.trainer is None:
+            return 0
+        return self.trainer.fit_loop.epoch_loop.batch_progress.current.processed
+
+    @property
+    def eval_batch_size(self) -> int:
+        """Items a batch of an evaluation split (the training ``batch_size`` by default)."""
+        return self.batch_size
+
+    def _eval_loader(self, split: str) -> DataLoader:
+        dataset = self.dataset(split)
+        rank, world = self._process()
+        options = {**self._loader_options(), "batch_size": self.eval_batch_size}
+        return DataLoader(dataset, sampler=ShardSampler(len(dataset), rank, world), **options)
+
+    def val_dataloader(self) -> DataLoader:
+        self._check_every_process_has_an_item(["val"])
+        return self._eval_loader("val")
+
+    def test_dataloader(self) -> list[DataLoader]:
+        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1); each
+        process evaluates its own shard, no item twice."""
+        self._check_every_process_has_an_item(self.eval_splits)
+        return [self._eval_loader(s) for s in self.eval_splits]
+
+    def _check_every_process_has_an_item(
+        self, splits: Sequence[str], sizes: Mapping[str, int] | None = None
+    ) -> None:
+        """Lightning skips the evaluation (and its metrics' synchronisation) of a process whose
+        loaders are all empty, while the others wait for it: refuse that case.
+
+        Args:
+            splits: the splits of the loaders.
+            sizes: the loaders' item counts by split (default: the splits' lengths).
+
+        Raises:
+            RecipeError: no split has as many items as there are processes.
+        """
+        _, world = self._process()
+        if sizes is None:
+            sizes = {s: len(self._split(s)) for s in splits}
+        if world > 1 and max(sizes.values(), default=0) < world:
+            raise RecipeError(
+                f"{world} processes but the {'/'.join(splits)} split(s) have "
+                f"{', '.join(map(str, sizes.values()))} {self.item_word}s: a process would have "
+                "none to evaluate; use fewer processes (trainer.devices) or more "
+                f"{self.item_word}s ({self.size_settings})"
+            )
+
+
+def check_val_split(n: int, val_fraction: float, setting: str, word: str) -> int:
+    """The number of val items of ``n`` at ``val_fraction``; refuses a fraction outside (0, 1)
+    and a split that leaves train or val empty, naming ``setting`` (``data.n_episodes``)."""
+    if not 0 < val_fraction < 1:
+        raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
+    n_val = round(n * val_fraction)
+    if n_val < 1 or n_val >= n:
+        raise RecipeError(
+            f"{setting}={n} with val_fraction={val_fraction} leaves no training or no val {word}"
+        )
+    return n_val
+
+
+def data_config(
+    cls: type, arguments: Mapping[str, Any], loader_only: Collection[str]
+) -> dict[str, Any]:
+    """What determines a datamodule's prepared data: its constructor's arguments (from
+    ``locals()``) less the ``loader_only`` ones (batch size, workers, ...), which change how it
+    is read, not what is prepared."""
+    names = inspect.signature(cls).parameters
+    return {k: arguments[k] for k in names if k not in loader_only}
+
+
+class PreparedDataModule(SplitDataModule):
+    """A :class:`SplitDataModule` whose splits are prepared once into zoo's cache
+    (:mod:`zoo.data.cache`) and read from it: a subclass sets :attr:`config` (what
+    determines the data, :func:`data_config`), :attr:`cache_name` and :attr:`format_version`,
+    and implements ``_write(writer, progress)`` (fill the entry) and ``_split_of(split,
+    arrays, count)`` (one split of a verified entry, read by :meth:`_read`). Its entry is
+    ``$ZOO_CACHE/data/<hash of name and config>``.
+    """
+
+    #: the name hashed with :attr:`config` into the cache key
+    cache_name: str = ""
+    #: the layout's version in ``meta.json``
+    format_version: int = 1
+    #: what the log calls the prepared items ("grids", "surfaces", ...)
+    prepared_what: str = "data"
+    config: dict[str, Any]
+    #: lists ``meta.json`` must hold besides ``counts`` (``("families",)``)
+    meta_lists: tuple[str, ...] = ()
+    #: what a split's file holds, for the message of a broken entry ("grids", "episodes")
+    stored_items: str = "items"
+    #: the entry's ``meta.json``, once read
+    meta: dict[str, Any]
+    #: processes of the preparation pool (``None``: one per core)
+    prepare_workers: int | None = None
+
+    def prepare_map(
+        self,
+        fn: Callable[[Any], Any],
+        jobs: Sequence[Any],
+        desc: str,
+        unit: str,
+        progress: bool = True,
+        min_jobs: int = POOL_MIN_JOBS,
+    ) -> Iterator[Any]:
+        """``fn`` over ``jobs``, in order, in :attr:`prepare_workers` processes
+        (:func:`~zoo.data.cache.parallel_map`), with a progress bar ``desc``."""
+        from tqdm.auto import tqdm
+
+        workers = self.prepare_workers or os.cpu_count() or 1
+        results = parallel_map(fn, jobs, workers, min_jobs=min_jobs)
+        return iter(tqdm(results, total=len(jobs), desc=desc, unit=unit, disable=not progress))
+
+    @property
+    def cache(self) -> CacheFolder:
+        """The prepared data's entry in zoo's cache."""
+        if not self.cache_name:
+            raise NotImplementedError(f"{type(self).__name__} must set cache_name")
+        key = data_hash({"name": self.cache_name, **self.config, **self.cache_extra()})
+        return CacheFolder(cache_root("data") / key, self.format_version)
+
+    def cache_extra(self) -> dict[str, Any]:
+        """What else keys the cache entry besides :attr:`config` (a user folder's fingerprint);
+        nothing by default."""
+        return {}
+
+    def _write(self, writer: CacheWriter, progress: bool = True) -> None:
+        raise NotImplementedError(f"{type(self).__name__} must implement _write(writer, progress)")
+
+    def _split_of(self, split: str, arrays: dict[str, np.ndarray], count: int) -> Any | None:
+        """The split held by ``<split>.npz``'s ``arrays``, or ``None`` when they do not hold
+        its ``count`` items (the entry is broken)."""
+        raise NotImplementedError(
+            f"{type(self).__name__} must implement _split_of(split, arrays, count)"
+        )
+
+    def _read(self, cache: CacheFolder) -> dict[str, Any]:
+        """Every split of the cache entry (:meth:`_split_of`), its files checked against
+        ``meta.json`` first, which must hold ``counts`` and the lists :attr:`meta_lists`;
+        ``meta.json`` is kept as :attr:`meta`.
+
+        Raises:
+            BrokenCacheError: ``meta.json`` lacks them, a file does not match it, or a split's
+                arrays do not hold its items.
+        """
+        meta = cache.read_meta()
+        if not isinstance(meta.get("counts"), dict) or not all(
+            isinstance(meta.get(k), list) for k in self.meta_lists
+        ):
+            raise BrokenCacheError(
+                cache.folder, " or ".join(["meta.json lacks counts", *self.meta_lists])
+            )
+        cache.verify(meta)
+        self.meta = meta  # what _split_of may read (a broken entry is read again, anew)
+        splits = {}
+        for split, count in meta["counts"].items():
+            held = self._split_of(split, cache.read_arrays(f"{split}.npz"), count)
+            if held is None:
+                raise BrokenCacheError(
+                    cache.folder, f"{split}.npz does not hold {count} {self.stored_items}"
+                )
+            splits[split] = held
+        return splits
+
+    def prepare_data(self, progress: bool = True) -> Path:
+        """Prepare the data unless the cache has it; returns the cache folder."""
+        if not self.cache.prepare(lambda writer: self._write(writer, progress)):
+            log.info("data: using prepared %s %s", self.prepared_what, self.cache.folder)
+        return self.cache.folder
+
+    def setup(self, stage: str | None = None) -> None:
+        """Prepare (unless cached) and load the splits, once."""
+        if self.splits:
+            return
+        self.prepare_data()
+        self.splits = self.cache.load(self._write, self._read)

@@ -1,0 +1,46 @@
+"""What the Vision2Touch paper's tasks read from their datamodule (``datamodule/surfaces`` provides it)."""
+
+from __future__ import annotations
+
+import inspect
+
+from zoo.errors import RecipeError
+from zoo.models.tactile_codes import TactileCode
+
+#: what a datamodule must provide to a tactile task
+NEEDED = ("property_names", "targets", "view_images", "view_angles", "types")
+
+
+def check_surface_data(datamodule: object, task: str, code: TactileCode | None = None) -> None:
+    """Refuse data without surface images and tactile properties, or with another number of
+    properties than the code holds."""
+    # looked up statically: a property such as ``types`` would prepare the data
+    missing = [m for m in NEEDED if not _has(datamodule, m)]
+    if missing:
+        raise RecipeError(
+            f"task/{task} reads surface images with tactile properties (datamodule/surfaces); "
+            f"{type(datamodule).__name__} lacks {', '.join(missing)}"
+        )
+    names = datamodule.property_names
+    if code is not None and code.properties != len(names):
+        raise RecipeError(
+            f"task/{task}: the tactile code holds {code.properties} properties a location but "
+            f"the data has {len(names)}; set task.code.properties: {len(names)}"
+        )
+
+
+def check_code_locations(code: TactileCode, locations: int, task: str) -> None:
+    """Refuse data measured at another number of locations than the code holds."""
+    if code.locations != locations:
+        raise RecipeError(
+            f"task/{task}: the tactile code holds {code.locations} locations but the data has "
+            f"{locations}; set task.code.locations: {locations}"
+        )
+
+
+def _has(obj: object, name: str) -> bool:
+    try:
+        inspect.getattr_static(obj, name)
+    except AttributeError:
+        return False
+    return True
