@@ -28,7 +28,7 @@ case's own call (not the imports, not building the inputs).
 Usage: ``OMP_NUM_THREADS=1 python benchmarks/memory.py [--resolution 256] [--points 1000000]
 [--cases decode_dense,chamfer] [--limit-mib 2048]``. Exits 1 when a case's peak reaches
 ``--limit-mib``. ``--child CASE`` runs one case in this process and prints one JSON line (what
-the parent and ``tests/test_memory.py`` read).
+the parent and ``tests/core/test_memory.py`` read).
 """
 
 from __future__ import annotations

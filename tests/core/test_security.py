@@ -1,7 +1,7 @@
 """Nothing that zoo reads runs code: checkpoints, prepared-data caches, grasp files, recipes.
 
 Plugins are code by design; `zoo list` shows what each would import before importing it
-(tests/test_plugins.py).
+(tests/core/test_plugins.py).
 """
 
 from __future__ import annotations

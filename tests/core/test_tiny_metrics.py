@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "fixtures"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fixtures"))
 from tiny_runs import MAIN_RECIPES, fit_tiny  # noqa: E402
 
-FIXTURE = Path(__file__).resolve().parent / "fixtures" / "tiny_metrics.json"
+FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "tiny_metrics.json"
 
 
 @pytest.mark.slow

@@ -9,8 +9,8 @@ from zoo.models.denoisers import MLP, DiT, ResMLP, UNet1D
 from zoo.registry import DENOISERS
 
 ZOO_DENOISERS = sorted(e.name for e in DENOISERS.entries() if e.source == "zoo")
-# the MLP family of vector latents; denoiser/unet (spatial latents) has tests/test_unet_attention.py,
-# denoiser/resnet_unet tests/test_cascade.py
+# the MLP family of vector latents; denoiser/unet (spatial latents) has tests/models/test_unet_attention.py,
+# denoiser/resnet_unet tests/systems/world_model/test_cascade.py
 VECTOR_DENOISERS = [n for n in ZOO_DENOISERS if n not in ("unet", "resnet_unet")]
 
 # Tiny sizes per registered name, so that the tests stay fast on a CPU.
