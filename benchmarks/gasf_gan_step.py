@@ -1,5 +1,5 @@
-"""The Vision2Touch paper's GAN: zoo's training steps per second against a plain PyTorch loop of the same
-networks and losses, and images per second at inference.
+"""The Vision2Touch paper's GAN: zoo's training steps per second against a plain PyTorch loop of the
+same networks and losses, and images per second at inference.
 
 Both loops train ``task/gasf_gan`` as ``recipes/vision_to_touch.yaml`` builds it (U-Net
 generator, PatchGAN critic, cluster fusion; the frozen networks of the required stages keep

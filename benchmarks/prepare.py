@@ -1,14 +1,13 @@
 """Dataset preparation throughput (shapes/s) with 1 and with 2 worker processes, same shapes.
 
-What runs: ``zoo.systems.shape_from_grasp.grasp_data.write_dataset`` on the main job's procedural specs
-(three training families, the ``composite`` family held out, one shape in 20) at the
-datamodule's default settings (512 + 512 query points, a 32^3 grid, 2048 surface samples,
-4 grasps per shape), once per worker count, each into a fresh folder, in the order given by
-``--workers`` and alternating order over ``--rounds``. The time is the whole call: the spawned
-pool's start (each worker imports `zoo.systems.shape_from_grasp.grasp_data`: numpy, trimesh, open3d; not
-torch), every shape, the ``.npz`` writes, their
-sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64) ``write_dataset`` does not start a
-pool at all, so ``--shapes`` must be at least that.
+What runs: ``zoo.systems.shape_from_grasp.grasp_data.write_dataset`` on the main job's procedural
+specs (three training families, the ``composite`` family held out, one shape in 20) at the
+datamodule's default settings (512 + 512 query points, a 32^3 grid, 2048 surface samples, 4 grasps
+per shape), once per worker count, each into a fresh folder, in the order given by ``--workers`` and
+alternating order over ``--rounds``. The time is the whole call: the spawned pool's start (each
+worker imports `zoo.systems.shape_from_grasp.grasp_data`: numpy, trimesh, open3d; not torch), every
+shape, the ``.npz`` writes, their sha256 and the rename. Below ``POOL_MIN_JOBS`` shapes (64)
+``write_dataset`` does not start a pool at all, so ``--shapes`` must be at least that.
 
 Checked: every split's arrays are identical between the worker counts (each shape draws its
 random numbers from its own seed). Also reported: the cost of ``load_prepared`` (the sha256 of
@@ -44,13 +43,12 @@ from pathlib import Path
 import numpy as np
 
 from zoo.data.cache import POOL_MIN_JOBS, CacheFolder
+from zoo.data.shape_specs import ShapeSpec, procedural_specs
 from zoo.geometry.shapes import FAMILIES
 from zoo.systems.shape_from_grasp.grasp_data import (
     FORMAT_VERSION,
     PreparedSplit,
-    ShapeSpec,
     load_prepared,
-    procedural_specs,
     write_dataset,
 )
 

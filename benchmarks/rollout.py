@@ -1,7 +1,7 @@
-"""Frames per second of the visual-prediction paper's autoregressive rollout at 64x64: zoo's world model
-(``recipes/world_model_diff.yaml``: ``denoiser/unet`` with ``dims: 2``, the action conditioner,
-the task's rollout loop) beside diffusers' ``UNet2DModel`` at the same channels, blocks and
-attention levels, in the same run.
+"""Frames per second of the visual-prediction paper's autoregressive rollout at 64x64: zoo's world
+model (``recipes/world_model_diff.yaml``: ``denoiser/unet`` with ``dims: 2``, the action
+conditioner, the task's rollout loop) beside diffusers' ``UNet2DModel`` at the same channels, blocks
+and attention levels, in the same run.
 
 A frame is 10 flow-matching Euler steps (``--steps``); with classifier-free guidance over
 actions each step evaluates the conditional and the unconditional model (one network call on a

@@ -1,5 +1,5 @@
-"""Seconds per object for 100 sampling steps of the pre-grasp paper's voxel latent diffusion: zoo's UNet
-(``denoiser/unet`` as ``recipes/voxel_ldm_class.yaml`` configures it) beside MONAI's
+"""Seconds per object for 100 sampling steps of the pre-grasp paper's voxel latent diffusion: zoo's
+UNet (``denoiser/unet`` as ``recipes/voxel_ldm_class.yaml`` configures it) beside MONAI's
 ``DiffusionModelUNet`` (``spatial_dims=3``) at the same configuration, in the same run.
 
 A step is counted in network evaluations: classifier-free guidance evaluates the conditional

@@ -1,6 +1,6 @@
 # Conditional latent flow matching on contacts + normals through the frozen VAE encoder, with
 # the paper's warm init: the source distribution's mean is the VAE encoding of the contacts
-# (shape from grasp, Sec. III-D, last row of Table III). CPU size; evaluated beside the Gaussian-source
+# (the tactile-exploration paper, Sec. III-D, last row of Table III). CPU size; evaluated beside the Gaussian-source
 # model by recipes/cond_fm_contacts.yaml.
 description: latent FM from contacts + normals (VAE encoder), warm-init source, CPU size
 requires: {vae: vae_occupancy.yaml}

@@ -6,7 +6,7 @@
 # before fine-tuning (pretrained) and the control fine-tuned on 500 more real shapes
 # (grasp_finetune_real.yaml): precision@1/5/10 by force closure on the true meshes of val and of
 # the held-out family, with paired bootstrap 95% intervals of the differences.
-# The whole experiment from an empty cache: README, "Pre-grasps: pre-grasps".
+# The whole experiment from an empty cache: README, "Pre-grasps: grasps fine-tuned on generated shapes".
 description: grasp evaluator fine-tuned on 500 LDM-generated shapes, beside the real control
 base: grasp_net.yaml
 requires:

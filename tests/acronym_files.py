@@ -12,8 +12,9 @@ from zoo.systems.pregrasp.gripper import ParallelJawGripper, pose_from_axes
 
 
 def write_acronym(root: Path, name: str, ident: str = "ab" * 8, drop: str | None = None) -> Path:
-    """An ACRONYM file (the keys of zoo.systems.pregrasp.acronym) for a box mesh ``meshes/<name>.obj``
-    in millimetres (``scale`` to metres), with 6 grasps: 3 across its narrow x faces (flex
+    """An ACRONYM file (the keys of zoo.systems.pregrasp.acronym) for a box mesh
+    ``meshes/<name>.obj`` in millimetres (``scale`` to metres), with 6 grasps: 3 across its narrow x
+    faces (flex
     successes) and 3 far away (failures)."""
     scale = 0.002
     (root / "meshes").mkdir(parents=True, exist_ok=True)

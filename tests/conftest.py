@@ -69,8 +69,8 @@ TINY_SURFACES = [
     "data.view_angles=[-45,-40,-10]",
     "data.batch_size=4",
 ]
-# The same for the grasp views (the pre-grasp paper's pre-grasps): the voxel data's 9 shapes, 3 extra,
-# 8 candidates a 32 x 32 view.
+# The same for the grasp views (the pre-grasp paper's pre-grasps): the voxel data's 9 shapes, 3
+# extra, 8 candidates a 32 x 32 view.
 TINY_GRASP_VIEWS = [
     "data.n_shapes=9",
     "data.n_heldout=2",

@@ -16,6 +16,7 @@ import importlib.abc
 import importlib.machinery
 import sys
 import warnings
+from collections.abc import Callable
 from types import ModuleType
 from typing import Any
 
@@ -120,16 +121,31 @@ MOVED_NAMES: dict[tuple[str, str], str] = {
     ("zoo.geometry", "HandPose"): "zoo.systems.shape_from_grasp.hand",
     ("zoo.geometry", "config_from_pose"): "zoo.systems.shape_from_grasp.hand",
     ("zoo.viz", "plot_shapes_with_grasps"): "zoo.systems.shape_from_grasp.grasp_figure",
-    ("zoo.data", "GraspDataModule"): "zoo.systems.shape_from_grasp.datamodule",
-    ("zoo.data", "ShapeGraspDataset"): "zoo.systems.shape_from_grasp.datamodule",
+    ("zoo.systems.shape_from_grasp.grasp_data", "check_split_settings"): "zoo.data.shape_specs",
+    ("zoo.systems.shape_from_grasp.grasp_data", "procedural_specs"): "zoo.data.shape_specs",
+    ("zoo.systems.shape_from_grasp.grasp_data", "mesh_file_specs"): "zoo.data.shape_specs",
+    ("zoo.datamodules", "GraspDataModule"): "zoo.systems.shape_from_grasp.datamodule",
+    ("zoo.datamodules", "ShapeGraspDataset"): "zoo.systems.shape_from_grasp.datamodule",
 }
 
 
 def _warn(old: str, new: str) -> None:
+    """The warning, attributed to the code that asked for the old path (the first frame outside
+    this module, a package's ``__getattr__`` and importlib), so that Python's default filters
+    show it where they show a deprecation of the caller's own code."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and (
+        frame.f_globals.get("__name__") == __name__
+        or frame.f_code.co_name == "__getattr__"
+        or frame.f_code.co_filename.startswith("<frozen importlib")
+    ):
+        # warnings.warn skips importlib's own frames when it counts: they count for nothing
+        level += not frame.f_code.co_filename.startswith("<frozen importlib")
+        frame = frame.f_back
     warnings.warn(
         f"{old} moved to {new}; the old path goes in zoo {REMOVED_IN}",
         DeprecationWarning,
-        stacklevel=3,
+        stacklevel=level + 1,
     )
 
 
@@ -147,7 +163,7 @@ def moved_name(package: str, name: str) -> Any:
     return getattr(importlib.import_module(module), name)
 
 
-def lazy_exports(package: str, exports: dict[str, str]) -> Any:
+def lazy_exports(package: str, exports: dict[str, str]) -> Callable[[str], Any]:
     """A module ``__getattr__`` for ``package`` that imports ``exports[name]`` (a submodule's
     path) when ``name`` is first asked for: a system's package imports nothing heavy itself,
     so that a process pool's workers, which import one module of it, start without Lightning."""
@@ -175,7 +191,9 @@ class _AliasLoader(importlib.abc.Loader):
 class MovedModuleFinder(importlib.abc.MetaPathFinder):
     """Finds an old module path of :data:`MOVED` and hands back the new module."""
 
-    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
+    def find_spec(
+        self, fullname: str, path: Any = None, target: Any = None
+    ) -> importlib.machinery.ModuleSpec | None:
         new = MOVED.get(fullname)
         if new is None:
             return None

@@ -1,6 +1,6 @@
 # The Vision2Touch paper's GAN at the paper's size, for a GPU: 256² images, the 75 × 75 GASF field up-sampled
 # to 225 × 225, pix2pix's 8-level U-Net (64 to 512 channels) and its 3-layer PatchGAN, whose
-# receptive field is 70 × 70. The seed gives no step count; this trains 400 epochs of the 28
+# receptive field is 70 × 70. The paper gives no step count; this trains 400 epochs of the 28
 # batches. The clusters and the CNN regressor read the same data (the feature stage's, shared by
 # name).
 base: [../vision_to_touch.yaml]

@@ -1,4 +1,4 @@
-# The pre-grasp paper's voxel VAE (light) at a GPU size: channels 32 / 64 / 128, trained longer. The seed
+# The pre-grasp paper's voxel VAE (light) at a GPU size: channels 32 / 64 / 128, trained longer. The paper
 # gives no layer widths; this size and the UNet of voxel_ldm_class.yaml put the whole model near
 # the paper's 1.4 GB of weights.
 base: [../voxel_vae.yaml]

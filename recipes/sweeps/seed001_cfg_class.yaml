@@ -1,10 +1,10 @@
-# Voxel LDM §4.2.4: classifier-free guidance scale 0-5 against fidelity (1-NNA, classifier
+# The pre-grasp paper's §4.2.4: classifier-free guidance scale 0-5 against fidelity (1-NNA, classifier
 # accuracy) and diversity (COV-CD) of the class-conditional voxel LDM (seed001_cfg_text.yaml: the
 # text-conditional one). The model is the main recipe's, reused by hash once fitted, so this only
 # evaluates: the checkpoint at six scales on the first 50 shapes of val and of the held-out
 # family, about 5 minutes on a quiet 2-core CPU after the recipe ran (fitting it first: 13 more).
 # Run: zoo sweep recipes/sweeps/seed001_cfg_class.yaml
-# Plot: zoo compare recipes/sweeps/seed001_cfg_class.yaml --out docs/results/seed001_cfg_class
+# Plot: zoo compare recipes/sweeps/seed001_cfg_class.yaml --out docs/results/voxel_ldm_cfg_class
 description: "Voxel LDM: guidance scale against COV-CD, 1-NNA and class accuracy, class-conditional"
 recipe: ../voxel_ldm_class.yaml
 points:

@@ -4,8 +4,8 @@
 # of val and of the held-out family evaluated, so that the nine points run in about an hour on a
 # quiet 2-core CPU. The VAE and classifier stages are shared by every point (reused by hash).
 # Run: zoo sweep recipes/sweeps/seed001_conditioning.yaml
-# Table: zoo compare recipes/sweeps/seed001_conditioning.yaml --out docs/results/seed001_conditioning
-description: "Voxel LDM: conditioning x objective of the voxel LDM (CPU size)"
+# Table: zoo compare recipes/sweeps/seed001_conditioning.yaml --out docs/results/voxel_ldm_conditioning
+description: "Voxel LDM: conditioning x objective (CPU size)"
 recipe: ../voxel_ldm_class.yaml
 set:
   trainer.max_steps: 840

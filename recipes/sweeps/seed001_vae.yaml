@@ -4,7 +4,7 @@
 # at the CPU size of recipes/voxel_vae.yaml (336 steps). The light row is the voxel recipes' own
 # VAE, reused by hash once any of them ran. About 12 minutes on a quiet 2-core CPU.
 # Run: zoo sweep recipes/sweeps/seed001_vae.yaml
-# Table: zoo compare recipes/sweeps/seed001_vae.yaml --out docs/results/seed001_vae
+# Table: zoo compare recipes/sweeps/seed001_vae.yaml --out docs/results/voxel_ldm_vae
 description: "Voxel LDM VAE ablation: xcube-like against light (CPU size)"
 recipe: ../voxel_vae.yaml
 points:

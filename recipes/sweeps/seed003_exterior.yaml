@@ -1,9 +1,9 @@
 # The visual-prediction paper's exterior camera (its Section 3.6): the difference model of
 # recipes/world_model_cascade.yaml on the fixed exterior camera instead of the wrist's, beside
-# its own copy-last-frame baseline (a camera that barely moves between frames). The seed found
+# its own copy-last-frame baseline (a camera that barely moves between frames). The paper found
 # that there "even models outputting the last ground-truth frame" come close to the truth.
 # Run:   zoo sweep recipes/sweeps/seed003_exterior.yaml
-# Table: zoo compare recipes/sweeps/seed003_exterior.yaml --out docs/results/seed003_exterior
+# Table: zoo compare recipes/sweeps/seed003_exterior.yaml --out docs/results/world_model_exterior
 description: "World model: the exterior camera (CPU size)"
 recipe: ../world_model_cascade.yaml
 points:

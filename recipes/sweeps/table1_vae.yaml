@@ -1,8 +1,8 @@
-# Shape from grasp, Table I: the VAE variants, each a recipe of recipes/seed000/table1/, at a size that
+# The tactile-exploration paper, Table I: the VAE variants, each a recipe of recipes/seed000/table1/, at a size that
 # runs on a 2-core CPU in about 10 minutes (800 steps a row; data prepared once for all).
 # Run: zoo sweep recipes/sweeps/table1_vae.yaml
 # Table: zoo compare recipes/sweeps/table1_vae.yaml --out docs/results/table1_vae
-description: "Shape from grasp Table I: VAE architecture comparison (CPU size)"
+description: "The tactile-exploration paper's Table I: VAE architecture comparison (CPU size)"
 recipe: ../seed000/table1/vae_default.yaml
 set:
   trainer.max_steps: 800

@@ -1,9 +1,9 @@
-# Shape from grasp, Table II: unconditional latent denoising, denoisers x objectives, each a recipe of
+# The tactile-exploration paper, Table II: unconditional latent denoising, denoisers x objectives, each a recipe of
 # recipes/seed000/table2/. Every row uses the main job's VAE (recipes/vae_occupancy.yaml, fitted
 # once, reused by hash) and 600 steps at batch 256: about 20 minutes on a 2-core CPU (the 1D UNet row alone 6-12).
 # Run: zoo sweep recipes/sweeps/table2_uncond.yaml
 # Table: zoo compare recipes/sweeps/table2_uncond.yaml --out docs/results/table2_uncond
-description: "Shape from grasp Table II: unconditional denoising (CPU size)"
+description: "The tactile-exploration paper's Table II: unconditional denoising (CPU size)"
 recipe: ../seed000/table2/uncond_resmlp_fm.yaml
 set:
   trainer.max_steps: 600

@@ -1,11 +1,11 @@
-# Shape from grasp, Table III: conditional latent flow matching, one row per condition encoder (each a
+# The tactile-exploration paper, Table III: conditional latent flow matching, one row per condition encoder (each a
 # recipe of recipes/seed000/table3/), plus the deterministic regressor baseline; the nearest
 # training shape by contact fit, the VAE reconstruction and a random training latent come with
 # every run. All rows share the main job's VAE (reused by hash). 1,000 steps a row, the first 50
 # shapes of val and of the held-out family evaluated: about 30 minutes on a quiet 2-core CPU.
 # Run: zoo sweep recipes/sweeps/table3_cond.yaml
 # Table: zoo compare recipes/sweeps/table3_cond.yaml --out docs/results/table3_cond
-description: "Shape from grasp Table III: conditional flow matching (CPU size)"
+description: "The tactile-exploration paper's Table III: conditional flow matching (CPU size)"
 recipe: ../seed000/table3/cond_contacts_normals_vae.yaml
 set:
   trainer.max_steps: 1000

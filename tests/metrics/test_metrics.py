@@ -41,7 +41,7 @@ def test_metrics_import_without_the_rest_of_zoo():
     code = (
         "import sys; from zoo.metrics import OccupancyIoU; "
         "bad = [m for m in sys.modules if m.split('.')[0] in ('lightning', 'pytorch_lightning', 'open3d') "
-        "or m.startswith(('zoo.tasks', 'zoo.models', 'zoo.geometry', 'zoo.datamodules'))]; "
+        "or m.startswith(('zoo.tasks', 'zoo.models', 'zoo.geometry', 'zoo.data', 'zoo.systems'))]; "
         "print(bad); assert not bad"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -180,7 +180,8 @@ def small_node(name: str, **choices) -> dict:
     return {"name": name, **{k: v for k, v in {**sizes, **choices}.items() if k in params}}
 
 
-# conditioners of other systems than the tactile-exploration paper's grasps, tested below on their own batches
+# conditioners of other systems than the tactile-exploration paper's grasps, tested below on their
+# own batches
 NOT_GRASP_CONDITIONERS = {"class_label", "text", "text_clip", "image", "image_dinov2", "actions"}
 
 

@@ -1,4 +1,5 @@
-"""The Vision2Touch paper's GASF code: pyts' transform on the rescaled sequence (a slow test: pyts compiles at
+"""The Vision2Touch paper's GASF code: pyts' transform on the rescaled sequence (a slow test: pyts
+compiles at
 import), the exact inverse of Eq. 4 on every layout, and its errors."""
 
 from __future__ import annotations

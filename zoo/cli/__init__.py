@@ -27,13 +27,13 @@ COMMANDS = {
     "show": "show",
     "prepare": "prepare",
     "show-data": "show_data",
-    "eval": "eval",
+    "eval": "evaluate",
     "sweep": "sweep",
     "compare": "compare",
     "sample": "sample",
     "touches": "touches",
-    "list": "list",
-    "runs": "runs",
+    "list": "list_components",
+    "runs": "list_runs",
 }
 
 

@@ -9,7 +9,8 @@ WIDE_TABLE = 10
 def format_metrics(result: dict) -> str:
     """A run's metrics: a table per split for ``split/row/metric`` keys (the paper's Table III),
     else aligned ``key value`` lines; columns are marked ↑ or ↓ by the run's
-    ``higher_is_better``. A table of more than :data:`WIDE_TABLE` metrics (the Vision2Touch paper's per
+    ``higher_is_better``. A table of more than :data:`WIDE_TABLE` metrics (the Vision2Touch paper's
+    per
     property) is printed with the metrics down and the rows across."""
     higher_is_better = result.get("higher_is_better") or {}
     metrics = result.get("metrics", {})

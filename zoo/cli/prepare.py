@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from zoo.cli.recipe_arguments import add_recipe_arguments, load_recipe_of
 from zoo.errors import UsageError
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def recipe_datamodule_of(args: argparse.Namespace):
+def recipe_datamodule_of(args: argparse.Namespace) -> Any:
     """The datamodule of the recipe ``args`` names; one with no shapes or preview is refused."""
     from zoo.runs import compose
 

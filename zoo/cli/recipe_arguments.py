@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from zoo.recipe import Recipe
 
 
 def add_recipe_arguments(p: argparse.ArgumentParser) -> None:
@@ -11,7 +15,7 @@ def add_recipe_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("overrides", nargs="*", help="dotted overrides, e.g. task.vae.hidden=64")
 
 
-def load_recipe_of(args: argparse.Namespace):
+def load_recipe_of(args: argparse.Namespace) -> Recipe:
     """The recipe that ``args`` names, composed with its overrides."""
     from zoo.recipe import load_recipe
 

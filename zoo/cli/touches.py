@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from zoo.cli.eval import evaluation_settings
+from zoo.cli.evaluate import evaluation_settings
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -12,8 +12,10 @@ The datamodules themselves live with their systems (``zoo/systems/<name>/``). Th
 imports nothing heavy, so that the processes of a preparation pool start without Lightning.
 """
 
+from typing import Any
+
 from zoo.moved import moved_name
 
 
-def __getattr__(name: str):  # the names zoo.datamodules exported before 0.2.0
-    return moved_name(__name__, name)
+def __getattr__(name: str) -> Any:  # zoo.datamodules, aliased here, exported these before 0.2.0
+    return moved_name("zoo.datamodules", name)

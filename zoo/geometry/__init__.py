@@ -6,6 +6,8 @@ points inside them, :func:`load_mesh` reads a user's mesh as a normalised watert
 the parallel-jaw gripper, the table scene) lives in its folder (``zoo/systems/<name>/``).
 """
 
+from typing import Any
+
 from zoo.geometry.mesh_io import MeshError, load_mesh
 from zoo.geometry.meshing import grid_to_mesh, sample_mesh_surface
 from zoo.geometry.occupancy import (
@@ -34,5 +36,5 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):  # the grasp simulation's names, exported here before 0.2.0
+def __getattr__(name: str) -> Any:  # the grasp simulation's names, exported here before 0.2.0
     return moved_name(__name__, name)

@@ -177,8 +177,8 @@ def sample_query_points(
         Noise scale in units of the cube's side.
     surface_sampler : str
         Where the near-surface points start: ``uniform`` surface samples, or ``sharp_edges``
-        (Dora's sharp edge sampling, voxel LDM Sec. 4.2.5): half of them on the salient edges
-        (:func:`zoo.geometry.sharp_edges.sample_sharp_edges`, dihedral angle above
+        (Dora's sharp edge sampling, the pre-grasp paper's Sec. 4.2.5): half of them on the salient
+        edges (:func:`zoo.geometry.sharp_edges.sample_sharp_edges`, dihedral angle above
         ``sharp_angle`` degrees), the rest, and all of them on a smooth mesh, uniform.
     sharp_angle : float
         The salient edges' dihedral angle threshold, degrees.

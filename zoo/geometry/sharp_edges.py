@@ -1,5 +1,5 @@
-"""Sharp edge sampling (Dora, Chen et al. 2025; voxel LDM, Sec. 4.2.5): points on a mesh's salient
-edges, where a uniform surface sample puts too few of them for a decoder to learn corners.
+"""Sharp edge sampling (Dora, Chen et al. 2025; the pre-grasp paper, Sec. 4.2.5): points on a mesh's
+salient edges, where a uniform surface sample puts too few of them for a decoder to learn corners.
 
 Salient edges are the edges between two faces whose normals differ by more than ``angle``
 degrees (trimesh's face adjacency angles). Points are drawn uniformly along them, by length,

@@ -11,8 +11,8 @@ two directions **summed**:
 
     CD(X, Y) = mean_x min_y |x - y|^2 + mean_y min_x |x - y|^2
 
-zoo's :class:`~zoo.metrics.ChamferDistance` (the tactile-exploration paper's shape metric) is Occupancy Networks'
-Chamfer-L1 instead: Euclidean (not squared), the two directions averaged.
+zoo's :class:`~zoo.metrics.ChamferDistance` (the tactile-exploration paper's shape metric) is
+Occupancy Networks' Chamfer-L1 instead: Euclidean (not squared), the two directions averaged.
 
 - **MMD-CD** (minimum matching distance, lower is better): for each reference cloud the CD to
   its nearest generated cloud, averaged over the references: fidelity.

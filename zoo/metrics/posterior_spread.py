@@ -15,9 +15,9 @@ class PosteriorSigmaSpread(VectorSetMetric):
 
     For posteriors ``q(z | x) = N(mu, diag(σ²))`` of a set of shapes, ``σ̄_d`` is the mean of
     ``σ_d`` over the shapes, and the metric is the (population) standard deviation of
-    ``σ̄_1 ... σ̄_D``. The seed lists it as "std(σ/dim)" without a formula; this is zoo's reading:
-    0 when every dimension is equally certain, large when some dimensions carry information
-    (small σ) and others collapsed to the prior (σ near 1).
+    ``σ̄_1 ... σ̄_D``. The tactile-exploration paper lists it as "std(σ/dim)" without a formula;
+    this is zoo's reading: 0 when every dimension is equally certain, large when some dimensions
+    carry information (small σ) and others collapsed to the prior (σ near 1).
 
     ``update(logvar)`` takes posterior log-variances ``(B, D)``.
 

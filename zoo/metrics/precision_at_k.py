@@ -1,5 +1,5 @@
 """Precision@k of ranked grasp candidates: of each shape's ``k`` best-scored candidates, the share
-that succeed (voxel LDM, Appendix B.3), averaged over shapes."""
+that succeed (the pre-grasp paper, Appendix B.3), averaged over shapes."""
 
 from __future__ import annotations
 

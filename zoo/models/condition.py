@@ -2,8 +2,8 @@
 
 A conditioner maps a batch to one :class:`Condition`; a denoiser takes that value and uses the
 fields it needs: the MLP family reads the ``pooled`` vector, attention UNets the ``tokens`` (with
-their ``mask``), and a UNet stacks ``concat`` on its input channels (the visual-prediction paper's past frames).
-Classifier-free guidance drops fields of it by name (:meth:`Condition.drop`).
+their ``mask``), and a UNet stacks ``concat`` on its input channels (the visual-prediction paper's
+past frames). Classifier-free guidance drops fields of it by name (:meth:`Condition.drop`).
 
 :class:`ConditionSizes` says how wide each field is. The task learns it from the conditioner
 before it builds the denoiser, so that a recipe never spells out a denoiser's condition size.

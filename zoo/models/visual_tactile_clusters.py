@@ -1,6 +1,7 @@
-"""The Vision2Touch paper's visual-tactile clustering networks (Sec. 3.2): a joint encoder of an image and its
-tactile properties whose softmax output is a material's cluster (trained with Deep Adaptive
-Clustering, :mod:`zoo.systems.vision_to_touch.clusters`), and a head that predicts that cluster from the
+"""The Vision2Touch paper's visual-tactile clustering networks (Sec. 3.2): a joint encoder of an
+image and its tactile properties whose softmax output is a material's cluster (trained with Deep
+Adaptive Clustering, :mod:`zoo.systems.vision_to_touch.clusters`), and a head that predicts that
+cluster from the
 image alone, for test time, when no tactile data exists."""
 
 from __future__ import annotations

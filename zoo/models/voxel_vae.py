@@ -1,4 +1,5 @@
-"""The pre-grasp paper's 3D convolutional VAE of occupancy grids, ``vae/voxel``: ``R^3 -> (C, R/4, R/4, R/4)``.
+"""The pre-grasp paper's 3D convolutional VAE of occupancy grids, ``vae/voxel``: ``R^3 -> (C, R/4,
+R/4, R/4)``.
 
 Both of the paper's implementations (its Sec. 5.1), behind ``variant``:
 
@@ -7,8 +8,8 @@ Both of the paper's implementations (its Sec. 5.1), behind ``variant``:
   whose output is gated by a learned mask (XCube predicts which child voxels exist; densely,
   a sigmoid gate per voxel).
 - ``light``: one convolution per level, max pooling down, nearest-neighbour up-sampling, and
-  window self-attention at full resolution at the end for detail. The seed found it sharper and
-  4x smaller.
+  window self-attention at full resolution at the end for detail. The pre-grasp paper found it
+  sharper and 4x smaller.
 
 Every level halves the grid; ``channels`` has one entry per resolution, the first at ``R``, so
 two levels down (three entries) map ``32^3`` to ``8^3``.

@@ -13,7 +13,7 @@ import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import metadata
-from typing import Any, TypeVar
+from typing import Any
 
 from zoo.errors import RegistryError
 
@@ -26,7 +26,6 @@ KIND = "kind"
 #: how to regenerate the index of zoo's own components
 INDEX_COMMAND = "python -m zoo.registry.component_index"
 
-T = TypeVar("T")
 
 #: every kind's registry, by kind
 _REGISTRIES: dict[str, Registry] = {}

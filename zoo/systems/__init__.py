@@ -14,5 +14,5 @@ world_model         robot camera frames predicted from past frames and actions (
 A system imports the shared layers (:mod:`zoo.tasks`, :mod:`zoo.models`, :mod:`zoo.data`,
 :mod:`zoo.geometry`, :mod:`zoo.metrics`, ...) and no other system, except the edge that
 pyproject.toml's import contracts name (``pregrasp`` uses ``voxel_ldm``); nothing shared
-imports a system. Adding one is a folder here, a recipe and a test file (docs/PLUGINS.md).
+imports a system.
 """

@@ -6,6 +6,8 @@ generative models, of which the systems' ``task/latent_flow``, ``task/voxel_ldm`
 ``task/world_model`` (``zoo/systems/``) are specialisations. Nothing here knows a system.
 """
 
+from typing import Any
+
 from zoo.moved import moved_name
 from zoo.tasks.base import Task
 from zoo.tasks.evaluation_table import EvaluationTableTask
@@ -14,5 +16,5 @@ from zoo.tasks.latent_generative import LatentGenerativeTask
 __all__ = ["EvaluationTableTask", "LatentGenerativeTask", "Task"]
 
 
-def __getattr__(name: str):  # the system tasks this package exported before 0.2.0
+def __getattr__(name: str) -> Any:  # the system tasks this package exported before 0.2.0
     return moved_name(__name__, name)

@@ -1,4 +1,4 @@
-# Shape from grasp, Table I, row "bottleneck = 64".
+# The tactile-exploration paper, Table I, row "bottleneck = 64".
 base: [vae_default.yaml]
 description: "Table I: bottleneck = 64"
 task:

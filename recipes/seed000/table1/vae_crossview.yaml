@@ -1,4 +1,4 @@
-# Shape from grasp, Table I, row "crossview": 512 points encoded and a different 512 decoded each step.
+# The tactile-exploration paper, Table I, row "crossview": 512 points encoded and a different 512 decoded each step.
 base: [vae_default.yaml]
 description: "Table I: crossview"
 task:

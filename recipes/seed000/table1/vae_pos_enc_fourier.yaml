@@ -1,4 +1,4 @@
-# Shape from grasp, Table I, row "pos enc: Fourier": random Gaussian Fourier features (Tancik et al.).
+# The tactile-exploration paper, Table I, row "pos enc: Fourier": random Gaussian Fourier features (Tancik et al.).
 base: [vae_default.yaml]
 description: "Table I: pos enc: Fourier (random Gaussian features)"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table I, row "pos enc: learnable": the sinusoidal octaves as trained parameters.
+# The tactile-exploration paper, Table I, row "pos enc: learnable": the sinusoidal octaves as trained parameters.
 base: [vae_default.yaml]
 description: "Table I: pos enc: learnable"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "DiT - per latent tokenization".
+# The tactile-exploration paper, Table II, row "DiT - per latent tokenization".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: DiT - per latent tokenization"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "DiT - per dim tokenization".
+# The tactile-exploration paper, Table II, row "DiT - per dim tokenization".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: DiT - per dim tokenization"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "MLP Baseline - eps-pred".
+# The tactile-exploration paper, Table II, row "MLP Baseline - eps-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: MLP Baseline - eps-pred"
 task:

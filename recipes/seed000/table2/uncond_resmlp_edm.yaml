@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP - EDM (sigma_max = 10)".
+# The tactile-exploration paper, Table II, row "ResMLP - EDM (sigma_max = 10)".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP - EDM (sigma_max = 10)"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP - eps-pred".
+# The tactile-exploration paper, Table II, row "ResMLP - eps-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP - eps-pred"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP (FiLM) - FM".
+# The tactile-exploration paper, Table II, row "ResMLP (FiLM) - FM".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP (FiLM) - FM"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP (FiLM) - FM (h512)".
+# The tactile-exploration paper, Table II, row "ResMLP (FiLM) - FM (h512)".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP (FiLM) - FM (h512)"
 task:

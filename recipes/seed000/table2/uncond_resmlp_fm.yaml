@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP - FM": unconditional latent generation. The frozen VAE of the
+# The tactile-exploration paper, Table II, row "ResMLP - FM": unconditional latent generation. The frozen VAE of the
 # main job (reused by hash) encodes every training shape; a ResMLP (hidden 256, time embedding
 # concatenated to the input) learns to generate those latents by flow matching. Evaluation:
 # MMD², Coverage and Density of generated latents against the val latents, beside a random
@@ -20,7 +20,7 @@ task:
   conditioner: null
   source: gaussian
   lr: 1.0e-3
-  sample_steps: 100          # the seed trains every model to denoise in 100 steps
+  sample_steps: 100          # the paper trains every model to denoise in 100 steps
   pictures: 0
   eval_shapes: null          # all val shapes: the generative metrics need many samples
   batch_size: 256

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "ResMLP - v-pred".
+# The tactile-exploration paper, Table II, row "ResMLP - v-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: ResMLP - v-pred"
 task:

@@ -1,4 +1,4 @@
-# Shape from grasp, Table II, row "1D UNet - eps-pred".
+# The tactile-exploration paper, Table II, row "1D UNet - eps-pred".
 base: [uncond_resmlp_fm.yaml]
 description: "Table II: 1D UNet - eps-pred"
 task:

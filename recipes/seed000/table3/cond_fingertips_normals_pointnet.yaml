@@ -1,4 +1,4 @@
-# Shape from grasp, Table III, row "FM FiLM, cond: fingertips+normals (PointNet)".
+# The tactile-exploration paper, Table III, row "FM FiLM, cond: fingertips+normals (PointNet)".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, cond: fingertips+normals (PointNet)"
 task:

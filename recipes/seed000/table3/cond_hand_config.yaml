@@ -1,4 +1,4 @@
-# Shape from grasp, Table III, row "FM FiLM, cond: hand config".
+# The tactile-exploration paper, Table III, row "FM FiLM, cond: hand config".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: FM FiLM, cond: hand config"
 task:

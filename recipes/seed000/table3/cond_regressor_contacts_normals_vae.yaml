@@ -1,4 +1,4 @@
-# Shape from grasp, Table III, row "baseline: deterministic regressor, cond: contacts+normals (VAE)".
+# The tactile-exploration paper, Table III, row "baseline: deterministic regressor, cond: contacts+normals (VAE)".
 base: [cond_contacts_normals_vae.yaml]
 description: "Table III: baseline: deterministic regressor, cond: contacts+normals (VAE)"
 task:

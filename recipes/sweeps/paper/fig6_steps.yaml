@@ -1,7 +1,7 @@
-# Shape from grasp, Fig. 6 at the paper's sizes, for a GPU: Table III's two rows of paper/table3_cond.yaml
+# The tactile-exploration paper, Fig. 6 at the paper's sizes, for a GPU: Table III's two rows of paper/table3_cond.yaml
 # (reused by hash), each evaluated with 1 to 100 sampling steps on every val shape.
 name: fig6_steps_paper
-description: "Shape from grasp Fig. 6: shape metrics against sampling steps (the paper's sizes, GPU)"
+description: "The tactile-exploration paper's Fig. 6: shape metrics against sampling steps (the paper's sizes, GPU)"
 recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml
 set:
   requires.vae.task.vae.hidden: 256

@@ -1,7 +1,7 @@
-# Shape from grasp, Table II at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml
+# The tactile-exploration paper, Table II at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml
 # (the same hash: fitted once for this and the other paper sweeps), 100,000 steps a row.
 name: table2_uncond_paper
-description: "Shape from grasp Table II: unconditional denoising (the paper's sizes, GPU)"
+description: "The tactile-exploration paper's Table II: unconditional denoising (the paper's sizes, GPU)"
 recipe: ../../seed000/table2/uncond_resmlp_fm.yaml
 set:
   requires.vae.task.vae.hidden: 256

@@ -1,7 +1,7 @@
-# Shape from grasp, Table III at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
+# The tactile-exploration paper, Table III at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
 # 100,000 steps a row, 100 sampling steps, every val and held-out shape evaluated.
 name: table3_cond_paper
-description: "Shape from grasp Table III: conditional flow matching (the paper's sizes, GPU)"
+description: "The tactile-exploration paper's Table III: conditional flow matching (the paper's sizes, GPU)"
 recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml
 set:
   requires.vae.task.vae.hidden: 256

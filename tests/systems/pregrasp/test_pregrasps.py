@@ -1,4 +1,5 @@
-"""The pre-grasp paper's pre-grasps: the gripper, antipodal candidates, jaw closing and force closure on
+"""The pre-grasp paper's pre-grasps: the gripper, antipodal candidates, jaw closing and force
+closure on
 shapes with known answers, ACRONYM's files, precision@k, and the experiment at a tiny size."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""The Vision2Touch paper's GAN: the gradient penalty against a hand computation, the PatchGAN's receptive
-field against the gradient of one score, DAC's pair loss, the critic/generator schedule and
-both optimisers in the checkpoint, exact resume, a non-finite loss, and the recipe's Table 1
+"""The Vision2Touch paper's GAN: the gradient penalty against a hand computation, the PatchGAN's
+receptive field against the gradient of one score, DAC's pair loss, the critic/generator schedule
+and both optimisers in the checkpoint, exact resume, a non-finite loss, and the recipe's Table 1
 with `zoo eval` and `zoo sample` at tiny size."""
 
 from __future__ import annotations

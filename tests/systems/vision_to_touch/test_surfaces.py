@@ -1,4 +1,5 @@
-"""The Vision2Touch paper's surfaces: the built-in materials (properties as documented, splits by material and
+"""The Vision2Touch paper's surfaces: the built-in materials (properties as documented, splits by
+material and
 by type, views), and the folder + CSV loader of real data with its errors."""
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""The Vision2Touch paper's measuring stick: per-property R² and MAE against scikit-learn, FID against a
-Fréchet distance computed by hand, each perturbation as documented, and the regression recipe
+"""The Vision2Touch paper's measuring stick: per-property R² and MAE against scikit-learn, FID
+against a Fréchet distance computed by hand, each perturbation as documented, and the regression
+recipe
 at tiny size (its table, its FID stage reused, `zoo eval` under a perturbation)."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The pre-grasp paper's depth+normal views: against a ray-box intersection computed by hand, PNG files
+"""The pre-grasp paper's depth+normal views: against a ray-box intersection computed by hand, PNG
+files
 written and read back, and the errors of a wrong image."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The pre-grasp paper's text- and image-conditional voxel latent diffusion: the conditioners train, the rows
-carry their measures, the retrieval baselines and ``zoo sample --prompt/--image``, and the
+"""The pre-grasp paper's text- and image-conditional voxel latent diffusion: the conditioners train,
+the rows carry their measures, the retrieval baselines and ``zoo sample --prompt/--image``, and the
 pretrained encoders read from local folders (tiny random models written by save_pretrained)."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The pre-grasp paper's voxel system at tiny size: the voxel data, both VAE variants, the class-conditional
+"""The pre-grasp paper's voxel system at tiny size: the voxel data, both VAE variants, the
+class-conditional
 latent diffusion under every objective, its evaluation table, `zoo sample`, and bad input."""
 
 from __future__ import annotations

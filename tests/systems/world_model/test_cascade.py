@@ -1,5 +1,6 @@
-"""The visual-prediction paper's cascades: the recipe's chain of stages and their hashes, the training windows of a
-stage (the previous stage's own rollouts, cached by its hash), and the ResNet-34 encoder option
+"""The visual-prediction paper's cascades: the recipe's chain of stages and their hashes, the
+training windows of a stage (the previous stage's own rollouts, cached by its hash), and the
+ResNet-34 encoder option
 (torchvision's names, a weight file, a stage that pretrains it)."""
 
 from __future__ import annotations

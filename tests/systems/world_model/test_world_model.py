@@ -1,4 +1,5 @@
-"""The visual-prediction paper's world model: targets and their inverse, the rollout metrics, guidance over actions,
+"""The visual-prediction paper's world model: targets and their inverse, the rollout metrics,
+guidance over actions,
 tiny fits of both recipes, and `zoo sample`."""
 
 from __future__ import annotations

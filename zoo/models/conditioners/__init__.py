@@ -1,5 +1,5 @@
-"""Condition encoders of grasp measurements (seed Table III), registered as
-``conditioner/<name>``; importing this package registers them all.
+"""Condition encoders of grasp measurements (the tactile-exploration paper's Table III), registered
+as ``conditioner/<name>``; importing this package registers them all.
 
 A conditioner maps a grasp batch (see :mod:`zoo.models.conditioners.grasp_points`) to a
 :class:`~zoo.models.condition.Condition`; each of these returns its ``pooled (B, cond_dim)``
@@ -15,8 +15,8 @@ name                       Table III rows                              module
 ``hand_config``            hand config                                  :mod:`.hand_config`
 =========================  ==========================================  =====================
 
-The pre-grasp paper's voxel diffusion reads a class, a prompt or views; each of these returns a pooled
-vector and tokens (with their mask):
+The pre-grasp paper's voxel diffusion reads a class, a prompt or views; each of these returns a
+pooled vector and tokens (with their mask):
 
 =========================  ==========================================  =====================
 name                       condition                                   module

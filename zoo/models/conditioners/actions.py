@@ -1,5 +1,5 @@
-"""The visual-prediction paper's condition of the next frame, ``conditioner/actions``: the K past frames stacked on
-the input channels, and the K actions encoded into one vector (FiLM's ``a``).
+"""The visual-prediction paper's condition of the next frame, ``conditioner/actions``: the K past
+frames stacked on the input channels, and the K actions encoded into one vector (FiLM's ``a``).
 """
 
 from __future__ import annotations

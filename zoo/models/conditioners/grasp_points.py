@@ -1,12 +1,12 @@
 """A grasp's measurements as points: :func:`grasp_points`, shared by the grasp encoders of the
-seed's Table III (Sec. III-D); no row of its own.
+tactile-exploration paper's Table III (Sec. III-D); no row of its own.
 
 A grasp batch (DESIGN.md) is a dict of tensors: ``contacts (B, K, 3)``, ``normals (B, K, 3)``
 (outward surface normals), ``contact_mask (B, K)`` (padded slots ``False``), ``fingertips
 (B, 4, 3)``, ``fingertip_rot (B, 4, 3, 3)`` (columns x = pad direction, y = joint axis, z =
-along the distal link; see :mod:`zoo.systems.shape_from_grasp.hand`), ``base_pose (B, 4, 4)`` (hand base
-transform: rotation's z column = palm normal / approach direction, translation = base
-position) and ``hand_config (B, 18)``. Coordinates are in the cube [-0.5, 0.5]^3.
+along the distal link; see :mod:`zoo.systems.shape_from_grasp.hand`), ``base_pose (B, 4, 4)`` (hand
+base transform: rotation's z column = palm normal / approach direction, translation = base position)
+and ``hand_config (B, 18)``. Coordinates are in the cube [-0.5, 0.5]^3.
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ from zoo.models.condition import Condition, Conditioner, ConditionSizes
 from zoo.models.vae import mlp
 from zoo.registry import CONDITIONERS
 
-#: ``zoo.systems.shape_from_grasp.hand.HAND_CONFIG_DIM`` (not imported: models stay free of the mesh stack)
+#: ``zoo.systems.shape_from_grasp.hand.HAND_CONFIG_DIM`` (not imported: models stay free of the mesh
+# stack)
 HAND_CONFIG_DIM = 18
 
 

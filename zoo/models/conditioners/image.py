@@ -53,7 +53,7 @@ class ViewCNN(Conditioner):
         dim: the token width.
         channels: the widths of the stride-2 convolutions before the last (which gives
             ``dim``); ``len(channels) + 1`` halvings in all.
-        views: which of the data's views to read (``[0]``: one image, as in the seed;
+        views: which of the data's views to read (``[0]``: one image, as in the pre-grasp paper;
             ``[0, 1, 2, 3]``: all four).
         image_size: the views' side in pixels (the data's 64).
         key: the batch key of the views.

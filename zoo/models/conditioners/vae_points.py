@@ -50,12 +50,12 @@ class LatentConditioner(Conditioner):
 class VAEPointEncoder(LatentConditioner):
     """Grasp points encoded by the frozen VAE encoder, then a learned linear map.
 
-    As in the seed (Sec. III-D): every measured point is labelled occupied; with ``normals``, a
-    point ``normal_offset`` away from each on its free side is labelled empty; the remaining of
-    the ``n_points`` slots are random positions in the cube labelled empty (never the shape's
-    real free space, which would leak the answer). Padded contact slots get random positions
-    too and are labelled empty. The VAE encodes the set to its posterior mean ``mu_c`` (the
-    warm-init source mean), and a linear layer maps it to the condition.
+    As in the tactile-exploration paper (Sec. III-D): every measured point is labelled occupied;
+    with ``normals``, a point ``normal_offset`` away from each on its free side is labelled empty;
+    the remaining of the ``n_points`` slots are random positions in the cube labelled empty (never
+    the shape's real free space, which would leak the answer). Padded contact slots get random
+    positions too and are labelled empty. The VAE encodes the set to its posterior mean ``mu_c``
+    (the warm-init source mean), and a linear layer maps it to the condition.
 
     The free side: contact normals point out of the object, so the empty point is at
     ``contact + normal_offset * normal``. A fingertip's pad direction and the palm normal point

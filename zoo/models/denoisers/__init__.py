@@ -1,4 +1,5 @@
-"""Denoisers, registered as ``denoiser/<name>``; the MLP family of the seed paper's Table II.
+"""Denoisers, registered as ``denoiser/<name>``; the MLP family of the tactile-exploration paper's
+Table II.
 
 Every denoiser has the signature ``forward(x (B, *shape), t (B,), cond: Condition | None) ->
 (B, *shape)`` with ``t`` in [0, 1] whatever the objective, so any denoiser trains under any
@@ -14,7 +15,8 @@ resmlp     :class:`~.resmlp.ResMLP`            residual MLP with FiLM (the paper
 unet1d     :class:`~.unet1d.UNet1D`            1D conv UNet over the latent dimensions
 dit        :class:`~.dit.DiT`                  adaLN-Zero transformer, per_dim or flat tokens
 unet       :class:`~.unet.UNet`                2D/3D UNet of spatial latents (seeds 001, 003)
-resnet_    :class:`~.resnet_unet.ResNetUNet`   2D UNet with a ResNet-34 encoder (the visual-prediction paper's
+resnet_    :class:`~.resnet_unet.ResNetUNet`   2D UNet with a ResNet-34 encoder (the
+visual-prediction paper's
 unet                                           pretrained option)
 =========  ==================================  =============================================
 

@@ -1,4 +1,5 @@
-"""Diffusion Transformer denoiser, ``denoiser/dit``: the seed paper's Table II "DiT" rows.
+"""Diffusion Transformer denoiser, ``denoiser/dit``: the tactile-exploration paper's Table II "DiT"
+rows.
 
 Peebles & Xie 2023 ("Scalable Diffusion Models with Transformers"): transformer blocks with
 adaLN-Zero conditioning on the time (+ condition) embedding. Two tokenisations of the latent:

@@ -1,4 +1,4 @@
-"""Plain MLP denoiser, ``denoiser/mlp``: the seed paper's Table II "MLP" baseline row."""
+"""Plain MLP denoiser, ``denoiser/mlp``: the tactile-exploration paper's Table II "MLP" baseline row."""
 
 from __future__ import annotations
 

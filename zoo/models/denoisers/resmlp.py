@@ -1,4 +1,4 @@
-"""Residual MLP denoiser, ``denoiser/resmlp``: the seed paper's Table II "ResMLP" row (its best)."""
+"""Residual MLP denoiser, ``denoiser/resmlp``: the tactile-exploration paper's Table II "ResMLP" row (its best)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""A UNet whose encoder is a ResNet-34, ``denoiser/resnet_unet``: the visual-prediction paper's pretrained option.
+"""A UNet whose encoder is a ResNet-34, ``denoiser/resnet_unet``: the visual-prediction paper's
+pretrained option.
 
 The encoder (:class:`~zoo.models.resnet.ResNet34Encoder`, torchvision's parameter names) reads
 the noisy frame with the condition's ``concat`` channels (the past frames) stacked on it; the
@@ -43,10 +44,10 @@ class ResNetUNet(Denoiser):
             multiples of 32.
         decoder_channels: channels of the decoder's levels from ``H/16`` up to ``H`` (five).
         blocks: residual blocks per decoder level.
-        embedding: ``multiplicative`` (the visual-prediction paper's ``h' = FC(a) h + FC(t)``) or ``scale_shift``.
-        time_dim: width of the sinusoidal time features; the embedding is ``emb_dim``.
-        emb_dim: width of the time and condition embeddings.
-        weights: a torchvision ResNet-34 weight file to start the encoder from when a fit starts
+        embedding: ``multiplicative`` (the visual-prediction paper's ``h' = FC(a) h + FC(t)``) or
+        ``scale_shift``. time_dim: width of the sinusoidal time features; the embedding is
+        ``emb_dim``. emb_dim: width of the time and condition embeddings. weights: a torchvision
+        ResNet-34 weight file to start the encoder from when a fit starts
             (``null``: none); checked when the recipe is composed.
         cond_dim: width of the condition's pooled vector (supplied; 0: none).
         concat_channels: channels of the condition's ``concat`` (supplied; 0: none).

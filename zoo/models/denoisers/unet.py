@@ -1,5 +1,5 @@
-"""One UNet for 2D and 3D latents, ``denoiser/unet``: the pre-grasp paper's voxel denoiser and the visual-prediction paper's
-video frames.
+"""One UNet for 2D and 3D latents, ``denoiser/unet``: the pre-grasp paper's voxel denoiser and the
+visual-prediction paper's video frames.
 
 After OpenAI's guided-diffusion ``unet.py`` (Dhariwal and Nichol 2021), written for zoo: one
 ``conv_nd`` for both dimensionalities, residual blocks that take the time embedding as a scale
@@ -160,12 +160,12 @@ class UNet(Denoiser):
         blocks: residual blocks per level, on the way down and on the way up.
         attention_levels: levels with self-attention (and cross-attention to tokens).
         heads: attention heads (they divide every attended level's channels).
-        embedding: ``scale_shift`` or the visual-prediction paper's ``multiplicative`` (:class:`ResBlock`).
-        time_dim: width of the sinusoidal time features; the embedding is ``4 * channels``.
-        dropout: dropout in the residual blocks.
-        cond_dim: width of the condition's pooled vector, FiLM (supplied; 0: none).
-        token_dim: width of the condition's tokens, cross-attention (supplied; 0: none).
-        concat_channels: channels of the condition's ``concat``, stacked on the input
+        embedding: ``scale_shift`` or the visual-prediction paper's ``multiplicative``
+        (:class:`ResBlock`). time_dim: width of the sinusoidal time features; the embedding is ``4 *
+        channels``. dropout: dropout in the residual blocks. cond_dim: width of the condition's
+        pooled vector, FiLM (supplied; 0: none). token_dim: width of the condition's tokens,
+        cross-attention (supplied; 0: none). concat_channels: channels of the condition's
+        ``concat``, stacked on the input
             (supplied; 0: none).
 
     Shapes: ``x (B, C, *spatial)``, ``t (B,)`` in [0, 1] -> ``(B, C, *spatial)``.

@@ -1,4 +1,4 @@
-"""1D UNet denoiser, ``denoiser/unet1d``: the seed paper's Table II "1D UNet" row.
+"""1D UNet denoiser, ``denoiser/unet1d``: the tactile-exploration paper's Table II "1D UNet" row.
 
 The latent vector is read as a 1-channel sequence of length ``D`` (one position per latent
 dimension) and denoised by a small convolutional UNet (Ronneberger et al. 2015, with the

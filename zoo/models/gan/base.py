@@ -35,8 +35,8 @@ class Discriminator(nn.Module):
 
     :meth:`features` returns the output of every layer, the last being the critic's scores
     ``(B, 1, h, w)`` (one per patch for a PatchGAN); a pair's score is their mean. Feature
-    matching (vision to touch, Eq. 5) reads the layers before it. No batch statistics may couple the
-    items of a batch: WGAN-GP's gradient penalty is taken per item.
+    matching (the Vision2Touch paper, Eq. 5) reads the layers before it. No batch statistics may
+    couple the items of a batch: WGAN-GP's gradient penalty is taken per item.
     """
 
     zoo_kind = "discriminator"

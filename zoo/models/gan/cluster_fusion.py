@@ -1,5 +1,6 @@
-"""The Vision2Touch paper's cluster fusion module (Sec. 3.2, Fig. 2 (2)): a material cluster's embedding,
-spread over the generator's bottleneck and passed through 4 residual blocks, joined with the
+"""The Vision2Touch paper's cluster fusion module (Sec. 3.2, Fig. 2 (2)): a material cluster's
+embedding, spread over the generator's bottleneck and passed through 4 residual blocks, joined with
+the
 generator's innermost features."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """pix2pix's PatchGAN as a Wasserstein critic, ``discriminator/patchgan`` (Isola et al. 2017;
-vision to touch, Sec. 3.3): a score per overlapping patch of the (condition, image) pair.
+the Vision2Touch paper, Sec. 3.3): a score per overlapping patch of the (condition, image) pair.
 
 With ``layers`` stride-2 convolutions of kernel 4, then two of stride 1, every score sees a
 square of the input whose side :func:`receptive_field` computes: 70 for ``layers: 3`` (the

@@ -1,6 +1,6 @@
-"""pix2pix's U-Net generator, ``generator/unet`` (Isola et al. 2017; vision to touch, Sec. 3.3): an
-encoder of stride-2 convolutions and a decoder of stride-2 transposed convolutions, with a skip
-between encoder layer ``i`` and decoder layer ``n - i``.
+"""pix2pix's U-Net generator, ``generator/unet`` (Isola et al. 2017; the Vision2Touch paper, Sec.
+3.3): an encoder of stride-2 convolutions and a decoder of stride-2 transposed convolutions, with a
+skip between encoder layer ``i`` and decoder layer ``n - i``.
 
 A code image's side need not be a power of two (the Vision2Touch paper's GASF field is 75 × 75): the
 condition image is resized (bilinear) to the working side ``W``, the smallest multiple of

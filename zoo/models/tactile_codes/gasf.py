@@ -1,5 +1,5 @@
-"""The Gramian Angular Summation Field of a tactile sequence, ``tactile_code/gasf`` (vision to touch,
-Sec. 3.1, after Wang & Oates 2015).
+"""The Gramian Angular Summation Field of a tactile sequence, ``tactile_code/gasf`` (vision to
+touch, Sec. 3.1, after Wang & Oates 2015).
 
 The ``L × P`` values of an item are ordered location-major into a sequence of ``n = L P``
 (location 1's ``P`` properties, then location 2's, ...), rescaled by the fixed range

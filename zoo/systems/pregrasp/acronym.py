@@ -16,7 +16,8 @@ scales the mesh into metres, then centres it and scales it into zoo's cube like 
 (:func:`~zoo.geometry.shapes.normalize_mesh`), and moves the grasps with it: their rotations are
 kept, their translations take the same shift and factor, and the gripper is scaled by the same
 factor (it becomes the object's ``scale``, cube units a metre). The hand frame is the
-Franka's, as zoo's gripper's (:mod:`zoo.systems.pregrasp.gripper`), so the poses need no other change.
+Franka's, as zoo's gripper's (:mod:`zoo.systems.pregrasp.gripper`), so the poses need no other
+change.
 
 The datamodule labels each object like the procedural one (:mod:`zoo.systems.pregrasp.datamodule`):
 one depth view, and as candidates up to ``candidates`` of the file's grasps (drawn at random,

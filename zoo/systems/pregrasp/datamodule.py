@@ -2,19 +2,19 @@
 ``datamodule/grasp_views``: the pre-grasp paper's pre-grasp data.
 
 Every shape is seen once, from a random camera on the upper hemisphere
-(:mod:`zoo.systems.pregrasp.depth_view`); the seen cloud gives up to ``candidates`` antipodal candidates
-(:mod:`zoo.systems.pregrasp.antipodal`), each closed on the true mesh and judged by force closure
-(:mod:`zoo.systems.pregrasp.grasp_quality`). The gripper is Franka-like
+(:mod:`zoo.systems.pregrasp.depth_view`); the seen cloud gives up to ``candidates`` antipodal
+candidates (:mod:`zoo.systems.pregrasp.antipodal`), each closed on the true mesh and judged by force
+closure (:mod:`zoo.systems.pregrasp.grasp_quality`). The gripper is Franka-like
 (:class:`~zoo.systems.pregrasp.gripper.ParallelJawGripper`), scaled into the cube with the object:
 zoo's built-in shapes span ``cube_side_m`` metres across the cube.
 
-The shapes are those of the voxel data (:mod:`zoo.systems.voxel_ldm.datamodule`, the same ``n_shapes``,
-``val_fraction``, ``heldout_family``, ``n_heldout`` and ``seed`` give the same shapes and
-splits), so a voxel LDM trained on these ``train`` shapes saw exactly them. ``extra`` holds
+The shapes are those of the voxel data (:mod:`zoo.systems.voxel_ldm.datamodule`, the same
+``n_shapes``, ``val_fraction``, ``heldout_family``, ``n_heldout`` and ``seed`` give the same shapes
+and splits), so a voxel LDM trained on these ``train`` shapes saw exactly them. ``extra`` holds
 ``n_extra`` more shapes of the training families that neither saw (seeds ``(seed, 4, i)``): the
-control of the pre-grasp paper's experiment; ``test`` holds ``n_test`` more (seeds ``(seed, 5, i)``),
-evaluated beside val, which is the voxel data's and small. Splits are written to zoo's cache, ``S`` shapes, ``N`` cloud
-points and ``C`` candidate slots:
+control of the pre-grasp paper's experiment; ``test`` holds ``n_test`` more (seeds ``(seed, 5,
+i)``), evaluated beside val, which is the voxel data's and small. Splits are written to zoo's cache,
+``S`` shapes, ``N`` cloud points and ``C`` candidate slots:
 
 ================  =====================  ==============================================
 key               shape, dtype           meaning

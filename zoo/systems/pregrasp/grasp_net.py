@@ -1,6 +1,6 @@
-"""The pre-grasp paper's grasp model, ``task/grasp_net``: a learned evaluator of parallel-jaw candidates,
-trained on the true-shape labels of ``datamodule/grasp_views`` (or ACRONYM's), that ranks a
-view's candidates and returns the best ``k``.
+"""The pre-grasp paper's grasp model, ``task/grasp_net``: a learned evaluator of parallel-jaw
+candidates, trained on the true-shape labels of ``datamodule/grasp_views`` (or ACRONYM's), that
+ranks a view's candidates and returns the best ``k``.
 
 Training: binary cross-entropy of each candidate's success (force closure on the true mesh),
 from the seen cloud in the candidate's hand frame (:mod:`zoo.models.grasp_evaluator`). A stage

@@ -86,7 +86,7 @@ def grasps_to_files(
     return record, [json_path, png]
 
 
-def sample_command(task, args: argparse.Namespace) -> int:
+def sample_command(task: GraspNetTask, args: argparse.Namespace) -> int:
     """``zoo sample`` of a grasp_net checkpoint: the top-k grasps on ``--mesh``, printed and
     written into ``--out``."""
     if args.mesh is None:

@@ -282,7 +282,8 @@ class GraspDataModule(SplitDataModule):
         self.prepare_data()
         self.splits, self.meta = self.cache.load(self._write, read_prepared)
 
-    # -- what the shape tasks read (zoo.systems.shape_from_grasp.shape_data.ShapeData) -------------------------------
+    # -- what the shape tasks read (zoo.systems.shape_from_grasp.shape_data.ShapeData)
+    # -------------------------------
 
     def split_arrays(self, split: str, keys: Sequence[str]) -> dict[str, np.ndarray]:
         """The arrays ``keys`` of every shape of ``split`` (the module docstring of

@@ -1,4 +1,4 @@
-"""The pictures of the flow stage's evaluation: each val shape beside its estimates (seed Fig. 5)."""
+"""The pictures of the flow stage's evaluation: each val shape beside its estimates (the paper's Fig. 5)."""
 
 from __future__ import annotations
 

@@ -67,6 +67,7 @@ from zoo.geometry.occupancy import (
     sample_query_points,
     sample_surface,
 )
+from zoo.moved import moved_name
 from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, simulate_grasps
 
 SPLITS = ("train", "val", "heldout")
@@ -379,3 +380,7 @@ def read_prepared(cache: CacheFolder) -> tuple[dict[str, PreparedSplit], dict[st
 def load_prepared(folder: Path) -> tuple[dict[str, PreparedSplit], dict[str, Any]]:
     """:func:`read_prepared` of the prepared dataset folder ``folder``."""
     return read_prepared(CacheFolder(folder, FORMAT_VERSION))
+
+
+def __getattr__(name: str) -> Any:  # the shape specs, which lived here before zoo 0.2.0
+    return moved_name(__name__, name)

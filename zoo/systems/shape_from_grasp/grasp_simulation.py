@@ -23,7 +23,7 @@ One try (no physics, links are line segments, the palm a rectangle):
    fingers' mean contact normals (unit vectors); ``d = 0`` when positive finger forces can
    balance (the normals oppose), ``d = 1`` with fewer than two touching fingers. So a
    two-finger antipodal pinch scores 12, a four-finger wrap 14, a single finger 1, and two
-   fingers at right angles 4.9. Like the seed (score >= 10) tries below ``min_quality``
+   fingers at right angles 4.9. Like the paper (score >= 10) tries below ``min_quality``
    are dropped; the default 10 asks two touching fingers to oppose within about 23 degrees
    of antipodal, three within about 35 and four within about 47 (for normals in two
    groups), so it keeps the wraps and pinches and drops fingers resting on one face. Tries

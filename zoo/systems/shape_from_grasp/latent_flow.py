@@ -1,4 +1,5 @@
-"""Conditional latent flow matching (``task/latent_flow``): shapes from grasps, the paper's Sec. III-D.
+"""Conditional latent flow matching (``task/latent_flow``): shapes from grasps, the paper's Sec.
+III-D.
 
 A frozen occupancy VAE (from the required ``vae`` stage) maps shapes to latents; a denoiser
 learns, under an objective, to generate those latents from a grasp's condition; decoding a
@@ -83,11 +84,11 @@ class LatentFlowTask(LatentGenerativeTask):
             occupancy is pictured beside the estimates (the paper's Fig. 5; 0: none).
         touches: the most touches of one shape a training condition unites
             (:mod:`zoo.systems.shape_from_grasp.touches`): each training item draws ``k`` from 1 to
-            min(``touches``, its shape's grasps); 1: one grasp, as the seed. Validation and
+            min(``touches``, its shape's grasps); 1: one grasp, as the paper. Validation and
             the evaluation table condition on one grasp.
         refine_steps: Adam steps of contact-consistent refinement on every sampled latent
-            (:mod:`zoo.systems.shape_from_grasp.refine`) in the evaluation's ``<model>_refined`` row and in
-            ``zoo sample``; 0: none (an evaluation setting).
+            (:mod:`zoo.systems.shape_from_grasp.refine`) in the evaluation's ``<model>_refined`` row
+            and in ``zoo sample``; 0: none (an evaluation setting).
         refine_lr: the refinement's step size, in units of the training latents' spread.
         refine_prior: weight of the refinement's pull towards the sample.
         refine_offset: distance of the solid and the empty point from each contact.
@@ -259,8 +260,8 @@ class LatentFlowTask(LatentGenerativeTask):
 
     def touch_batch(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """A training batch whose grasps are replaced by touch sets of up to ``touches`` grasps
-        of each item's shape (:func:`~zoo.systems.shape_from_grasp.touches.draw_touches`; the item's own
-        grasp first; drawn from torch's global generator, which training seeds step by
+        of each item's shape (:func:`~zoo.systems.shape_from_grasp.touches.draw_touches`; the item's
+        own grasp first; drawn from torch's global generator, which training seeds step by
         step). ``grasp`` is dropped: the condition is no longer one stored grasp's."""
         keys = [k for k in TOUCH_KEYS if k in self.conditioner.batch_keys]
         arrays = self.shape_data.split_arrays("train", ("grasp_mask", *keys))

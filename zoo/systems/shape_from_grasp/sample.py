@@ -33,7 +33,8 @@ class ShapeEstimate:
 
 def union_of_grasps(grasps: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     """Several grasp files' measurements as one grasp: their contacts, normals and free-space
-    points side by side (what :mod:`zoo.systems.shape_from_grasp.touches` makes of stored touches); the
+    points side by side (what :mod:`zoo.systems.shape_from_grasp.touches` makes of stored touches);
+    the
     fingertips and hand configuration of the first."""
     out = dict(grasps[0])
     for key in ("contacts", "normals", "free_points"):
@@ -86,10 +87,11 @@ def estimate_shape(
 
 
 def next_touch_record(task: LatentFlowTask, latents: torch.Tensor) -> dict:
-    """The candidate touch (:func:`~zoo.systems.shape_from_grasp.active_touch.touch_candidates`) the active
-    policy takes given the sampled ``latents (S, D)``: the one whose swept region has the
+    """The candidate touch (:func:`~zoo.systems.shape_from_grasp.active_touch.touch_candidates`) the
+    active policy takes given the sampled ``latents (S, D)``: the one whose swept region has the
     largest mean ``p (1 - p)``. Its base pose (world <- hand, 4 x 4, in the object cube), its
-    approach direction, the open hand configuration (18 numbers, ``zoo.systems.shape_from_grasp.hand``) and
+    approach direction, the open hand configuration (18 numbers,
+    ``zoo.systems.shape_from_grasp.hand``) and
     its score beside the best and the median of all candidates'."""
     from zoo.systems.shape_from_grasp.active_touch import (
         candidate_scores,

@@ -1,4 +1,4 @@
-"""What the tactile-exploration paper's tasks (``task/vae``, ``task/latent_flow``) ask of their datamodule.
+"""What the shape-from-grasp tasks (``task/vae``, ``task/latent_flow``) ask of their datamodule.
 
 A task reads whole splits through these methods, never through a datamodule's own attributes,
 so any datamodule that has them (the built-in ``datamodule/grasps``, or a plugin's loader of

@@ -1,6 +1,6 @@
 """``zoo touches CKPT``: shape estimates after 1 to T touches, the next touch chosen by the
-active or the random policy (:mod:`zoo.systems.shape_from_grasp.active_touch`), beside retrieval fed the
-same contacts.
+active or the random policy (:mod:`zoo.systems.shape_from_grasp.active_touch`), beside retrieval fed
+the same contacts.
 
 For each evaluated shape of each split, and each policy:
 
@@ -8,10 +8,10 @@ For each evaluated shape of each split, and each policy:
 2. each touch is executed on the true shape (:func:`zoo.geometry.execute_touch`), which gives
    its contacts and the free space its fingers swept;
 3. after touch ``k`` the model estimates the shape from the union of the ``k`` touches
-   (:mod:`zoo.systems.shape_from_grasp.touches`; one sample, at the model's temperature, refined when the
-   checkpoint's ``refine_steps`` > 0, when the unrefined sample is scored beside it as
-   ``model_unrefined``) and the nearest training shape by contact fit is retrieved from the
-   same contacts; each is scored by IoU and Chamfer distance against the true shape;
+   (:mod:`zoo.systems.shape_from_grasp.touches`; one sample, at the model's temperature, refined
+   when the checkpoint's ``refine_steps`` > 0, when the unrefined sample is scored beside it as
+   ``model_unrefined``) and the nearest training shape by contact fit is retrieved from the same
+   contacts; each is scored by IoU and Chamfer distance against the true shape;
 4. the next touch: ``active`` draws ``samples`` latents, decodes them at every candidate's
    swept points and takes the untaken candidate of largest mean ``p (1 - p)``; ``random``
    takes an untaken candidate at random.

@@ -19,7 +19,8 @@ _STYLE = {
 
 def plot_touches(record: dict[str, Any], path: Path) -> Path:
     """One column per split, IoU (higher is better) above Chamfer (lower is better), a line per
-    policy and estimate of ``record`` (:func:`zoo.systems.shape_from_grasp.touch_experiment.TouchExperiment.record`)."""
+    policy and estimate of ``record``
+    (:func:`zoo.systems.shape_from_grasp.touch_experiment.TouchExperiment.record`)."""
     splits = list(record["shapes"])
     fig = new_figure(4.0 * len(splits), 6.0)
     axes = fig.subplots(2, len(splits), squeeze=False)

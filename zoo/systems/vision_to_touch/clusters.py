@@ -1,8 +1,8 @@
-"""The Vision2Touch paper's visual-tactile clusters, ``task/vt_clusters``: Deep Adaptive Clustering (DAC,
-Chang et al. 2017) of joint image-and-touch embeddings, in a stage of its own that the GAN
+"""The Vision2Touch paper's visual-tactile clusters, ``task/vt_clusters``: Deep Adaptive Clustering
+(DAC, Chang et al. 2017) of joint image-and-touch embeddings, in a stage of its own that the GAN
 requires and reuses by hash.
 
-DAC, as the seed uses it (Sec. 3.2): the joint network's softmax outputs are the label features
+DAC, as the paper uses it (Sec. 3.2): the joint network's softmax outputs are the label features
 ``l``; pairs of a batch are compared by cosine ``sᵢⱼ = lᵢ·lⱼ / (|lᵢ| |lⱼ|)``; a pair is taken as
 "same cluster" when ``sᵢⱼ > u(λ)``, "different" when ``sᵢⱼ < ℓ(λ)``, and left out otherwise; the
 loss is the binary cross-entropy of ``sᵢⱼ`` against those labels. DAC's schedule,

@@ -1,7 +1,7 @@
-"""Surface images with tactile properties, ``datamodule/surfaces``: the Vision2Touch paper's data.
+"""Surface images with tactile properties, ``datamodule/surfaces``: vision to touch's data.
 
-Built in (:mod:`zoo.systems.vision_to_touch.materials`): ``n_materials`` materials of the training types, split
-by material into train and val (``val_fraction``), and ``n_heldout`` materials of the
+Built in (:mod:`zoo.systems.vision_to_touch.materials`): ``n_materials`` materials of the training
+types, split by material into train and val (``val_fraction``), and ``n_heldout`` materials of the
 ``heldout_types`` (never seen in training) as the held-out split. Each is photographed at every
 angle of ``view_angles`` (degrees of roll) and measured at 5 locations. Or a user's own data
 (``root``: :mod:`zoo.systems.vision_to_touch.surface_folder`, docs/DATA.md).
@@ -104,14 +104,13 @@ class SurfaceDataModule(PreparedDataModule):
     Args:
         n_materials: built-in materials of the training types (train + val).
         val_fraction: share of them in val.
-        types: material types of train and val (``zoo.systems.vision_to_touch.materials.MATERIAL_TYPES``).
-        heldout_types: types of the held-out split, never seen in training (``[]``: none).
-        n_heldout: built-in materials of the held-out split.
-        view_angles: angles (degrees of roll) each material is photographed at.
-        view: the angle models train and are compared at (one of ``view_angles``).
-        image_size: image side in pixels.
-        noise: standard deviation of the built-in properties' measurement noise (0-100 units).
-        root: a folder of real data instead (``images/<material>/<angle>.png`` and
+        types: material types of train and val
+        (``zoo.systems.vision_to_touch.materials.MATERIAL_TYPES``). heldout_types: types of the
+        held-out split, never seen in training (``[]``: none). n_heldout: built-in materials of the
+        held-out split. view_angles: angles (degrees of roll) each material is photographed at.
+        view: the angle models train and are compared at (one of ``view_angles``). image_size: image
+        side in pixels. noise: standard deviation of the built-in properties' measurement noise
+        (0-100 units). root: a folder of real data instead (``images/<material>/<angle>.png`` and
             ``properties.csv``); its ``type`` column names the types.
         seed: seed of the materials and splits.
         batch_size: items per batch.

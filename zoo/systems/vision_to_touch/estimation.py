@@ -1,7 +1,7 @@
-"""What the Vision2Touch paper's estimators share, whatever their model: tables of per-property R², MAE and
-FID on val and on the held-out material types, the training mean as the floor row, the paper's
-robustness perturbations of the evaluation images, a picture of estimates, and ``zoo sample``'s
-one call (:meth:`TactileEstimationTask.estimate`).
+"""What the vision-to-touch estimators share, whatever their model: tables of per-property R²,
+MAE and FID on val and on the held-out material types, the training mean as the floor row, the
+paper's robustness perturbations of the evaluation images, a picture of estimates, and ``zoo
+sample``'s one call (:meth:`TactileEstimationTask.estimate`).
 
 A subclass (``task/tactile_regression``, ``task/gasf_gan``) builds its model, trains it, and says
 what its rows estimate (:meth:`~TactileEstimationTask.estimate`,

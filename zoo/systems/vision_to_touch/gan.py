@@ -1,5 +1,5 @@
-"""The Vision2Touch paper's model, ``task/gasf_gan``: a conditional WGAN-GP that draws the GASF code image of
-a surface's 15 tactile properties from its image, the properties read back from the code's
+"""The Vision2Touch paper's model, ``task/gasf_gan``: a conditional WGAN-GP that draws the GASF code
+image of a surface's 15 tactile properties from its image, the properties read back from the code's
 diagonal (Eq. 4).
 
 - **Networks**: a U-Net generator (``generator/unet``) and a PatchGAN critic

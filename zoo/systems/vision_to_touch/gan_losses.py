@@ -1,5 +1,6 @@
-"""The losses of the Vision2Touch paper's conditional WGAN-GP (Eq. 5-6): the critic's Wasserstein estimate
-with the gradient penalty of Gulrajani et al. (2017), feature matching (Salimans et al. 2016)
+"""The losses of the Vision2Touch paper's conditional WGAN-GP (Eq. 5-6): the critic's Wasserstein
+estimate with the gradient penalty of Gulrajani et al. (2017), feature matching (Salimans et al.
+2016)
 and the estimation term."""
 
 from __future__ import annotations

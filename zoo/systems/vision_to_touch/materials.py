@@ -1,6 +1,6 @@
-"""Procedural surface materials with tactile properties: the Vision2Touch paper's stand-in for the Surface
-Property Synesthesia data (421 materials photographed at several angles, 15 properties measured
-with a BioTac at 5 locations).
+"""Procedural surface materials with tactile properties: zoo's stand-in for the Vision2Touch
+paper's Surface Property Synesthesia data (421 materials photographed at several angles, 15
+properties measured with a BioTac at 5 locations).
 
 A material is a handful of latent parameters (:class:`Material`), drawn within the ranges of its
 material type (:data:`MATERIAL_TYPES`). Its surface is a periodic height field (a macro texture,
@@ -8,12 +8,12 @@ a regular grating blended with band-limited noise by ``regularity``, plus a micr
 band-limited noise) shaded by numpy under a diffuse light and viewed from a camera rolled by an
 angle about the surface's x axis (:func:`render_view`).
 
-Its 15 properties (:data:`PROPERTY_NAMES`, SynTouch's dimensions as the seed names them, each
+Its 15 properties (:data:`PROPERTY_NAMES`, SynTouch's dimensions as the paper names them, each
 0-100) are the documented functions of :data:`PROPERTY_FORMULAS` of the latent parameters at 5
 locations (:data:`LOCATIONS`), each location's parameters jittered on their own
 (:func:`measure_properties`), with Gaussian measurement noise. Texture properties (``mTX``,
 ``mRG``, ``mCO``, ``uRO``, ``uCO``) are visible in the image; compliance, tack and the thermal
-properties only through what the material type also sets (colour, specularity), as in the seed.
+properties only through what the material type also sets (colour, specularity), as in the paper.
 
 =========  ==============================  ===============================================
 property   SynTouch dimension              × 100 of (latent parameters at the location)

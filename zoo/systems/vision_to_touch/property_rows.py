@@ -1,4 +1,5 @@
-"""The metrics of one row of the Vision2Touch paper's tables, accumulated over batches: per-property R² and
+"""The metrics of one row of the Vision2Touch paper's tables, accumulated over batches: per-property
+R² and
 MAE (torchmetrics), their means over the properties, and the FID of the code images."""
 
 from __future__ import annotations

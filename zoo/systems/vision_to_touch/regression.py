@@ -1,5 +1,5 @@
-"""The Vision2Touch paper's single-image baseline, ``task/tactile_regression``: a CNN from the surface image
-straight to its 15 tactile properties, beside the per-property training mean.
+"""The Vision2Touch paper's single-image baseline, ``task/tactile_regression``: a CNN from the
+surface image straight to its 15 tactile properties, beside the per-property training mean.
 
 The CNN (:class:`~zoo.models.property_cnn.PropertyCNN`) trains on the -45° images with the MSE
 of the properties averaged over the locations (in units of the range, ÷ 100). The evaluation

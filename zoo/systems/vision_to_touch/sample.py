@@ -75,7 +75,7 @@ def estimate_to_files(
     return record, [json_path, png]
 
 
-def sample_command(task, args: argparse.Namespace) -> int:
+def sample_command(task: TactileEstimationTask, args: argparse.Namespace) -> int:
     """``zoo sample`` of a tactile checkpoint: the properties of ``--image`` or of val material
     ``--val-index``, printed and written into ``--out``."""
     name = task.task_name

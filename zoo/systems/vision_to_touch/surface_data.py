@@ -1,4 +1,5 @@
-"""What the Vision2Touch paper's tasks read from their datamodule (``datamodule/surfaces`` provides it)."""
+"""What the vision-to-touch tasks read from their datamodule (``datamodule/surfaces`` provides
+it)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""A small 3D CNN classifier of occupancy grids, ``task/voxel_classifier``: it scores the pre-grasp paper's
+"""A small 3D CNN classifier of occupancy grids, ``task/voxel_classifier``: it scores the pre-grasp
+paper's
 class-conditional samples (does a sample of class *c* look like a *c*?)."""
 
 from __future__ import annotations

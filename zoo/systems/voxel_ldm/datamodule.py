@@ -1,9 +1,9 @@
 """Occupancy grids of shapes with their class, prompts and views, ``datamodule/voxels``: the
 pre-grasp paper's voxel data.
 
-The shapes are those of the grasp data (:mod:`zoo.systems.shape_from_grasp.grasp_data`): the same
-procedural families, seeds and splits (so the tactile-exploration paper's random-number stream, data and results do
-not move), or the user's mesh files (``meshes``, family from the folder name), or the user's
+The shapes are drawn as the grasp data's are (:mod:`zoo.data.shape_specs`): the same
+procedural families, seeds and splits (so shape from grasp's random-number stream, data and
+results do not move), or the user's mesh files (``meshes``, family from the folder name), or the user's
 own grids (``grids``: ``.npy`` files of 0/1 values). Each shape is voxelised into an ``R^3``
 occupancy grid by open3d's ray casting and stored in zoo's cache
 (:mod:`zoo.data.cache`) under ``$ZOO_CACHE/data/<data-hash>/``:

@@ -1,5 +1,6 @@
-"""The pre-grasp paper's voxel latent diffusion, ``task/voxel_ldm``: a thin specialisation of the generic
-core (:mod:`zoo.tasks.latent_generative`) over the frozen voxel VAE's ``(C, r, r, r)`` latents.
+"""The pre-grasp paper's voxel latent diffusion, ``task/voxel_ldm``: a thin specialisation of the
+generic core (:mod:`zoo.tasks.latent_generative`) over the frozen voxel VAE's ``(C, r, r, r)``
+latents.
 
 The condition is a class (``class_label``), a text prompt (``text``, ``text_clip``) or
 depth+normal views (``image``, ``image_dinov2``), told apart by the conditioner's batch key

@@ -171,7 +171,7 @@ def sample_voxels_to_files(
     return paths
 
 
-def sample_command(task, args: argparse.Namespace) -> int:
+def sample_command(task: VoxelLDMTask, args: argparse.Namespace) -> int:
     """``zoo sample`` of a voxel LDM checkpoint: ``--samples`` shapes of ``--class``, ``--prompt``
     or ``--image`` views (or unconditional ones), written into ``--out``."""
     if args.grasp is not None or args.val_index is not None:

@@ -6,6 +6,7 @@ or its difference (``task/world_model``, a thin specialisation of
 :class:`~zoo.tasks.latent_generative.LatentGenerativeTask`), cascaded so that each stage trains
 on the rollouts of the one before, rolled out autoregressively with guidance on the actions;
 ``task/frame_denoiser`` pretrains an encoder on the frames. Main recipe:
+``recipes/world_model_diff.yaml``; the paper's best, the cascade:
 ``recipes/world_model_cascade.yaml``.
 
 What the folder holds: the tasks ``task``, ``frame_denoiser`` and ``evaluation`` (the rollout

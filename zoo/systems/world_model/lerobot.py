@@ -1,5 +1,5 @@
-"""Local LeRobot datasets, ``datamodule/lerobot``: the visual-prediction paper's DROID-100 and any dataset in the
-LeRobot layout, read with pyarrow and PyAV (nothing is downloaded).
+"""Local LeRobot datasets, ``datamodule/lerobot``: the visual-prediction paper's DROID-100 and any
+dataset in the LeRobot layout, read with pyarrow and PyAV (nothing is downloaded).
 
 The layout (``meta/info.json``'s ``codebase_version``):
 

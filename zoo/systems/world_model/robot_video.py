@@ -1,15 +1,16 @@
-"""Procedural robot video, ``datamodule/robot_video``: a stand-in for the visual-prediction paper's DROID episodes.
+"""Procedural robot video, ``datamodule/robot_video``: a stand-in for the visual-prediction
+paper's DROID episodes.
 
 Episodes of the table scene of :mod:`zoo.systems.world_model.tabletop` (a 3-joint planar arm with a
 gripper pushing, grasping and dragging 2-3 coloured blocks under scripted policies with noise),
-filmed by the cameras of :mod:`zoo.systems.world_model.tabletop_render` (a fixed ``exterior`` view and a
-``wrist`` view that turns with the gripper). Per step, the action is ``(dq1, dq2, dq3, grip)``:
-three joint velocities (radians a step) and the gripper command (1 closed).
+filmed by the cameras of :mod:`zoo.systems.world_model.tabletop_render` (a fixed ``exterior`` view
+and a ``wrist`` view that turns with the gripper). Per step, the action is ``(dq1, dq2, dq3,
+grip)``: three joint velocities (radians a step) and the gripper command (1 closed).
 
 Splits by episode: ``train`` and ``val`` share the block colours of
-:data:`~zoo.systems.world_model.tabletop.TRAIN_COLOURS`; the ``heldout`` episodes' blocks have the colours
-of :data:`~zoo.systems.world_model.tabletop.HELDOUT_COLOURS`, never seen in training. Episode ``i`` of a
-split draws its random numbers from ``(seed, split, i)``.
+:data:`~zoo.systems.world_model.tabletop.TRAIN_COLOURS`; the ``heldout`` episodes' blocks have the
+colours of :data:`~zoo.systems.world_model.tabletop.HELDOUT_COLOURS`, never seen in training.
+Episode ``i`` of a split draws its random numbers from ``(seed, split, i)``.
 
 Stored in zoo's cache (:mod:`zoo.data.cache`) under ``$ZOO_CACHE/data/<data-hash>/``, one
 ``<split>.npz`` a split:

@@ -165,7 +165,7 @@ def sample_rollout(
     return rollout_to_files(task, source, horizon, out, zero_actions, guidance, steps)
 
 
-def sample_command(task, args: argparse.Namespace) -> int:
+def sample_command(task: WorldModelTask, args: argparse.Namespace) -> int:
     """``zoo sample`` of a world model checkpoint: a rollout of val rollout ``--val-index`` or
     of a ``--lerobot`` episode, written into ``--out``."""
     if args.grasp is not None or args.class_name or args.prompt or args.image:

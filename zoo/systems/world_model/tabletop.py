@@ -1,5 +1,5 @@
-"""A top-down table scene with a planar 3-joint arm, a gripper and coloured blocks: the visual-prediction paper's
-robot video, procedurally (its DROID episodes cannot be downloaded here).
+"""A top-down table scene with a planar 3-joint arm, a gripper and coloured blocks: the world
+model's robot video, procedurally (its DROID episodes cannot be downloaded here).
 
 The table is the square ``[-1, 1]^2`` (table units, about half a metre each), seen from above;
 the arm's base sits at the middle of its near edge, ``(0, -1)``. Three revolute joints ``q``

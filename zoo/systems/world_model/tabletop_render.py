@@ -1,6 +1,6 @@
-"""Cameras over the table scene of :mod:`zoo.systems.world_model.tabletop`, rendered by numpy rasterisation
-(no OpenGL here): every pixel's footprint on the table is tested against the scene's shapes,
-painter's order, with ``supersample^2`` samples a pixel averaged.
+"""Cameras over the table scene of :mod:`zoo.systems.world_model.tabletop`, rendered by numpy
+rasterisation (no OpenGL here): every pixel's footprint on the table is tested against the scene's
+shapes, painter's order, with ``supersample^2`` samples a pixel averaged.
 
 Two cameras, both looking straight down:
 

@@ -1,5 +1,5 @@
-"""The visual-prediction paper's action-conditioned frame prediction, ``task/world_model``: a thin specialisation of
-the generic core (:mod:`zoo.tasks.latent_generative`) whose "latents" are frames.
+"""The visual-prediction paper's action-conditioned frame prediction, ``task/world_model``: a thin
+specialisation of the generic core (:mod:`zoo.tasks.latent_generative`) whose "latents" are frames.
 
 The denoiser (``denoiser/unet`` with ``dims: 2``) generates the next frame of a robot camera
 from its K past frames (stacked on the input channels) and the K actions (FiLM,
@@ -41,8 +41,8 @@ forward from a ground-truth window of the training (and validation) episodes, fe
 own predictions, and those frames become the last ``m`` of stage ``i``'s context, the rest
 ground truth; the target is the next true frame, and the difference target is taken against the
 last context frame, predicted, as in a rollout (up to the predictions' uint8 rounding;
-:meth:`~zoo.systems.world_model.video_episodes.VideoDataModule.predict_context`, cached by the previous
-stage's hash and checkpoint). The last stage is the one that samples. ``cascade_init:
+:meth:`~zoo.systems.world_model.video_episodes.VideoDataModule.predict_context`, cached by the
+previous stage's hash and checkpoint). The last stage is the one that samples. ``cascade_init:
 previous`` starts each stage from the previous one's weights instead of a new network.
 
 Zeroed actions are zeros in the data's own units: for joint velocities (the built-in data,

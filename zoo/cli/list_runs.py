@@ -17,11 +17,11 @@ def run(args: argparse.Namespace) -> int:
     if not runs:
         print(f"no runs under {runs_root()}")
         return 0
-    for run in runs:
-        status = "finished" if run.finished else "unfinished"
+    for folder in runs:
+        status = "finished" if folder.finished else "unfinished"
         summary = ""
-        if run.finished:
-            m = run.metrics()
+        if folder.finished:
+            m = folder.metrics()
             summary = "  ".join(f"{k} {v:.4f}" for k, v in list(m["metrics"].items())[:4])
-        print(f"{run.path.parent.name:<24} {run.path.name}  {status:<10}  {summary}")
+        print(f"{folder.path.parent.name:<24} {folder.path.name}  {status:<10}  {summary}")
     return 0
