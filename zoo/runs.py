@@ -457,8 +457,8 @@ def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> d
         "stage": task.stage,
         "hash": run_hash,
         "checkpoint": str(checkpoint),
-        "row": getattr(task, "row_name", None),
-        "higher_is_better": dict(getattr(task, "higher_is_better", {})),
+        "row": task.row_name,
+        "higher_is_better": dict(task.higher_is_better),
     }
 
 

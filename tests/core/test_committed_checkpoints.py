@@ -44,7 +44,7 @@ def sample_arguments(system: str, tmp_path: Path) -> list[str]:
     if system == "shape_from_grasp":
         return ["--val-index", "0", "--samples", "2", "--resolution", "16"]
     if system == "voxel_ldm":
-        return ["--samples", "2", "--resolution", "16", "--steps", "2"]
+        return ["--samples", "2", "--steps", "2"]
     if system == "pregrasp":
         import trimesh
 

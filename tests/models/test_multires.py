@@ -186,9 +186,12 @@ def test_zoo_sample_estimate_is_multires_by_default_and_dense_on_request():
     assert (a & b).sum() / (a | b).sum() >= 0.99
 
 
-def test_zoo_sample_takes_a_dense_flag():
-    from zoo.cli import build_parser
+def test_zoo_sample_of_a_flow_checkpoint_takes_a_dense_flag():
+    import argparse
 
-    parse = build_parser().parse_args
-    assert not parse(["sample", "flow.ckpt", "--val-index", "0"]).dense
-    assert parse(["sample", "flow.ckpt", "--val-index", "0", "--dense"]).dense
+    from zoo.systems.shape_from_grasp.sample import ShapeSampler
+
+    parser = argparse.ArgumentParser()
+    ShapeSampler().add_arguments(parser)
+    assert not parser.parse_args(["--val-index", "0"]).dense
+    assert parser.parse_args(["--val-index", "0", "--dense"]).dense

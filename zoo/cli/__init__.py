@@ -62,7 +62,12 @@ class _StderrHandler(logging.StreamHandler):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run ``zoo *argv``; the exit status (``--help`` and argparse's usage errors return theirs
+    instead of raising ``SystemExit``, so that a caller in Python gets a status either way)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else int(exc.code is not None)
     if not log.handlers:
         handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("%(message)s"))
@@ -71,6 +76,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         log.propagate = False
     try:
         return importlib.import_module(f"zoo.cli.{COMMANDS[args.command]}").run(args) or 0
+    except SystemExit as exc:  # a command's own parser: --help, or argparse's usage error
+        return exc.code if isinstance(exc.code, int) else int(exc.code is not None)
     except ZooError as exc:
         if args.debug:
             raise

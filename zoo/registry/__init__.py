@@ -55,6 +55,7 @@ from zoo.registry.kinds import (
     GRASP_EVALUATORS,
     METRICS,
     OBJECTIVES,
+    SAMPLERS,
     TACTILE_CODES,
     TASKS,
     VAES,
@@ -70,7 +71,7 @@ from zoo.registry.schema import Factory, check_arguments, node_accepts
 __all__ = [
     "CONDITIONERS", "DATAMODULES", "DENOISERS", "DISCRIMINATORS", "ENCODINGS", "ENTRY_POINT_GROUP",
     "FEATURE_EXTRACTORS", "GENERATORS", "GRASP_EVALUATORS", "INDEX_COMMAND", "KIND", "METRICS",
-    "OBJECTIVES", "TACTILE_CODES", "TASKS", "VAES", "Entry", "Factory", "Registry", "RegistryError",
+    "OBJECTIVES", "SAMPLERS", "TACTILE_CODES", "TASKS", "VAES", "Entry", "Factory", "Registry", "RegistryError",
     "check_arguments", "kind_registries", "kinds", "list_entries", "lookup", "natural_key",
     "node_accepts", "registry", "reset_discovery", "scan_builtin_components",
     "write_component_index",

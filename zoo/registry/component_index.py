@@ -75,6 +75,14 @@ COMPONENTS: dict[str, dict[str, str]] = {
         "flow_matching": "zoo.models.objectives.flow_matching:FlowMatching",
         "regression": "zoo.models.objectives.regression:Regression",
     },
+    "sampler": {
+        "gasf_gan": "zoo.systems.vision_to_touch.sample:TactileSampler",
+        "grasp_net": "zoo.systems.pregrasp.sample:GraspSampler",
+        "latent_flow": "zoo.systems.shape_from_grasp.sample:ShapeSampler",
+        "tactile_regression": "zoo.systems.vision_to_touch.sample:TactileSampler",
+        "voxel_ldm": "zoo.systems.voxel_ldm.sample:VoxelSampler",
+        "world_model": "zoo.systems.world_model.sample:RolloutSampler",
+    },
     "tactile_code": {
         "gasf": "zoo.models.tactile_codes.gasf:GASF",
     },

@@ -24,6 +24,8 @@ TACTILE_CODES = Registry("tactile_code", "zoo.models.tactile_codes.base:TactileC
 GENERATORS = Registry("generator", "zoo.models.gan.base:Generator")
 DISCRIMINATORS = Registry("discriminator", "zoo.models.gan.base:Discriminator")
 GRASP_EVALUATORS = Registry("grasp_evaluator", "zoo.models.grasp_evaluator:GraspEvaluator")
+#: ``zoo sample`` of a task's checkpoints, by the task's name
+SAMPLERS = Registry("sampler", "zoo.tasks.sampler:Sampler")
 
 
 def registry(kind: str) -> Registry:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Literal
 
 import lightning as L
@@ -51,6 +52,12 @@ class Task(L.LightningModule):
     summary_keys: tuple[str, ...] = ("train/loss", "val/loss")
     #: submodules in eval mode on purpose during training (frozen networks)
     frozen: tuple[str, ...] = ()
+    #: the row of the evaluation table (``<split>/<row>/<metric>``) that is this stage's own
+    #: model, saved in ``metrics.json``: ``zoo compare`` labels a run by it (``None``: no table)
+    row_name: str | None = None
+    #: whether a higher value of each metric is better (``None``: a measure, neither way), saved
+    #: in ``metrics.json``: ``zoo fit`` marks its columns ↑ or ↓ and ``zoo compare`` the best
+    higher_is_better: Mapping[str, bool | None] = MappingProxyType({})
 
     def __init__(self) -> None:
         super().__init__()

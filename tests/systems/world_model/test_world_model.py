@@ -246,7 +246,7 @@ def test_zoo_sample_rolls_out_a_val_episode_and_a_lerobot_one(fitted, tmp_path):
     [
         (["--val-index", "0", "--horizon", "0"], "--horizon must be at least 1"),
         (["--val-index", "999"], "out of range"),
-        (["--prompt", "a box"], "rolls out --val-index N or --lerobot DIR"),
+        (["--prompt", "a box"], "unrecognized arguments: --prompt"),
     ],
 )
 def test_zoo_sample_refuses_bad_input_in_one_line(fitted, tmp_path, args, expected):

@@ -20,7 +20,9 @@ import torch
 
 from zoo.checkpoint import recipe_datamodule
 from zoo.errors import UsageError
+from zoo.registry import SAMPLERS
 from zoo.systems.pregrasp.grasp_net import GraspNetTask
+from zoo.tasks.sampler import Sampler
 
 
 @torch.no_grad()
@@ -86,17 +88,27 @@ def grasps_to_files(
     return record, [json_path, png]
 
 
-def sample_command(task: GraspNetTask, args: argparse.Namespace) -> int:
-    """``zoo sample`` of a grasp_net checkpoint: the top-k grasps on ``--mesh``, printed and
-    written into ``--out``."""
-    if args.mesh is None:
-        raise UsageError("a grasp_net checkpoint ranks grasps on --mesh FILE")
-    if args.top_k < 1:  # before anything is loaded or written
-        raise UsageError(f"--top-k must be at least 1, got {args.top_k}")
-    record, paths = grasps_to_files(task, args.mesh, args.top_k, args.out, args.seed)
-    print(f"{'rank':>4} {'score':>7} {'force closure':>14} {'epsilon':>8}")
-    for g in record["grasps"]:
-        print(f"{g['rank']:>4} {g['score']:>7.3f} {str(g['success']):>14} {g['epsilon']:>8.4f}")
-    for path in paths:
-        print(f"wrote {path}")
-    return 0
+@SAMPLERS.register("grasp_net")
+class GraspSampler(Sampler):
+    """``zoo sample`` of a grasp_net checkpoint: the top-k parallel-jaw grasps on ``--mesh``,
+    printed, as JSON and as a picture."""
+
+    summary = "the top-k parallel-jaw grasps on a mesh file"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--mesh", type=Path, help="a watertight mesh file to find the top-k grasps on"
+        )
+        parser.add_argument("--top-k", type=int, default=10, help="grasps kept (>= 1)")
+        parser.add_argument("--seed", type=int, default=0, help="seed of the view and candidates")
+
+    def sample(self, task: GraspNetTask, args: argparse.Namespace) -> list[Path]:
+        if args.mesh is None:
+            raise UsageError("a grasp_net checkpoint ranks grasps on --mesh FILE")
+        if args.top_k < 1:  # before anything is loaded or written
+            raise UsageError(f"--top-k must be at least 1, got {args.top_k}")
+        record, paths = grasps_to_files(task, args.mesh, args.top_k, args.out, args.seed)
+        print(f"{'rank':>4} {'score':>7} {'force closure':>14} {'epsilon':>8}")
+        for g in record["grasps"]:
+            print(f"{g['rank']:>4} {g['score']:>7.3f} {str(g['success']):>14} {g['epsilon']:>8.4f}")
+        return paths

@@ -17,8 +17,11 @@ from zoo.errors import UsageError
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid
-from zoo.systems.shape_from_grasp import LatentFlowTask
+from zoo.registry import SAMPLERS
 from zoo.systems.shape_from_grasp.grasp_file import GraspFileError, read_grasp_file
+from zoo.systems.shape_from_grasp.latent_flow import LatentFlowTask
+from zoo.tasks.base import Task
+from zoo.tasks.sampler import Sampler
 
 MESH_FORMATS = ("ply", "obj")
 
@@ -117,7 +120,16 @@ def next_touch_record(task: LatentFlowTask, latents: torch.Tensor) -> dict:
 
 
 def load_flow_task(path: Path) -> LatentFlowTask:
-    task = load_checkpoint(path)
+    """The flow task of the checkpoint ``path`` (:func:`flow_task`)."""
+    return flow_task(load_checkpoint(path), path)
+
+
+def flow_task(task: Task, path: Path) -> LatentFlowTask:
+    """``task`` (loaded from ``path``), refused unless it is a flow stage's.
+
+    Raises:
+        UsageError: another stage's checkpoint, naming the recipe that makes a flow one.
+    """
     if not isinstance(task, LatentFlowTask):
         raise UsageError(
             f"{path} is a {task.stage} checkpoint; zoo sample needs a flow checkpoint "
@@ -151,7 +163,7 @@ def val_grasp(task: LatentFlowTask, index: int) -> tuple[dict[str, np.ndarray], 
 
 
 def sample_to_files(
-    checkpoint: Path,
+    task: LatentFlowTask,
     grasp_files: list[Path] | Path | None,
     val_index: int | None,
     out: Path,
@@ -161,6 +173,7 @@ def sample_to_files(
     mesh_format: str,
     dense: bool = False,
     next_touch: bool = False,
+    source: Path | None = None,
 ) -> list[Path]:
     """Write ``<stem>.<mesh_format>``, ``<stem>.npz`` and ``<stem>.png`` into ``out``; with
     ``next_touch`` also ``<stem>_next_touch.json`` (:func:`next_touch_record`).
@@ -169,6 +182,7 @@ def sample_to_files(
     union (:func:`union_of_grasps`), and ``<stem>`` is the first file's stem with ``+n`` for
     the ``n`` others. Every input is checked before anything is written. ``dense`` decodes
     every voxel of the grid instead of the multiresolution decode (see :func:`estimate_shape`).
+    ``source`` (the checkpoint file) names the picture's title.
     """
     if isinstance(grasp_files, Path):
         grasp_files = [grasp_files]
@@ -179,7 +193,6 @@ def sample_to_files(
         raise UsageError(f"--format must be one of {', '.join(MESH_FORMATS)}")
     if samples < 1 or resolution < 2:
         raise UsageError("--samples must be >= 1 and --resolution >= 2")
-    task = load_flow_task(checkpoint)
     truth = None
     if grasp_files:
         try:
@@ -228,33 +241,68 @@ def sample_to_files(
             estimate.contacts,
             estimate.normals,
             out / f"{stem}.png",
-            title=f"{stem} from {checkpoint.name}",
+            title=f"{stem} from {source.name}" if source else stem,
         )
     )
     return paths
 
 
-def sample_command(args: argparse.Namespace) -> int:
-    """``zoo sample`` of a flow checkpoint: the estimate from ``--grasp`` files or from val
-    shape ``--val-index``, written into ``--out``; with ``--next-touch``, the touch to take next."""
-    paths = sample_to_files(
-        args.checkpoint,
-        args.grasp,
-        args.val_index,
-        args.out,
-        args.samples,
-        args.resolution,
-        args.steps,
-        args.format,
-        dense=args.dense,
-        next_touch=args.next_touch,
-    )
-    for path in paths:
-        if path.name.endswith("_next_touch.json"):
-            record = json.loads(path.read_text())
-            approach = ", ".join(f"{v:+.2f}" for v in record["approach"])
-            print(f"next touch: candidate {record['candidate']} of {record['candidates']}, "
-                  f"approach ({approach}), p(1-p) {record['score']:.3f} "
-                  f"(median {record['median_score']:.3f})")  # fmt: skip
-        print(f"wrote {path}")
-    return 0
+@SAMPLERS.register("latent_flow")
+class ShapeSampler(Sampler):
+    """``zoo sample`` of a flow checkpoint: the shape estimate from ``--grasp`` files (the union
+    of several touches) or from grasp 0 of val shape ``--val-index``, as a mesh, the probability
+    grid and a picture; with ``--next-touch``, the touch the active policy would take next."""
+
+    summary = "a shape estimated from one grasp, or from the union of several touches"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        source = parser.add_mutually_exclusive_group()
+        source.add_argument(
+            "--grasp",
+            type=Path,
+            action="append",
+            help="grasp file (.json or .npz, docs/DATA.md); once per touch of the same shape "
+            "for the estimate from their union",
+        )
+        source.add_argument("--val-index", type=int, help="use grasp 0 of this val shape")
+        parser.add_argument("--samples", type=int, default=8, help="latents sampled and averaged")
+        parser.add_argument(
+            "--resolution", type=int, default=64, help="voxels per side of the grid"
+        )
+        parser.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
+        parser.add_argument(
+            "--format", default="ply", choices=["ply", "obj"], help="mesh file format"
+        )
+        parser.add_argument(
+            "--dense",
+            action="store_true",
+            help="decode every voxel (default: coarse grid refined near the surface)",
+        )
+        parser.add_argument(
+            "--next-touch",
+            action="store_true",
+            help="also name the touch the active policy would take next (<stem>_next_touch.json)",
+        )
+
+    def sample(self, task: LatentFlowTask, args: argparse.Namespace) -> list[Path]:
+        paths = sample_to_files(
+            flow_task(task, args.checkpoint),
+            args.grasp,
+            args.val_index,
+            args.out,
+            args.samples,
+            args.resolution,
+            args.steps,
+            args.format,
+            dense=args.dense,
+            next_touch=args.next_touch,
+            source=args.checkpoint,
+        )
+        for path in paths:
+            if path.name.endswith("_next_touch.json"):
+                record = json.loads(path.read_text())
+                approach = ", ".join(f"{v:+.2f}" for v in record["approach"])
+                print(f"next touch: candidate {record['candidate']} of {record['candidates']}, "
+                      f"approach ({approach}), p(1-p) {record['score']:.3f} "
+                      f"(median {record['median_score']:.3f})")  # fmt: skip
+        return paths

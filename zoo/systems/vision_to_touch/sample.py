@@ -14,9 +14,11 @@ import torch
 
 from zoo.checkpoint import recipe_datamodule
 from zoo.errors import UsageError
+from zoo.registry import SAMPLERS
 from zoo.systems.vision_to_touch import TactileEstimationTask
 from zoo.systems.vision_to_touch.materials import PROPERTY_NAMES
 from zoo.systems.vision_to_touch.surface_folder import read_image
+from zoo.tasks.sampler import Sampler
 
 
 @torch.no_grad()
@@ -75,20 +77,23 @@ def estimate_to_files(
     return record, [json_path, png]
 
 
-def sample_command(task: TactileEstimationTask, args: argparse.Namespace) -> int:
-    """``zoo sample`` of a tactile checkpoint: the properties of ``--image`` or of val material
-    ``--val-index``, printed and written into ``--out``."""
-    name = task.task_name
-    if args.grasp is not None or args.class_name or args.prompt or args.guidance is not None:
-        raise UsageError(f"a {name} checkpoint estimates --image FILE or --val-index N")
-    if len(args.image) > 1:
-        raise UsageError(f"a {name} checkpoint estimates one --image at a time")
-    image = args.image[0] if args.image else None
-    record, paths = estimate_to_files(task, image, args.val_index, args.out)
-    columns = [c for c in ("estimate", "true") if c in record]
-    print(f"{'property':<10}" + "".join(f"{c:>10}" for c in columns))
-    for prop in record["estimate"]:
-        print(f"{prop:<10}" + "".join(f"{record[c][prop]:>10.1f}" for c in columns))
-    for path in paths:
-        print(f"wrote {path}")
-    return 0
+@SAMPLERS.register("gasf_gan")
+@SAMPLERS.register("tactile_regression")
+class TactileSampler(Sampler):
+    """``zoo sample`` of a tactile checkpoint (the GAN or the CNN): the 15 properties of
+    ``--image`` or of val material ``--val-index``, printed, as JSON and beside the GASF code."""
+
+    summary = "the 15 tactile properties of a surface image"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        source = parser.add_mutually_exclusive_group()
+        source.add_argument("--image", type=Path, help="a photograph of a surface")
+        source.add_argument("--val-index", type=int, help="estimate this val material")
+
+    def sample(self, task: TactileEstimationTask, args: argparse.Namespace) -> list[Path]:
+        record, paths = estimate_to_files(task, args.image, args.val_index, args.out)
+        columns = [c for c in ("estimate", "true") if c in record]
+        print(f"{'property':<10}" + "".join(f"{c:>10}" for c in columns))
+        for prop in record["estimate"]:
+            print(f"{prop:<10}" + "".join(f"{record[c][prop]:>10.1f}" for c in columns))
+        return paths

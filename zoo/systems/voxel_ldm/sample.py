@@ -15,8 +15,10 @@ import torch
 from zoo.errors import UsageError
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.geometry.prompts import tokenize
+from zoo.registry import SAMPLERS
 from zoo.systems.voxel_ldm import VoxelLDMTask, sample_grids
 from zoo.systems.voxel_ldm.views import VIEW_RESOLUTION, read_view_png
+from zoo.tasks.sampler import Sampler
 
 MESH_FORMATS = ("ply", "obj")
 #: the command-line option that gives each condition kind
@@ -171,20 +173,42 @@ def sample_voxels_to_files(
     return paths
 
 
-def sample_command(task: VoxelLDMTask, args: argparse.Namespace) -> int:
-    """``zoo sample`` of a voxel LDM checkpoint: ``--samples`` shapes of ``--class``, ``--prompt``
-    or ``--image`` views (or unconditional ones), written into ``--out``."""
-    if args.grasp is not None or args.val_index is not None:
-        raise UsageError(
-            "--grasp and --val-index are for flow checkpoints; use --class, --prompt or --image"
+@SAMPLERS.register("voxel_ldm")
+class VoxelSampler(Sampler):
+    """``zoo sample`` of a voxel LDM checkpoint: ``--samples`` shapes of ``--class``, of
+    ``--prompt`` or of ``--image`` views (unconditional ones without), as meshes, probability
+    grids and a picture."""
+
+    summary = "shapes of a class, a prompt or views (unconditional without), as meshes"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--class", dest="class_name", help="the class to sample (default: unconditional)"
         )
-    condition = sample_condition(task, args.checkpoint, args.class_name, args.prompt, args.image)
-    for note in condition.notes:
-        print(f"note: {note}")
-    paths = sample_voxels_to_files(
-        task, args.checkpoint, condition, args.guidance, args.samples, args.steps,
-        args.out, args.format, args.seed,
-    )  # fmt: skip
-    for path in paths:
-        print(f"wrote {path}")
-    return 0
+        parser.add_argument("--prompt", help='(text) the prompt, e.g. "a tall narrow bottle"')
+        parser.add_argument(
+            "--image",
+            type=Path,
+            action="append",
+            default=[],
+            help="(image) a 64x64 view, an RGBA depth+normal PNG or a depth PNG; once per view "
+            "the model reads",
+        )
+        parser.add_argument("--guidance", type=float, help="guidance scale (default: the model's)")
+        parser.add_argument("--seed", type=int, default=0, help="seed of the samples")
+        parser.add_argument("--samples", type=int, default=8, help="shapes")
+        parser.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
+        parser.add_argument(
+            "--format", default="ply", choices=["ply", "obj"], help="mesh file format"
+        )
+
+    def sample(self, task: VoxelLDMTask, args: argparse.Namespace) -> list[Path]:
+        condition = sample_condition(
+            task, args.checkpoint, args.class_name, args.prompt, args.image
+        )
+        for note in condition.notes:
+            print(f"note: {note}")
+        return sample_voxels_to_files(
+            task, args.checkpoint, condition, args.guidance, args.samples, args.steps,
+            args.out, args.format, args.seed,
+        )  # fmt: skip

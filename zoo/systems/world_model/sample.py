@@ -11,10 +11,12 @@ from pathlib import Path
 import torch
 
 from zoo.errors import UsageError
+from zoo.registry import SAMPLERS
 from zoo.systems.world_model import WorldModelTask
 from zoo.systems.world_model.lerobot import check_keys, list_episodes, read_episode, read_info
 from zoo.systems.world_model.video import write_rollout
 from zoo.systems.world_model.video_episodes import RolloutDataset, frames_to_float
+from zoo.tasks.sampler import Sampler
 
 
 @dataclass
@@ -165,17 +167,44 @@ def sample_rollout(
     return rollout_to_files(task, source, horizon, out, zero_actions, guidance, steps)
 
 
-def sample_command(task: WorldModelTask, args: argparse.Namespace) -> int:
-    """``zoo sample`` of a world model checkpoint: a rollout of val rollout ``--val-index`` or
-    of a ``--lerobot`` episode, written into ``--out``."""
-    if args.grasp is not None or args.class_name or args.prompt or args.image:
-        raise UsageError("a world_model checkpoint rolls out --val-index N or --lerobot DIR")
-    paths, psnr = sample_rollout(
-        task, args.val_index, args.lerobot, args.episode, args.start, args.horizon, args.out,
-        args.zero_actions, args.guidance, args.steps, args.camera, args.action,
-    )  # fmt: skip
-    if psnr:
-        print("PSNR per step (dB): " + " ".join(f"{p:.2f}" for p in psnr))
-    for path in paths:
-        print(f"wrote {path}")
-    return 0
+@SAMPLERS.register("world_model")
+class RolloutSampler(Sampler):
+    """``zoo sample`` of a world model checkpoint: an autoregressive rollout of val rollout
+    ``--val-index`` or of an episode of a local LeRobot dataset (``--lerobot``), as frames and a
+    GIF beside the truth, with its PSNR per step."""
+
+    summary = "a rollout of a val episode or of a local LeRobot episode"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        source = parser.add_mutually_exclusive_group()
+        source.add_argument("--val-index", type=int, help="roll out this val rollout")
+        source.add_argument(
+            "--lerobot", type=Path, help="a local LeRobot dataset to roll out an episode of"
+        )
+        parser.add_argument("--episode", type=int, help="--lerobot: the episode_index")
+        parser.add_argument("--start", type=int, default=0, help="--lerobot: the first step")
+        parser.add_argument(
+            "--camera", help="--lerobot: camera key (default: the model's data node's)"
+        )
+        parser.add_argument(
+            "--action", help="--lerobot: action key (default: the model's data node's)"
+        )
+        parser.add_argument(
+            "--horizon", type=int, help="frames to roll out (default: the task's horizon)"
+        )
+        parser.add_argument(
+            "--zero-actions",
+            action="store_true",
+            help="zero the actions (does the model follow them?)",
+        )
+        parser.add_argument("--guidance", type=float, help="guidance scale (default: the model's)")
+        parser.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
+
+    def sample(self, task: WorldModelTask, args: argparse.Namespace) -> list[Path]:
+        paths, psnr = sample_rollout(
+            task, args.val_index, args.lerobot, args.episode, args.start, args.horizon,
+            args.out, args.zero_actions, args.guidance, args.steps, args.camera, args.action,
+        )  # fmt: skip
+        if psnr:
+            print("PSNR per step (dB): " + " ".join(f"{p:.2f}" for p in psnr))
+        return paths
