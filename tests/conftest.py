@@ -20,17 +20,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 REPO = Path(__file__).resolve().parents[1]
 
-# Overrides that make any recipe on the built-in grasp data run in seconds.
-TINY_DATA = [
-    "data.n_shapes=8",
-    "data.n_heldout=2",
-    "data.grid_resolution=8",
-    "data.n_surface_samples=64",
-    "data.grasps_per_shape=2",
-    "data.eval_grasps_per_shape=3",
-    "data.free_points=8",
-    "data.batch_size=4",
-]
+# Trainer settings of a tiny stage: a few steps, validated once an epoch, nothing on the console.
 TINY_TRAIN = [
     "trainer.max_steps=3",
     "trainer.check_val_every_n_epoch=1",
@@ -40,132 +30,54 @@ TINY_TRAIN = [
     "trainer.accelerator=cpu",
     "logger=none",
 ]
-TINY = TINY_DATA + TINY_TRAIN
-# The same for the voxel data (voxel LDM): 16^3 grids, 8 shapes of three training families.
-TINY_VOXELS = [
-    "data.n_shapes=9",
-    "data.n_heldout=2",
-    "data.val_fraction=0.34",
-    "data.resolution=16",
-    "data.batch_size=4",
-]
-# The same for the robot video (world model): 6 + 2 episodes of 12 steps.
-TINY_ROBOT_VIDEO = [
-    "data.n_episodes=6",
-    "data.n_heldout=2",
-    "data.val_fraction=0.34",
-    "data.steps=12",
-    "data.batch_size=4",
-]
-# A LeRobot recipe also needs a dataset: the test writes one (tests/lerobot_files.py) and
-# points data.root at it.
-TINY_LEROBOT = ["data.batch_size=4", "data.val_fraction=0.25", "task.action_dim=4"]
-# The same for the surfaces (vision to touch): 10 + 4 materials of 16x16 pixels at three angles.
-TINY_SURFACES = [
-    "data.n_materials=10",
-    "data.n_heldout=4",
-    "data.val_fraction=0.3",
-    "data.image_size=16",
-    "data.view_angles=[-45,-40,-10]",
-    "data.batch_size=4",
-]
-# The same for the grasp views (the pre-grasp paper's pre-grasps): the voxel data's 9 shapes, 3
-# extra, 8 candidates a 32 x 32 view.
-TINY_GRASP_VIEWS = [
-    "data.n_shapes=9",
-    "data.n_heldout=2",
-    "data.val_fraction=0.34",
-    "data.n_extra=3",
-    "data.n_test=2",
-    "data.candidates=8",
-    "data.view_points=96",
-    "data.view_resolution=32",
-    "data.batch_size=8",
-]
-# ACRONYM's layout: a recipe on it also needs files, which the test writes
-# (tests/acronym_files.py) and points data.files and data.mesh_root at.
-TINY_ACRONYM = ["data.candidates=4", "data.view_points=64", "data.view_resolution=24",
-                "data.batch_size=4", "data.val_fraction=0.34"]  # fmt: skip
-TINY_DATA_BY_NAME = {
-    "grasps": TINY_DATA,
-    "voxels": TINY_VOXELS,
-    "robot_video": TINY_ROBOT_VIDEO,
-    "lerobot": TINY_LEROBOT,
-    "surfaces": TINY_SURFACES,
-    "grasp_views": TINY_GRASP_VIEWS,
-    "acronym": TINY_ACRONYM,
-}
-# Task settings of a tiny stage beyond the data's, by task name.
-TINY_TASK = {
-    "voxel_vae": ["task.vae.resolution=16", "task.vae.channels=[8,16,16]"],
-    "voxel_ldm": ["task.eval_points=64", "task.sample_steps=2", "task.denoiser.channels=8"],
-    "voxel_classifier": ["task.channels=[8,8]"],
-    "frame_denoiser": ["task.batch_size=4"],
-    "code_features": ["task.encoder.channels=[8,8]", "task.encoder.features=8"],
-    "tactile_regression": ["task.channels=[8,8]"],
-    "vt_clusters": ["task.channels=[4,4]", "task.hidden=8"],
-    "gasf_gan": [
-        "task.generator.channels=[4,8]",
-        "task.critic.channels=4",
-        "task.critic.layers=1",
-        "task.n_critic=2",
-    ],
-    "grasp_net": [
-        "task.points=32",
-        "task.evaluator.point_channels=[8,16]",
-        "task.evaluator.head_channels=[8]",
-        "task.generated_shapes=3",
-        "task.generation_steps=2",
-        "task.generation_batch=2",
-    ],
-    "world_model": [
-        "task.denoiser.channels=8",
-        "task.conditioner.hidden=16",
-        "task.sample_steps=2",
-        "task.horizon=3",
-        "task.eval_rollouts=2",
-        "task.statistics_windows=16",
-    ],
-}
-
-# Denoiser settings of a tiny stage, by denoiser name, where the task's above do not apply.
-TINY_DENOISER = {
-    "resnet_unet": ["task.denoiser.decoder_channels=[8,8,8,8,8]"],
-}
 # A tiny cascade: two stages (the second trains on the first's predictions), a few windows.
 TINY_CASCADE = ["cascade.stages=2", "task.cascade_windows=16"]
 
-# Task settings that switch a stage's pictures off, by task name.
-NO_PICTURES = {
-    "vae": "task.pictures=false",
-    "latent_flow": "task.pictures=0",
-    "voxel_vae": "task.pictures=false",
-    "voxel_ldm": "task.pictures=false",
-    "world_model": "task.pictures=false",
-    "tactile_regression": "task.pictures=0",
-    "gasf_gan": "task.pictures=0",
-    "grasp_net": "task.pictures=0",
-}
+
+def data_tiny(name: str) -> list[str]:
+    """The tiny settings that ``datamodule/<name>`` declares beside itself (its ``tiny``), as
+    ``data.`` overrides."""
+    from zoo.registry import DATAMODULES
+
+    return [f"data.{item}" for item in getattr(DATAMODULES.get(name), "tiny", ())]
+
+
+def task_tiny(name: str, pictures: bool = True, denoiser: str | None = None) -> list[str]:
+    """The tiny settings that ``task/<name>`` declares beside itself, as ``task.`` overrides;
+    without ``pictures``, its setting that switches them off; a ``denoiser`` that declares tiny
+    settings of its own replaces the task's ``denoiser.`` ones."""
+    from zoo.registry import DENOISERS, TASKS
+
+    task = TASKS.get(name)
+    items = list(task.tiny) + ([] if pictures or not task.pictures_off else [task.pictures_off])
+    own = getattr(DENOISERS.get(denoiser), "tiny", ()) if denoiser else ()
+    if own:  # another architecture's sizes than the task's default
+        items = [i for i in items if not i.startswith("denoiser.")]
+        items += [f"denoiser.{i}" for i in own]
+    return [f"task.{item}" for item in items]
+
+
+# Overrides that make any recipe on the built-in grasp data run in seconds.
+TINY_DATA = data_tiny("grasps")
+TINY = TINY_DATA + TINY_TRAIN
+# The same for the robot video: 6 + 2 episodes of 12 steps.
+TINY_ROBOT_VIDEO = data_tiny("robot_video")
 
 
 def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
-    """TINY for a recipe and every stage it requires: trainer settings belong to each stage,
-    the data overrides follow the recipe's links to the stage that owns the data. Without
-    ``pictures``, no stage draws any (they take seconds, and tests of their own)."""
+    """The tiny settings of a recipe and of every stage it requires, from what each task,
+    datamodule and denoiser declares beside itself (its ``tiny``): trainer settings belong to
+    each stage, the data overrides follow the recipe's links to the stage that owns the data.
+    Without ``pictures``, no stage draws any (they take seconds, and tests of their own)."""
     from zoo.recipe import load_recipe
 
     top = load_recipe(recipe_path)
-    overrides = [*TINY_DATA_BY_NAME[top.cfg["data"]["name"]], *TINY_TRAIN]
+    overrides = [*data_tiny(top.cfg["data"]["name"]), *TINY_TRAIN]
     seen: set[str] = set()
 
     def stage_overrides(recipe) -> list[str]:
-        extra = [] if pictures else [NO_PICTURES.get(recipe.task_name, "")]
-        extra += TINY_TASK.get(recipe.task_name, [])
         denoiser = (recipe.cfg["task"].get("denoiser") or {}).get("name")
-        if denoiser in TINY_DENOISER:  # another architecture's sizes than the task's default
-            extra = [e for e in extra if not e.startswith("task.denoiser.")]
-            extra += TINY_DENOISER[denoiser]
-        return [*TINY_TRAIN, *(e for e in extra if e)]
+        return [*TINY_TRAIN, *task_tiny(recipe.task_name, pictures, denoiser)]
 
     def walk(recipe, prefix: str) -> None:
         for stage, sub in recipe.requires.items():
@@ -176,7 +88,7 @@ def tiny(recipe_path: str | Path, pictures: bool = True) -> list[str]:
             data = sub.cfg["data"]["name"]
             if data != top.cfg["data"]["name"] and not sub.requires:
                 # a stage that owns other data than the top's (the grasp model's voxel LDM)
-                overrides.extend(f"{prefix}requires.{stage}.{o}" for o in TINY_DATA_BY_NAME[data])
+                overrides.extend(f"{prefix}requires.{stage}.{o}" for o in data_tiny(data))
             walk(sub, f"{prefix}requires.{stage}.")
 
     overrides += stage_overrides(top)[len(TINY_TRAIN) :]

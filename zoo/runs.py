@@ -98,6 +98,7 @@ def compose(recipe: Recipe, place: str = "") -> Composition:
             "a task's monitor_mode is 'min' or 'max'"
         )
     datamodule = stage_datamodule(recipe, task, place)
+    type(task).check_datamodule_class(type(datamodule), recipe.task_name)
     task.check_compatible(datamodule)
     task.check_requirements(set(recipe.requires))
     trainer_cfg = dict(recipe.cfg.get("trainer") or {})

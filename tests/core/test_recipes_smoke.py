@@ -1,18 +1,62 @@
-"""Every recipe in recipes/ composes and runs at a tiny size."""
+"""Every recipe in recipes/ composes and runs at a tiny size; and the contract of every
+registered task: the first recipe of each task (the shipped recipes before the paper-size ones)
+is also evaluated by ``zoo eval`` (the fit's metrics again), sampled by ``zoo sample`` where its
+task has a sampler, and tabled by ``zoo compare``. A plugin's system has the same contract
+(tests/core/test_plugin_system.py)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
-from conftest import REPO, TINY, tiny
+from conftest import REPO, TINY, tiny, zoo_in_process
 
 from zoo.recipe import load_recipe
+from zoo.registry import SAMPLERS, TASKS
 from zoo.runs import fit
 
 RECIPES = sorted(
     p.relative_to(REPO) for p in (REPO / "recipes").rglob("*.yaml") if "sweeps" not in p.parts
 )
+
+
+def contract_recipes() -> dict[str, Path]:
+    """The recipe that carries each task's contract: the first of its shipped recipes, the
+    paper-size ones after the others."""
+    first: dict[str, Path] = {}
+    for path in sorted(RECIPES, key=lambda p: ("paper" in p.parts, str(p))):
+        first.setdefault(load_recipe(path).task_name, path)
+    return first
+
+
+CONTRACT = contract_recipes()
+
+
+def test_every_registered_task_has_a_recipe_that_carries_its_contract():
+    assert set(TASKS.names()) <= set(CONTRACT), set(TASKS.names()) - set(CONTRACT)
+
+
+def check_contract(result, name: str, tmp_path: Path) -> None:
+    """``zoo eval`` of the fit's best checkpoint gives its metrics, ``zoo sample`` (where the
+    task has a sampler) writes files, ``zoo compare`` of the run writes its table."""
+    checkpoint = str(result.run.best_checkpoint)
+    out = tmp_path / "eval.json"
+    done = zoo_in_process("eval", checkpoint, "--json", str(out))
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text())["metrics"] == result.metrics["metrics"]
+    if name in SAMPLERS:
+        import trimesh
+
+        box = tmp_path / "box.obj"
+        trimesh.creation.box(extents=(0.3, 0.2, 0.4)).export(box)
+        args = [a.format(box_mesh=box) for a in SAMPLERS.get(name).tiny_arguments]
+        done = zoo_in_process("sample", checkpoint, *args, "--out", str(tmp_path / "samples"))
+        assert done.returncode == 0, done.stderr
+        assert any((tmp_path / "samples").iterdir()), done.stdout
+    done = zoo_in_process("compare", str(result.run.path), "--out", str(tmp_path / "table"))
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "table.md").read_text().strip()
 
 
 def test_there_are_recipes():
@@ -35,7 +79,7 @@ def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
         from lerobot_files import CAMERA, write_lerobot_dataset
 
         root = write_lerobot_dataset(tmp_path / "lerobot", "v3.0", [12, 13, 12, 14])
-        overrides += [f"data.root={root}", f"data.camera={CAMERA}"]
+        overrides += [f"data.root={root}", f"data.camera={CAMERA}", "task.action_dim=4"]
     if load_recipe(path).cfg["data"]["name"] == "acronym":  # ACRONYM's files: write some
         from acronym_files import write_acronym_set
 
@@ -45,6 +89,8 @@ def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
     result = fit(recipe)
     assert result.run.finished
     assert result.metrics["metrics"], "the run reported no metrics"
+    if CONTRACT.get(recipe.task_name) == path:
+        check_contract(result, recipe.task_name, tmp_path)
 
 
 def test_wandb_logger_writes_an_offline_run_named_from_the_hash(zoo_home):

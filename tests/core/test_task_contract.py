@@ -120,3 +120,27 @@ def test_a_step_is_a_batch_and_the_best_checkpoint_follows_the_monitor_mode(tmp_
 def test_a_monitor_mode_other_than_min_or_max_is_refused(tmp_path, zoo_home):
     with pytest.raises(RecipeError, match="monitor_mode 'sideways'; a task's monitor_mode is"):
         fit(load_recipe(recipe_file(tmp_path, "test_sideways")))
+
+
+@pytest.mark.parametrize(
+    "name", ["latent_flow", "voxel_ldm", "gasf_gan", "world_model", "grasp_net"]
+)
+def test_a_task_refuses_a_datamodule_class_without_what_it_reads(name):
+    from zoo.registry import TASKS
+
+    task = TASKS.get(name)
+    assert task.datamodule_needs, f"task/{name} declares nothing it reads of its data"
+    with pytest.raises(RecipeError, match=rf"task/{name} reads .* the data node's Ones lacks"):
+        task.check_datamodule_class(Ones, name)
+
+
+def test_composing_a_recipe_on_data_of_another_system_names_what_the_data_lacks(zoo_home):
+    from conftest import TINY_DATA
+
+    from zoo.runs import compose
+
+    recipe = load_recipe("recipes/voxel_classifier.yaml", ["data={name: grasps}", *TINY_DATA])
+    with pytest.raises(
+        RecipeError, match=r"task/voxel_\w+ reads occupancy grids .* GraspDataModule lacks grids"
+    ):
+        compose(recipe)

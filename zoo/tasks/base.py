@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
@@ -9,6 +10,8 @@ from typing import Any, Literal
 
 import lightning as L
 import torch
+
+from zoo.errors import RecipeError
 
 
 class Task(L.LightningModule):
@@ -52,6 +55,17 @@ class Task(L.LightningModule):
     summary_keys: tuple[str, ...] = ("train/loss", "val/loss")
     #: submodules in eval mode on purpose during training (frozen networks)
     frozen: tuple[str, ...] = ()
+    #: members of its datamodule's class that this task reads (methods, properties), checked on
+    #: the class when a recipe is composed (:meth:`check_datamodule_class`), before any data
+    #: is prepared; what else must agree (sizes, counts) :meth:`check_compatible` checks
+    datamodule_needs: tuple[str, ...] = ()
+    #: the data that has them, for the error (``"robot video (datamodule/robot_video, ...)"``)
+    datamodule_reads: str = "its data"
+    #: recipe settings of this task at a tiny size (under ``task.``), where its defaults would
+    #: take minutes: a test, or a first try, runs every recipe of it in seconds
+    tiny: tuple[str, ...] = ()
+    #: the setting (under ``task.``) that switches this task's pictures off, if it draws any
+    pictures_off: str | None = None
     #: the row of the evaluation table (``<split>/<row>/<metric>``) that is this stage's own
     #: model, saved in ``metrics.json``: ``zoo compare`` labels a run by it (``None``: no table)
     row_name: str | None = None
@@ -64,6 +78,19 @@ class Task(L.LightningModule):
         self.recipe_yaml: str | None = None
         self.run_hash: str | None = None
         self.seed = 0
+
+    @classmethod
+    def check_datamodule_class(cls, datamodule_class: type, task_name: str) -> None:
+        """Raise :class:`~zoo.errors.RecipeError` unless ``datamodule_class`` has every member
+        of :attr:`datamodule_needs` (looked up statically: reading a property such as
+        ``eval_splits`` would load the data)."""
+        missing = [m for m in cls.datamodule_needs if not _has_static(datamodule_class, m)]
+        if missing:
+            raise RecipeError(
+                f"task/{task_name} reads {cls.datamodule_reads} through "
+                f"{', '.join(cls.datamodule_needs)}; the data node's {datamodule_class.__name__} "
+                f"lacks {', '.join(missing)}"
+            )
 
     def check_compatible(self, datamodule: L.LightningDataModule) -> None:
         """Raise :class:`~zoo.errors.RecipeError` if the datamodule cannot feed this task."""
@@ -100,6 +127,14 @@ class Task(L.LightningModule):
             "stage": self.stage,
             "extras": self.checkpoint_extras(),
         }
+
+
+def _has_static(cls: type, name: str) -> bool:
+    try:
+        inspect.getattr_static(cls, name)
+    except AttributeError:
+        return False
+    return True
 
 
 def log_eval_metric(task: Task, key: str, metric_type: type, *args: torch.Tensor | float) -> None:

@@ -45,6 +45,9 @@ class Sampler:
     zoo_kind = "sampler"
     #: what the sampler makes, one line: the description of ``zoo sample CKPT --help``
     summary: str = ""
+    #: options of a ``zoo sample`` at a tiny size, for the contract test of every task;
+    #: ``{box_mesh}`` stands for a watertight box mesh file that the test writes
+    tiny_arguments: tuple[str, ...] = ()
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         """Declare the options ``zoo sample`` takes for this task (``--out`` is everyone's)."""

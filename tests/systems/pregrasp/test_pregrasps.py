@@ -364,8 +364,9 @@ def test_the_generated_shapes_are_a_cached_stage_of_their_own(experiment):
     (entry,) = (cache / "generated").glob("*-n3-g2-s2-b2-seed0")
     meta = json.loads((entry / "meta.json").read_text())
     assert meta["counts"] == {"shapes": 3} and meta["seconds"] >= 0
-    (labelled,) = (cache / "grasp_views").glob(f"{entry.name}-*")
-    assert (labelled / "generated.npz").is_file()
+    # the session shares its cache: other tests of the experiment may have labelled them too
+    labelled = list((cache / "grasp_views").glob(f"{entry.name}-*"))
+    assert labelled and all((folder / "generated.npz").is_file() for folder in labelled)
 
 
 def test_zoo_sample_writes_the_top_k_grasps_on_a_mesh_file(experiment, shared, tmp_path: Path):

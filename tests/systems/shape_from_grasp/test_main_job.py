@@ -130,7 +130,8 @@ def test_sample_refuses_bad_grasps_and_other_checkpoints_writing_nothing(main_ru
     assert out.returncode == 2 and "outside the cube" in out.stderr and not out_dir.exists()
     vae_ckpt = next((home / "runs" / "vae_occupancy").glob("*/checkpoints/best.ckpt"))
     out = sample(home, str(vae_ckpt), "--val-index", "0", "--out", str(out_dir))
-    assert out.returncode == 2 and "needs a flow checkpoint" in out.stderr and not out_dir.exists()
+    assert out.returncode == 2 and "task/vae checkpoint, which has no sampler" in out.stderr
+    assert not out_dir.exists()
     assert len(out.stderr.strip().splitlines()) == 1
 
 

@@ -9,7 +9,7 @@ import json
 
 import pytest
 import torch
-from conftest import REPO, TINY_ROBOT_VIDEO, TINY_TASK, TINY_TRAIN, run_zoo
+from conftest import REPO, TINY_ROBOT_VIDEO, TINY_TRAIN, run_zoo, task_tiny
 from lerobot_files import ACTION, CAMERA, write_lerobot_dataset
 from torchmetrics.functional.image import (
     peak_signal_noise_ratio,
@@ -26,7 +26,7 @@ from zoo.registry import Factory
 from zoo.runs import fit
 from zoo.systems.world_model import RolloutMetrics, WorldModelTask
 
-TINY = [*TINY_ROBOT_VIDEO, *TINY_TRAIN, *TINY_TASK["world_model"]]
+TINY = [*TINY_ROBOT_VIDEO, *TINY_TRAIN, *task_tiny("world_model")]
 
 
 def make_task(target: str = "difference", **kwargs) -> WorldModelTask:

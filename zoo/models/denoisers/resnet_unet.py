@@ -60,6 +60,9 @@ class ResNetUNet(Denoiser):
         torch.Size([2, 3, 32, 32])
     """
 
+    #: settings of this denoiser at a tiny size, in place of its task's ``denoiser.`` ones
+    tiny: tuple[str, ...] = ("decoder_channels=[8,8,8,8,8]",)
+
     def __init__(
         self,
         shape: Sequence[int],

@@ -168,6 +168,15 @@ class AcronymDataModule(GraspViewData):
         batch_size, num_workers, prepare_workers: as ``datamodule/grasp_views``.
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "candidates=4",
+        "view_points=64",
+        "view_resolution=24",
+        "batch_size=4",
+        "val_fraction=0.34",
+    )
+
     cache_name = "acronym"
     size_settings = "data.files, data.val_fraction"
 

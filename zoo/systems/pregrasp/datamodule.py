@@ -456,6 +456,19 @@ class GraspViewDataModule(GraspViewData):
         prepare_workers: processes that label shapes (``null``: one per core).
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "n_shapes=9",
+        "n_heldout=2",
+        "val_fraction=0.34",
+        "n_extra=3",
+        "n_test=2",
+        "candidates=8",
+        "view_points=96",
+        "view_resolution=32",
+        "batch_size=8",
+    )
+
     cache_name = "grasp_views"
     size_settings = "data.n_shapes, data.val_fraction, data.n_heldout"
 

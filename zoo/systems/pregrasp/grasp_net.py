@@ -130,6 +130,21 @@ class GraspNetTask(EvaluationTableTask):
         pictures: val shapes pictured with their top-5 grasps after the evaluation.
     """
 
+    datamodule_needs = ("use_generated", "split")
+    datamodule_reads = "grasp views (datamodule/grasp_views or datamodule/acronym)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "points=32",
+        "evaluator.point_channels=[8,16]",
+        "evaluator.head_channels=[8]",
+        "generated_shapes=3",
+        "generation_steps=2",
+        "generation_batch=2",
+    )
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=0"
+
     stage = "grasp_net"
     monitor = "val/loss"
     summary_keys = ("train/loss", "val/loss", "val/p_at_5")
@@ -197,11 +212,6 @@ class GraspNetTask(EvaluationTableTask):
     # -- stages -----------------------------------------------------------------------------------
 
     def check_compatible(self, datamodule: object) -> None:
-        if not all(hasattr(datamodule, k) for k in ("settings", "use_generated", "split")):
-            raise RecipeError(
-                "task/grasp_net reads grasp views: use datamodule/grasp_views or "
-                f"datamodule/acronym, not {type(datamodule).__name__}"
-            )
         if self.train_on == "extra" and not getattr(datamodule, "config", {}).get("n_extra"):
             raise RecipeError("task.train_on: extra needs data.n_extra > 0")
 

@@ -94,6 +94,7 @@ class GraspSampler(Sampler):
     printed, as JSON and as a picture."""
 
     summary = "the top-k parallel-jaw grasps on a mesh file"
+    tiny_arguments = ("--mesh", "{box_mesh}", "--top-k", "2")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(

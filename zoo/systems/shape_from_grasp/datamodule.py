@@ -154,6 +154,18 @@ class GraspDataModule(SplitDataModule):
             result does not depend on it.
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "n_shapes=8",
+        "n_heldout=2",
+        "grid_resolution=8",
+        "n_surface_samples=64",
+        "grasps_per_shape=2",
+        "eval_grasps_per_shape=3",
+        "free_points=8",
+        "batch_size=4",
+    )
+
     def __init__(
         self,
         n_shapes: int = 2000,

@@ -34,7 +34,8 @@ from zoo.registry import TASKS, Factory
 from zoo.systems.shape_from_grasp.estimate_figures import ShapeEstimateFigures
 from zoo.systems.shape_from_grasp.refine import refine_latents, touch_constraints
 from zoo.systems.shape_from_grasp.retrieval import ContactRetrieval
-from zoo.systems.shape_from_grasp.shape_data import ShapeData, check_shape_data
+from zoo.systems.shape_from_grasp.shape_data import MEMBERS as SHAPE_DATA_MEMBERS
+from zoo.systems.shape_from_grasp.shape_data import ShapeData
 from zoo.systems.shape_from_grasp.shape_metrics import HIGHER_IS_BETTER, PAIRED, ShapeRowMetrics
 from zoo.systems.shape_from_grasp.touches import (
     TOUCH_KEYS,
@@ -96,6 +97,12 @@ class LatentFlowTask(LatentGenerativeTask):
     Latents are standardised per dimension with the training set's mean and standard
     deviation (saved with the model), so that one source scale suits every VAE.
     """
+
+    datamodule_needs = SHAPE_DATA_MEMBERS
+    datamodule_reads = "shapes with their grasps (datamodule/grasps; shape_data.ShapeData)"
+
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=0"
 
     stage = "flow"
     summary_keys = ("train/loss", "val/loss", "val/iou")
@@ -190,9 +197,6 @@ class LatentFlowTask(LatentGenerativeTask):
     @property
     def shape_data(self) -> ShapeData:
         return self.datamodule
-
-    def check_compatible(self, datamodule: object) -> None:
-        check_shape_data(datamodule, "latent_flow")
 
     def check_requirements(self, stages: set[str]) -> None:
         if "vae" not in stages:

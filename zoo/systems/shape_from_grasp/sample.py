@@ -254,6 +254,7 @@ class ShapeSampler(Sampler):
     grid and a picture; with ``--next-touch``, the touch the active policy would take next."""
 
     summary = "a shape estimated from one grasp, or from the union of several touches"
+    tiny_arguments = ("--val-index", "0", "--samples", "2", "--resolution", "16")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         source = parser.add_mutually_exclusive_group()

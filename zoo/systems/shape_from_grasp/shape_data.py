@@ -12,8 +12,6 @@ from typing import Protocol
 
 import numpy as np
 
-from zoo.errors import RecipeError
-
 
 class ShapeData(Protocol):
     """Shapes with their grasps, by split (``train``, ``val``, ``heldout``)."""
@@ -37,14 +35,3 @@ class ShapeData(Protocol):
 
 
 MEMBERS = tuple(name for name in vars(ShapeData) if not name.startswith("_"))
-
-
-def check_shape_data(datamodule: object, task: str) -> None:
-    """Raise :class:`~zoo.errors.RecipeError` unless ``datamodule``'s class has every member of
-    :class:`ShapeData` (looked up on the class: reading ``eval_splits`` would load the data)."""
-    missing = [m for m in MEMBERS if not hasattr(type(datamodule), m)]
-    if missing:
-        raise RecipeError(
-            f"task/{task} reads shapes through {', '.join(MEMBERS)} (zoo.systems.shape_from_grasp.shape_data); "
-            f"the data node's {type(datamodule).__name__} lacks {', '.join(missing)}"
-        )

@@ -13,7 +13,8 @@ from zoo.errors import RecipeError
 from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
-from zoo.systems.shape_from_grasp.shape_data import ShapeData, check_shape_data
+from zoo.systems.shape_from_grasp.shape_data import MEMBERS as SHAPE_DATA_MEMBERS
+from zoo.systems.shape_from_grasp.shape_data import ShapeData
 from zoo.tasks.base import Task, log_eval_metric
 from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
 
@@ -76,6 +77,12 @@ class VAETask(Task):
     (:class:`~zoo.metrics.OccupancyEntropy`), ``iou`` and ``iou_random_latent``.
     """
 
+    datamodule_needs = SHAPE_DATA_MEMBERS
+    datamodule_reads = "shapes with their grasps (datamodule/grasps; shape_data.ShapeData)"
+
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=false"
+
     stage = "vae"
     summary_keys = (
         "train/bce",
@@ -137,7 +144,6 @@ class VAETask(Task):
         return self.trainer.datamodule
 
     def check_compatible(self, datamodule) -> None:
-        check_shape_data(datamodule, "vae")
         total = getattr(datamodule, "points_per_shape", None)
         if total is None:
             return

@@ -39,6 +39,7 @@ from torchmetrics import CatMetric, MeanMetric
 from zoo.errors import RecipeError
 from zoo.models.visual_tactile_clusters import VisualTactileClusters
 from zoo.registry import TASKS
+from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
 from zoo.systems.vision_to_touch.surface_data import check_surface_data
 from zoo.tasks.base import Task
 
@@ -113,6 +114,15 @@ class VisualTactileClusterTask(Task):
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
     """
+
+    datamodule_needs = SURFACE_DATA_MEMBERS
+    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "channels=[4,4]",
+        "hidden=8",
+    )
 
     stage = "clusters"
     # a collapse into one cluster would score 1: the recipe validates once, at the end

@@ -18,6 +18,7 @@ from zoo.models.feature_extractors import CodeAutoencoder, CodeEncoder
 from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.tactile_codes import TactileCode
 from zoo.registry import TASKS
+from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.base import Task, log_eval_metric
 
@@ -36,6 +37,15 @@ class CodeFeatureTask(Task):
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
     """
+
+    datamodule_needs = SURFACE_DATA_MEMBERS
+    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "encoder.channels=[8,8]",
+        "encoder.features=8",
+    )
 
     stage = "features"
 

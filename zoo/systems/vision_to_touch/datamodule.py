@@ -118,6 +118,16 @@ class SurfaceDataModule(PreparedDataModule):
         prepare_workers: processes that render (``null``: one per core).
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "n_materials=10",
+        "n_heldout=4",
+        "val_fraction=0.3",
+        "image_size=16",
+        "view_angles=[-45,-40,-10]",
+        "batch_size=4",
+    )
+
     item_word = "material"
     cache_name = "surfaces"
     format_version = FORMAT_VERSION

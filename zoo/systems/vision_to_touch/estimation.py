@@ -30,6 +30,7 @@ from zoo.systems.vision_to_touch.perturbations import (
     perturb_images,
 )
 from zoo.systems.vision_to_touch.property_rows import PropertyRowMetrics, higher_is_better
+from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.evaluation_table import EvaluationTableTask
 
@@ -49,6 +50,9 @@ class TactileEstimationTask(EvaluationTableTask):
         pictures: val materials pictured after the evaluation.
         batch_size: this stage's batch size (``null``: the data node's).
     """
+
+    datamodule_needs = SURFACE_DATA_MEMBERS
+    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
 
     #: the registered name, for messages
     task_name = "tactile"

@@ -81,6 +81,16 @@ class GASFGANTask(TactileEstimationTask):
             :class:`~zoo.systems.vision_to_touch.estimation.TactileEstimationTask`.
     """
 
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "generator.channels=[4,8]",
+        "critic.channels=4",
+        "critic.layers=1",
+        "n_critic=2",
+    )
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=0"
+
     stage = "gan"
     task_name = "gasf_gan"
     row_name = "gan"

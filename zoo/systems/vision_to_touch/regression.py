@@ -47,6 +47,11 @@ class TactileRegressionTask(TactileEstimationTask):
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = ("channels=[8,8]",)
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=0"
+
     stage = "tactile_regression"
     task_name = "tactile_regression"
     summary_keys = ("train/loss", "val/loss", "val/mean_r2")

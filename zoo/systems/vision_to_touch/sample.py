@@ -84,6 +84,7 @@ class TactileSampler(Sampler):
     ``--image`` or of val material ``--val-index``, printed, as JSON and beside the GASF code."""
 
     summary = "the 15 tactile properties of a surface image"
+    tiny_arguments = ("--val-index", "0")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         source = parser.add_mutually_exclusive_group()

@@ -9,19 +9,12 @@ from zoo.errors import RecipeError
 from zoo.models.tactile_codes import TactileCode
 
 #: what a datamodule must provide to a tactile task
-NEEDED = ("property_names", "targets", "view_images", "view_angles", "types")
+#: what the tasks read of the data's class (``view_angles`` is the instance's, set from the data node)
+MEMBERS = ("property_names", "targets", "view_images", "types")
 
 
 def check_surface_data(datamodule: object, task: str, code: TactileCode | None = None) -> None:
-    """Refuse data without surface images and tactile properties, or with another number of
-    properties than the code holds."""
-    # looked up statically: a property such as ``types`` would prepare the data
-    missing = [m for m in NEEDED if not _has(datamodule, m)]
-    if missing:
-        raise RecipeError(
-            f"task/{task} reads surface images with tactile properties (datamodule/surfaces); "
-            f"{type(datamodule).__name__} lacks {', '.join(missing)}"
-        )
+    """Refuse data with another number of properties than the code holds."""
     names = datamodule.property_names
     if code is not None and code.properties != len(names):
         raise RecipeError(

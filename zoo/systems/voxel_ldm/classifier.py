@@ -58,6 +58,12 @@ class VoxelClassifierTask(Task):
         weight_decay: AdamW weight decay.
     """
 
+    datamodule_needs = ("grids", "labels", "families")
+    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = ("channels=[8,8]",)
+
     stage = "voxel_classifier"
     monitor = "val/accuracy"
     monitor_mode = "max"

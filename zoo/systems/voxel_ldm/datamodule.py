@@ -189,6 +189,15 @@ class VoxelDataModule(PreparedDataModule):
         prepare_workers: processes that voxelise (``null``: one per core).
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "n_shapes=9",
+        "n_heldout=2",
+        "val_fraction=0.34",
+        "resolution=16",
+        "batch_size=4",
+    )
+
     cache_name = "voxels"
     format_version = FORMAT_VERSION
     prepared_what = "grids"

@@ -107,6 +107,18 @@ class VoxelLDMTask(LatentGenerativeTask):
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
+    datamodule_needs = ("grids", "labels", "families")
+    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "eval_points=64",
+        "sample_steps=2",
+        "denoiser.channels=8",
+    )
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=false"
+
     stage = "voxel_ldm"
     summary_keys = ("train/loss", "val/loss")
     higher_is_better = HIGHER_IS_BETTER

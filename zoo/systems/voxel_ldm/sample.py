@@ -180,6 +180,7 @@ class VoxelSampler(Sampler):
     grids and a picture."""
 
     summary = "shapes of a class, a prompt or views (unconditional without), as meshes"
+    tiny_arguments = ("--samples", "2", "--steps", "2")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(

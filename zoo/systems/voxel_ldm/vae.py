@@ -17,14 +17,7 @@ from zoo.tasks.base import Task, log_eval_metric
 
 
 def check_voxel_data(datamodule: object, task: str, resolution: int) -> None:
-    """Refuse a datamodule without grids and classes, or of another resolution."""
-    missing = [m for m in ("grids", "labels", "families") if not hasattr(type(datamodule), m)]
-    if missing:
-        raise RecipeError(
-            f"task/{task} reads occupancy grids through grids(), labels() and families "
-            f"(datamodule/voxels); the data node's {type(datamodule).__name__} lacks "
-            f"{', '.join(missing)}"
-        )
+    """Refuse voxel data of another resolution than the task's."""
     data_resolution = getattr(datamodule, "resolution", resolution)
     if data_resolution != resolution:
         raise RecipeError(
@@ -60,6 +53,17 @@ class VoxelVAETask(Task):
         pictures: after the final evaluation, picture four val shapes beside their
             reconstructions in the run's ``pictures/``.
     """
+
+    datamodule_needs = ("grids", "labels", "families")
+    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "vae.resolution=16",
+        "vae.channels=[8,16,16]",
+    )
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=false"
 
     stage = "voxel_vae"
     summary_keys = ("train/loss", "val/loss", "val/iou")

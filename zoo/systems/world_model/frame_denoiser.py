@@ -47,6 +47,12 @@ class FrameDenoiserTask(Task):
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
+    datamodule_needs = ("rollouts", "frame_size")
+    datamodule_reads = "robot video frames (datamodule/robot_video or datamodule/lerobot)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = ("batch_size=4",)
+
     stage = "frame_denoiser"
     monitor = "val/loss"
     higher_is_better = {"psnr": True}
@@ -77,11 +83,6 @@ class FrameDenoiserTask(Task):
         self.rows = nn.ModuleDict()
 
     def check_compatible(self, datamodule: object) -> None:
-        if not hasattr(type(datamodule), "rollouts") or not hasattr(datamodule, "frame_size"):
-            raise RecipeError(
-                f"task/frame_denoiser reads robot video frames (datamodule/robot_video or "
-                f"datamodule/lerobot), not {type(datamodule).__name__}"
-            )
         size = (datamodule.channels, datamodule.frame_size, datamodule.frame_size)
         if size != self.shape:
             raise RecipeError(

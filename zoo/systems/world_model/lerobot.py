@@ -309,6 +309,12 @@ class LeRobotDataModule(VideoDataModule):
         num_workers: DataLoader worker processes.
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "batch_size=4",
+        "val_fraction=0.25",
+    )
+
     def __init__(
         self,
         root: str,

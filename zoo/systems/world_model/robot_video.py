@@ -88,6 +88,15 @@ class RobotVideoDataModule(VideoDataModule):
         prepare_workers: processes that render (``null``: one per core).
     """
 
+    #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "n_episodes=6",
+        "n_heldout=2",
+        "val_fraction=0.34",
+        "steps=12",
+        "batch_size=4",
+    )
+
     action_dim = 4
     cache_name = "robot_video"
     format_version = FORMAT_VERSION

@@ -174,6 +174,7 @@ class RolloutSampler(Sampler):
     GIF beside the truth, with its PSNR per step."""
 
     summary = "a rollout of a val episode or of a local LeRobot episode"
+    tiny_arguments = ("--val-index", "0", "--horizon", "2")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         source = parser.add_mutually_exclusive_group()

@@ -121,6 +121,21 @@ class WorldModelTask(LatentGenerativeTask):
             network) or ``previous`` (stage ``i - 1``'s weights, fine-tuned on its predictions).
     """
 
+    datamodule_needs = ("rollouts", "check_rollouts", "action_statistics", "dataset", "eval_splits")
+    datamodule_reads = "robot video (datamodule/robot_video or datamodule/lerobot)"
+
+    #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
+    tiny: tuple[str, ...] = (
+        "denoiser.channels=8",
+        "conditioner.hidden=16",
+        "sample_steps=2",
+        "horizon=3",
+        "eval_rollouts=2",
+        "statistics_windows=16",
+    )
+    #: the setting that switches this task's pictures off
+    pictures_off = "pictures=false"
+
     stage = "world_model"
     monitor = "val/loss"
     higher_is_better = HIGHER_IS_BETTER
@@ -219,14 +234,7 @@ class WorldModelTask(LatentGenerativeTask):
     # -- data -------------------------------------------------------------------------------------
 
     def check_compatible(self, datamodule: object) -> None:
-        """The data must be robot video (the methods of ``VideoDataModule``, read by name: the
-        tasks do not import the datamodules) of this task's sizes."""
-        needed = ("rollouts", "check_rollouts", "action_statistics", "dataset", "eval_splits")
-        if not all(hasattr(type(datamodule), name) for name in needed):  # nothing prepared
-            raise RecipeError(
-                f"task/world_model reads robot video (datamodule/robot_video or "
-                f"datamodule/lerobot), not {type(datamodule).__name__}"
-            )
+        """The robot video must have this task's sizes."""
         wanted = {
             "context_frames": datamodule.context_frames,
             "action_dim": datamodule.action_dim,
