@@ -44,7 +44,8 @@ def check_contract(result, name: str, tmp_path: Path) -> None:
     out = tmp_path / "eval.json"
     done = zoo_in_process("eval", checkpoint, "--json", str(out))
     assert done.returncode == 0, done.stderr
-    assert json.loads(out.read_text())["metrics"] == result.metrics["metrics"]
+    fitted = json.loads((result.run.path / "metrics.json").read_text())["metrics"]
+    assert json.loads(out.read_text())["metrics"] == fitted
     if name in SAMPLERS:
         import trimesh
 

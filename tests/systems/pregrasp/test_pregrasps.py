@@ -361,12 +361,15 @@ def test_the_fine_tuning_starts_from_the_pretrained_weights_and_moves_away(exper
 
 def test_the_generated_shapes_are_a_cached_stage_of_their_own(experiment):
     cache = experiment["cache"]
-    (entry,) = (cache / "generated").glob("*-n3-g2-s2-b2-seed0")
-    meta = json.loads((entry / "meta.json").read_text())
-    assert meta["counts"] == {"shapes": 3} and meta["seconds"] >= 0
-    # the session shares its cache: other tests of the experiment may have labelled them too
-    labelled = list((cache / "grasp_views").glob(f"{entry.name}-*"))
-    assert labelled and all((folder / "generated.npz").is_file() for folder in labelled)
+    # the session shares its cache: other tests fit the experiment at tiny size too (another
+    # LDM's checkpoint is another entry), so every entry of these settings is checked
+    entries = list((cache / "generated").glob("*-n3-g2-s2-b2-seed0"))
+    assert entries
+    for entry in entries:
+        meta = json.loads((entry / "meta.json").read_text())
+        assert meta["counts"] == {"shapes": 3} and meta["seconds"] >= 0
+        labelled = list((cache / "grasp_views").glob(f"{entry.name}-*"))
+        assert labelled and all((folder / "generated.npz").is_file() for folder in labelled)
 
 
 def test_zoo_sample_writes_the_top_k_grasps_on_a_mesh_file(experiment, shared, tmp_path: Path):

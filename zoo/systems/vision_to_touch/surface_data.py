@@ -3,13 +3,11 @@ it)."""
 
 from __future__ import annotations
 
-import inspect
-
 from zoo.errors import RecipeError
 from zoo.models.tactile_codes import TactileCode
 
-#: what a datamodule must provide to a tactile task
-#: what the tasks read of the data's class (``view_angles`` is the instance's, set from the data node)
+#: what the tactile tasks read of their datamodule's class (their ``datamodule_needs``; the
+#: ``view_angles`` they also read are the instance's, set from the data node)
 MEMBERS = ("property_names", "targets", "view_images", "types")
 
 
@@ -30,11 +28,3 @@ def check_code_locations(code: TactileCode, locations: int, task: str) -> None:
             f"task/{task}: the tactile code holds {code.locations} locations but the data has "
             f"{locations}; set task.code.locations: {locations}"
         )
-
-
-def _has(obj: object, name: str) -> bool:
-    try:
-        inspect.getattr_static(obj, name)
-    except AttributeError:
-        return False
-    return True

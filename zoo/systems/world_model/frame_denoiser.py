@@ -9,7 +9,7 @@ squared error. A world model names this stage in ``requires:`` and in its
 ``pretrained_stage``, and its own denoiser's encoder starts from this one's.
 
 Evaluation: per split, the PSNR of the denoised frames and of the noisy input at
-``sigma = eval_sigma`` (``test/<split>/denoised/psnr``, ``.../noisy/psnr``).
+``sigma = eval_sigma`` (``<split>/denoised/psnr``, ``<split>/noisy/psnr``: the table ``zoo compare`` reads).
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ class FrameDenoiserTask(Task):
 
     stage = "frame_denoiser"
     monitor = "val/loss"
+    row_name = "denoised"
     higher_is_better = {"psnr": True}
 
     def __init__(
@@ -148,7 +149,7 @@ class FrameDenoiserTask(Task):
             metric = self.rows[split][row]
             metric.update(((x + 1) / 2).clamp(0, 1), frames)
             self.log(
-                f"test/{split}/{row}/psnr",
+                f"{split}/{row}/psnr",
                 metric,
                 on_epoch=True,
                 add_dataloader_idx=False,
