@@ -3,7 +3,7 @@
 # with the attention 3D UNet reading one 64x64 depth+normal view (camera 0, fixed in the world
 # frame, so the shape's yaw is visible) through cross-attention (the CNN's 8x8 tokens) and FiLM.
 # The `image` conditioner is a small CNN trained with the model, the offline stand-in for the
-# seed's DINOv2 (conditioner `image_dinov2` reads a local DINOv2 folder). 10% of the views are
+# paper's DINOv2 (conditioner `image_dinov2` reads a local DINOv2 folder). 10% of the views are
 # dropped for classifier-free guidance. Evaluated on val and on the held-out family: IoU and
 # Chamfer distance against the shape the view shows, PointFlow's set metrics and the classifier's
 # accuracy (val); beside unconditional samples, the training shape of the nearest view, and the

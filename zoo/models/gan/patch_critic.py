@@ -3,7 +3,7 @@ the Vision2Touch paper, Sec. 3.3): a score per overlapping patch of the (conditi
 
 With ``layers`` stride-2 convolutions of kernel 4, then two of stride 1, every score sees a
 square of the input whose side :func:`receptive_field` computes: 70 for ``layers: 3`` (the
-seed's, at the paper size: inputs of 128² and more), 34 for ``layers: 2`` (the CPU recipe's, on
+Vision2Touch paper's, at its size: inputs of 128² and more), 34 for ``layers: 2`` (the CPU recipe's, on
 75² codes: a 70-pixel patch would be nearly the whole image), 16 for 1.
 
 No batch normalisation: WGAN-GP penalises each item's gradient, which batch statistics would

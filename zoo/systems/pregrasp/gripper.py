@@ -169,7 +169,7 @@ class ParallelJawGripper:
 
     def points_between(self, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """How many of ``points (N, 3)`` lie in each pose's closing region: ``(C,)`` int (the
-        seed's "point density between the grippers")."""
+        paper's "point density between the grippers")."""
         local = _axes_first(to_hand_frame(check_poses(poses), points))
         return _in_box(local, *self.closing_region()).sum(axis=1)
 
