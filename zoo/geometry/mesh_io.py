@@ -11,6 +11,9 @@ import trimesh
 from zoo.errors import UsageError
 from zoo.geometry.shapes import normalize_mesh
 
+#: the mesh file formats that zoo writes (``zoo sample --format``)
+MESH_FORMATS = ("ply", "obj")
+
 
 class MeshError(UsageError, ValueError):
     """A mesh file that cannot be used: missing, unreadable, empty, with NaN or infinite

@@ -14,6 +14,7 @@ import torch
 
 from zoo.checkpoint import load as load_checkpoint
 from zoo.errors import UsageError
+from zoo.geometry.mesh_io import MESH_FORMATS
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid
@@ -22,8 +23,6 @@ from zoo.systems.shape_from_grasp.grasp_file import GraspFileError, read_grasp_f
 from zoo.systems.shape_from_grasp.latent_flow import LatentFlowTask
 from zoo.tasks.base import Task
 from zoo.tasks.sampler import Sampler
-
-MESH_FORMATS = ("ply", "obj")
 
 
 @dataclass
@@ -272,7 +271,7 @@ class ShapeSampler(Sampler):
         )
         parser.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
         parser.add_argument(
-            "--format", default="ply", choices=["ply", "obj"], help="mesh file format"
+            "--format", default="ply", choices=MESH_FORMATS, help="mesh file format"
         )
         parser.add_argument(
             "--dense",

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from zoo.errors import UsageError
+from zoo.geometry.mesh_io import MESH_FORMATS
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.geometry.prompts import tokenize
 from zoo.registry import SAMPLERS
@@ -20,7 +21,6 @@ from zoo.systems.voxel_ldm import VoxelLDMTask, sample_grids
 from zoo.systems.voxel_ldm.views import VIEW_RESOLUTION, read_view_png
 from zoo.tasks.sampler import Sampler
 
-MESH_FORMATS = ("ply", "obj")
 #: the command-line option that gives each condition kind
 OPTIONS = {"class": "--class", "text": "--prompt", "image": "--image"}
 
@@ -200,7 +200,7 @@ class VoxelSampler(Sampler):
         parser.add_argument("--samples", type=int, default=8, help="shapes")
         parser.add_argument("--steps", type=int, help="sampler steps (default: the model's)")
         parser.add_argument(
-            "--format", default="ply", choices=["ply", "obj"], help="mesh file format"
+            "--format", default="ply", choices=MESH_FORMATS, help="mesh file format"
         )
 
     def sample(self, task: VoxelLDMTask, args: argparse.Namespace) -> list[Path]:
