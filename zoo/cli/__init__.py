@@ -67,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+        return _status(exc)
     if not log.handlers:
         handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("%(message)s"))
@@ -77,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return importlib.import_module(f"zoo.cli.{COMMANDS[args.command]}").run(args) or 0
     except SystemExit as exc:  # a command's own parser: --help, or argparse's usage error
-        return exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+        return _status(exc)
     except ZooError as exc:
         if args.debug:
             raise
@@ -95,3 +95,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+def _status(exc: SystemExit) -> int:
+    """The exit status a ``SystemExit`` carries (a message instead of a number is a failure)."""
+    return exc.code if isinstance(exc.code, int) else int(exc.code is not None)
