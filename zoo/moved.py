@@ -177,15 +177,23 @@ def lazy_exports(package: str, exports: dict[str, str]) -> Callable[[str], Any]:
 
 
 class _AliasLoader(importlib.abc.Loader):
+    """Hands back the module ``new`` for an old name; the module keeps its own ``__spec__``
+    (importlib sets the alias's on whatever ``create_module`` returns, and this puts it back,
+    so that ``importlib.reload`` and anything that reads the spec see the new name)."""
+
     def __init__(self, new: str) -> None:
         self.new = new
+        self.spec: importlib.machinery.ModuleSpec | None = None
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
         _warn(spec.name, self.new)
-        return importlib.import_module(self.new)
+        module = importlib.import_module(self.new)
+        self.spec = module.__spec__
+        return module
 
     def exec_module(self, module: ModuleType) -> None:
-        """The new module ran when it was imported."""
+        """The new module ran when it was imported: give it back its own spec."""
+        module.__spec__ = self.spec
 
 
 class MovedModuleFinder(importlib.abc.MetaPathFinder):

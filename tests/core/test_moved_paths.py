@@ -27,6 +27,7 @@ def test_an_old_module_path_warns_and_is_the_new_module(old):
     with pytest.warns(DeprecationWarning, match=re.escape(f"{old} moved to {MOVED[old]}")):
         module = fresh_import(old)
     assert module is importlib.import_module(MOVED[old])
+    assert module.__spec__.name == MOVED[old], "the alias took over the module's spec"
 
 
 def test_the_warning_names_the_release_that_removes_the_old_path():
