@@ -35,6 +35,7 @@ from zoo.systems.shape_from_grasp.estimate_figures import ShapeEstimateFigures
 from zoo.systems.shape_from_grasp.refine import refine_latents, touch_constraints
 from zoo.systems.shape_from_grasp.retrieval import ContactRetrieval
 from zoo.systems.shape_from_grasp.shape_data import MEMBERS as SHAPE_DATA_MEMBERS
+from zoo.systems.shape_from_grasp.shape_data import READS as SHAPE_DATA_READS
 from zoo.systems.shape_from_grasp.shape_data import ShapeData
 from zoo.systems.shape_from_grasp.shape_metrics import HIGHER_IS_BETTER, PAIRED, ShapeRowMetrics
 from zoo.systems.shape_from_grasp.touches import (
@@ -99,7 +100,7 @@ class LatentFlowTask(LatentGenerativeTask):
     """
 
     datamodule_needs = SHAPE_DATA_MEMBERS
-    datamodule_reads = "shapes with their grasps (datamodule/grasps; shape_data.ShapeData)"
+    datamodule_reads = SHAPE_DATA_READS
 
     #: the setting that switches this task's pictures off
     pictures_off = "pictures=0"

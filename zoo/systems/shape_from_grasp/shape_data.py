@@ -34,4 +34,7 @@ class ShapeData(Protocol):
         ...
 
 
+#: what the shape tasks read of their datamodule's class (their ``datamodule_needs``), and the
+#: data that has it (their ``datamodule_reads``)
 MEMBERS = tuple(name for name in vars(ShapeData) if not name.startswith("_"))
+READS = "shapes with their grasps (datamodule/grasps; shape_data.ShapeData)"

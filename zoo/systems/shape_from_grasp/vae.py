@@ -14,6 +14,7 @@ from zoo.metrics import OccupancyEntropy, OccupancyIoU, PosteriorSigmaSpread
 from zoo.models.vae import OccupancyVAE, decode_grid, encode_shapes
 from zoo.registry import TASKS
 from zoo.systems.shape_from_grasp.shape_data import MEMBERS as SHAPE_DATA_MEMBERS
+from zoo.systems.shape_from_grasp.shape_data import READS as SHAPE_DATA_READS
 from zoo.systems.shape_from_grasp.shape_data import ShapeData
 from zoo.tasks.base import Task, log_eval_metric
 from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
@@ -78,7 +79,7 @@ class VAETask(Task):
     """
 
     datamodule_needs = SHAPE_DATA_MEMBERS
-    datamodule_reads = "shapes with their grasps (datamodule/grasps; shape_data.ShapeData)"
+    datamodule_reads = SHAPE_DATA_READS
 
     #: the setting that switches this task's pictures off
     pictures_off = "pictures=false"

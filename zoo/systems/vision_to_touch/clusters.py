@@ -40,6 +40,7 @@ from zoo.errors import RecipeError
 from zoo.models.visual_tactile_clusters import VisualTactileClusters
 from zoo.registry import TASKS
 from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
+from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_surface_data
 from zoo.tasks.base import Task
 
@@ -116,7 +117,7 @@ class VisualTactileClusterTask(Task):
     """
 
     datamodule_needs = SURFACE_DATA_MEMBERS
-    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
+    datamodule_reads = SURFACE_DATA_READS
 
     #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = (

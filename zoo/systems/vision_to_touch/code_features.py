@@ -19,6 +19,7 @@ from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.tactile_codes import TactileCode
 from zoo.registry import TASKS
 from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
+from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.base import Task, log_eval_metric
 
@@ -39,7 +40,7 @@ class CodeFeatureTask(Task):
     """
 
     datamodule_needs = SURFACE_DATA_MEMBERS
-    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
+    datamodule_reads = SURFACE_DATA_READS
 
     #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = (

@@ -31,6 +31,7 @@ from zoo.systems.vision_to_touch.perturbations import (
 )
 from zoo.systems.vision_to_touch.property_rows import PropertyRowMetrics, higher_is_better
 from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEMBERS
+from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.evaluation_table import EvaluationTableTask
 
@@ -52,7 +53,7 @@ class TactileEstimationTask(EvaluationTableTask):
     """
 
     datamodule_needs = SURFACE_DATA_MEMBERS
-    datamodule_reads = "surface images with tactile properties (datamodule/surfaces)"
+    datamodule_reads = SURFACE_DATA_READS
 
     #: the registered name, for messages
     task_name = "tactile"

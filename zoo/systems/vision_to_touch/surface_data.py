@@ -6,9 +6,10 @@ from __future__ import annotations
 from zoo.errors import RecipeError
 from zoo.models.tactile_codes import TactileCode
 
-#: what the tactile tasks read of their datamodule's class (their ``datamodule_needs``; the
+#: what the tactile tasks read of their datamodule's class (their ``datamodule_needs``, ``READS`` their ``datamodule_reads``; the
 #: ``view_angles`` they also read are the instance's, set from the data node)
 MEMBERS = ("property_names", "targets", "view_images", "types")
+READS = "surface images with tactile properties (datamodule/surfaces)"
 
 
 def check_surface_data(datamodule: object, task: str, code: TactileCode | None = None) -> None:

@@ -15,7 +15,7 @@ from torchmetrics.classification import MulticlassAccuracy
 from zoo.errors import RecipeError
 from zoo.models.attention import _groups
 from zoo.registry import TASKS
-from zoo.systems.voxel_ldm.vae import check_voxel_data
+from zoo.systems.voxel_ldm.vae import VOXEL_DATA_MEMBERS, VOXEL_DATA_READS, check_voxel_data
 from zoo.tasks.base import Task
 
 
@@ -58,8 +58,8 @@ class VoxelClassifierTask(Task):
         weight_decay: AdamW weight decay.
     """
 
-    datamodule_needs = ("grids", "labels", "families")
-    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+    datamodule_needs = VOXEL_DATA_MEMBERS
+    datamodule_reads = VOXEL_DATA_READS
 
     #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = ("channels=[8,8]",)

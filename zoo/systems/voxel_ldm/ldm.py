@@ -56,7 +56,7 @@ from zoo.systems.voxel_ldm.evaluation import (
     view_features,
     word_counts,
 )
-from zoo.systems.voxel_ldm.vae import check_voxel_data
+from zoo.systems.voxel_ldm.vae import VOXEL_DATA_MEMBERS, VOXEL_DATA_READS, check_voxel_data
 from zoo.systems.voxel_ldm.views import decode_views, write_view_png
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
 
@@ -107,8 +107,8 @@ class VoxelLDMTask(LatentGenerativeTask):
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
-    datamodule_needs = ("grids", "labels", "families")
-    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+    datamodule_needs = VOXEL_DATA_MEMBERS
+    datamodule_reads = VOXEL_DATA_READS
 
     #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = (

@@ -15,6 +15,11 @@ from zoo.models.voxel_vae import VoxelVAE
 from zoo.registry import TASKS
 from zoo.tasks.base import Task, log_eval_metric
 
+#: what the voxel tasks read of their datamodule's class (their ``datamodule_needs``), and the
+#: data that has it (their ``datamodule_reads``)
+VOXEL_DATA_MEMBERS = ("grids", "labels", "families")
+VOXEL_DATA_READS = "occupancy grids with their classes (datamodule/voxels)"
+
 
 def check_voxel_data(datamodule: object, task: str, resolution: int) -> None:
     """Refuse voxel data of another resolution than the task's."""
@@ -54,8 +59,8 @@ class VoxelVAETask(Task):
             reconstructions in the run's ``pictures/``.
     """
 
-    datamodule_needs = ("grids", "labels", "families")
-    datamodule_reads = "occupancy grids with their classes (datamodule/voxels)"
+    datamodule_needs = VOXEL_DATA_MEMBERS
+    datamodule_reads = VOXEL_DATA_READS
 
     #: recipe settings of this task at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = (
