@@ -44,12 +44,15 @@ def data_tiny(name: str) -> list[str]:
 
 def task_tiny(name: str, pictures: bool = True, denoiser: str | None = None) -> list[str]:
     """The tiny settings that ``task/<name>`` declares beside itself, as ``task.`` overrides;
-    without ``pictures``, its setting that switches them off; a ``denoiser`` that declares tiny
-    settings of its own replaces the task's ``denoiser.`` ones."""
+    without ``pictures``, ``pictures=0`` for a task that draws (its ``pictures`` setting); a
+    ``denoiser`` that declares tiny settings of its own replaces the task's ``denoiser.`` ones."""
+    import inspect
+
     from zoo.registry import DENOISERS, TASKS
 
     task = TASKS.get(name)
-    items = list(task.tiny) + ([] if pictures or not task.pictures_off else [task.pictures_off])
+    off = not pictures and "pictures" in inspect.signature(task).parameters
+    items = list(task.tiny) + (["pictures=0"] if off else [])
     own = getattr(DENOISERS.get(denoiser), "tiny", ()) if denoiser else ()
     if own:  # another architecture's sizes than the task's default
         items = [i for i in items if not i.startswith("denoiser.")]

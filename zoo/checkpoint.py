@@ -1,8 +1,8 @@
 """Loading a trained task from its checkpoint alone, and reading a checkpoint's parts.
 
-This module sits below the task layer (pyproject.toml's contracts): a task that loads a
-required stage's weights (:func:`load_submodule`) or a whole required stage (:func:`load`)
-imports it at its top, and it knows tasks only through the ``task`` registry.
+This module sits below the task layer (pyproject.toml's contracts): the table of required
+stages (:mod:`zoo.tasks.required_stages`) loads a stage's weights or the whole stage through
+it, and it knows tasks only through the ``task`` registry.
 """
 
 from __future__ import annotations
@@ -144,10 +144,3 @@ def checkpoint_key(path: str | Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             digest.update(chunk)
     return f"{saved['hash']}-{digest.hexdigest()[:12]}"
-
-
-def load_submodule(module: torch.nn.Module, path: str | Path, prefix: str) -> None:
-    """Load into ``module`` the weights that the checkpoint ``path`` holds under ``prefix``
-    (``"vae."``: a required stage's VAE, frozen inside the stage that uses it)."""
-    state = read_checkpoint(path)["state_dict"]
-    module.load_state_dict({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})

@@ -44,6 +44,7 @@ from zoo.run_folder import (
 )
 from zoo.run_lock import RunLock
 from zoo.tasks.base import Task
+from zoo.tasks.pictures import Pictures
 
 __all__ = [
     "Composition",
@@ -369,7 +370,8 @@ class FitCallbacks:
     ) -> FitCallbacks:
         """``best.ckpt`` by the task's monitor and mode, ``last.ckpt`` every
         ``checkpoint_every`` steps, the step seeds, one step a batch, a logging interval no
-        longer than an epoch, the non-finite loss guard and the summary line."""
+        longer than an epoch, the non-finite loss guard, the summary line and the evaluation's
+        pictures."""
         best = ModelCheckpoint(
             dirpath=run.checkpoint_dir,
             filename="best",
@@ -400,6 +402,7 @@ class FitCallbacks:
             LogIntervalWithinEpoch(),
             self.guard,
             self.summary,
+            Pictures(),
         ]
 
 
@@ -530,6 +533,7 @@ def evaluate_checkpoint(
             enable_checkpointing=False,
             enable_model_summary=False,
             default_root_dir=Path(path).resolve().parent.parent,  # the run folder: pictures
+            callbacks=[Pictures()],
             **trainer_kwargs,
         )
         L.seed_everything(recipe.seed, workers=True, verbose=False)

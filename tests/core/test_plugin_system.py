@@ -73,6 +73,12 @@ def test_zoo_fit_trains_and_tables_the_plugins_system(fitted):
         assert table[f"{split}/model/mse"] < 0.1 * table[f"{split}/mean/mse"]
 
 
+def test_the_plugins_pictures_are_drawn_after_the_evaluation(fitted):
+    home, metrics = fitted
+    (picture,) = (home / "runs" / "line").glob("*/pictures/line.png")
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_zoo_eval_gives_the_fits_metrics(site, fitted, tmp_path):
     home, metrics = fitted
     out = tmp_path / "eval.json"

@@ -22,14 +22,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any, Literal
 
 import torch
 from torch import nn
 from torchmetrics import MeanMetric
 
-from zoo.checkpoint import load as load_checkpoint
 from zoo.errors import RecipeError
 from zoo.models.condition import FIELDS, Condition, Conditioner, ConditionSizes
 from zoo.models.denoisers import Denoiser
@@ -38,7 +36,9 @@ from zoo.models.item_random import GLOBAL, ItemRandom, Random
 from zoo.models.objectives import Objective
 from zoo.registry import Factory, RegistryError
 from zoo.tasks.evaluation_table import EvaluationTableTask
-from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.optimizers import OptimizerSpec, trainable
+from zoo.tasks.required_stages import RequiredStage
 
 Standardize = Literal["channel", "element", "none"]
 
@@ -148,7 +148,7 @@ class LatentGenerativeTask(EvaluationTableTask):
         sample_temperature: float = 1.0,
     ) -> None:
         super().__init__()
-        check_lr_schedule(lr_schedule, warmup_steps)
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         if not 0 <= sample_temperature < math.inf:
             raise RecipeError(
                 f"task.sample_temperature must be finite and >= 0, got {sample_temperature}"
@@ -186,10 +186,6 @@ class LatentGenerativeTask(EvaluationTableTask):
         self.sample_temperature = sample_temperature
         self._noise_scale = 1.0  # sample_temperature while generate() runs
         self.standardize = standardize
-        self.lr = lr
-        self.weight_decay = weight_decay
-        self.lr_schedule = lr_schedule
-        self.warmup_steps = warmup_steps
         self.sample_steps = sample_steps
         self.compare_with = list(compare_with or [])
         self.batch_size = batch_size
@@ -359,11 +355,11 @@ class LatentGenerativeTask(EvaluationTableTask):
         self.log("train/loss", loss, on_epoch=True, prog_bar=True, batch_size=batch_size(batch))
         return loss
 
-    def configure_optimizers(self):
-        params = [p for p in self.parameters() if p.requires_grad]
-        fused = {"fused": True} if all(p.device.type in ("cpu", "cuda") for p in params) else {}
-        optimizer = torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay, **fused)
-        return scheduled_optimizer(self, optimizer)
+    def optimizer_specs(self) -> list[OptimizerSpec]:
+        """One AdamW over the trainable parameters (a frozen autoencoder has none), torch's
+        fused kernel where it can."""
+        params = trainable(self.parameters())
+        return [OptimizerSpec("model", params, self.lr, self.weight_decay, fused=True)]
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         n = batch_size(batch)
@@ -373,31 +369,16 @@ class LatentGenerativeTask(EvaluationTableTask):
 
     # -- stages -------------------------------------------------------------------------------
 
-    def check_requirements(self, stages: set[str]) -> None:
-        missing = [s for s in self.compare_with if s not in stages]
-        if missing:
-            raise RecipeError(f"task.compare_with names {missing}, which are not under requires:")
-
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        super().use_requirements(checkpoints)
-        self.use_evaluation_requirements(
-            {s: checkpoints[s] for s in self.evaluation_requirements()}
-        )
-
-    def evaluation_requirements(self) -> list[str]:
-        """The compared stages (``compare_with``): their rows need their checkpoints."""
-        return list(self.compare_with)
-
-    def use_evaluation_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        """Load the compared stages from their checkpoints."""
-        for stage in self.compare_with:
-            other = load_checkpoint(checkpoints[stage])
-            if not isinstance(other, type(self)):
-                raise RecipeError(
-                    f"task.compare_with: {stage!r} is a {type(other).__name__} stage, not a "
-                    f"{type(self).__name__} like this one"
-                )
-            self.compared[stage] = other
+    def required_stages(self) -> list[RequiredStage]:
+        """The compared stages (``compare_with``): models of this same task whose rows the
+        evaluation table adds, loaded whole and frozen, again for each evaluation."""
+        return [
+            RequiredStage(
+                stage, type(self), "task", into="compared", key=stage, evaluation=True,
+                missing=f"task.compare_with names {stage!r}; add it to requires:",
+            )
+            for stage in self.compare_with
+        ]  # fmt: skip
 
     # -- evaluation ---------------------------------------------------------------------------
 

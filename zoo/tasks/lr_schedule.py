@@ -9,9 +9,7 @@ rate). The schedule steps once a batch, over the run's ``trainer.max_steps``.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
-
-import torch
+from typing import Literal
 
 from zoo.errors import RecipeError
 
@@ -43,39 +41,3 @@ def lr_factor(step: int, total_steps: int, schedule: LRSchedule, warmup_steps: i
     span = max(1, total_steps - warmup_steps)
     progress = min(1.0, (step - warmup_steps) / span)
     return 0.5 * (1.0 + math.cos(math.pi * progress))
-
-
-def with_lr_schedule(
-    optimizer: torch.optim.Optimizer,
-    total_steps: float,
-    schedule: LRSchedule,
-    warmup_steps: int = 0,
-) -> torch.optim.Optimizer | dict[str, Any]:
-    """What ``configure_optimizers`` returns: the optimiser alone (constant rate, no warmup) or
-    with a per-step ``LambdaLR`` of :func:`lr_factor`. ``total_steps`` is the trainer's
-    ``estimated_stepping_batches`` (``inf`` when neither steps nor epochs bound the run).
-
-    Raises:
-        RecipeError: a cosine schedule without a step budget (``trainer.max_steps: -1``).
-    """
-    check_lr_schedule(schedule, warmup_steps)
-    if schedule == "constant" and warmup_steps == 0:
-        return optimizer
-    if schedule == "cosine" and not (0 <= total_steps < math.inf):
-        raise RecipeError(
-            "task.lr_schedule: cosine decays over trainer.max_steps; set trainer.max_steps "
-            "or use lr_schedule: constant"
-        )
-    scheduler = torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda step: lr_factor(step, int(total_steps), schedule, warmup_steps)
-    )
-    return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
-
-
-def scheduled_optimizer(task: Any, optimizer: torch.optim.Optimizer):
-    """:func:`with_lr_schedule` of a task with ``lr_schedule`` and ``warmup_steps`` attributes,
-    over its trainer's ``estimated_stepping_batches`` (asked only for a cosine schedule, so a
-    constant one needs no trainer: a plain PyTorch loop can call ``configure_optimizers``)."""
-    schedule, warmup = task.lr_schedule, task.warmup_steps
-    total = task.trainer.estimated_stepping_batches if schedule == "cosine" else math.inf
-    return with_lr_schedule(optimizer, total, schedule, warmup)

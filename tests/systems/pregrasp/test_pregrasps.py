@@ -347,7 +347,7 @@ def test_the_fine_tuning_starts_from_the_pretrained_weights_and_moves_away(exper
     (tuned,) = (runs / "grasp_finetune_generated").glob("*/checkpoints/best.ckpt")
     pretrained, task = load(pre), load(tuned)
     before = [p.clone() for p in task.evaluator.parameters()]
-    task.compare_with = []  # the init alone
+    task.compare_with, task.generator_stage = [], None  # the init alone
     task.use_requirements({"pretrained": pre})
     for mine, theirs in zip(
         task.evaluator.parameters(), pretrained.evaluator.parameters(), strict=True

@@ -127,6 +127,21 @@ def test_the_critic_updates_every_batch_and_the_generator_every_n_critic_th(zoo_
     ]  # fmt: skip
 
 
+def test_a_cosine_schedule_decays_both_named_optimisers_to_zero(zoo_home):
+    """Under manual optimisation the GAN steps its schedules itself, one step a batch."""
+    recipe = load_recipe(RECIPE, tiny_gan(
+        "trainer.max_steps=6", "task.lr_schedule=cosine", "task.warmup_steps=2",
+        "task.lr_critic=0.002", "trainer.check_val_every_n_epoch=100",
+    ))  # fmt: skip
+    checkpoint = torch.load(fit(recipe).run.best_checkpoint, weights_only=False)
+    assert len(checkpoint["lr_schedulers"]) == 2
+    bases = (0.002, recipe.cfg["task"]["lr_generator"])  # critic, then generator
+    for state, base in zip(checkpoint["lr_schedulers"], bases, strict=True):
+        assert state["base_lrs"] == [pytest.approx(base)] and state["last_epoch"] == 6
+    for optimizer in checkpoint["optimizer_states"]:
+        assert optimizer["param_groups"][0]["lr"] == pytest.approx(0.0, abs=1e-12)
+
+
 # 7 training materials in batches of 2: 3 steps an epoch; a checkpoint every 2 steps
 RESUMABLE = (
     "data.batch_size=2",

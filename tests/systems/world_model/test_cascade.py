@@ -144,11 +144,11 @@ def test_predictions_are_cached_by_the_previous_stages_hash_and_reused(cascade, 
     windows = dict(o.split("=") for o in TINY_CASCADE if "windows" in o)["task.cascade_windows"]
     comp = stage_data(stages[-1], home, monkeypatch)
     episodes = comp.datamodule.cache.folder.name
-    # <previous hash>-<its checkpoint's digest>-<episodes>-m<frames>-w<windows>
+    # <previous hash>-<its checkpoint's digest>-m<frames>-w<windows>-<episodes>
     assert len(entries) == len(stages) - 1
     for i, entry in enumerate(sorted(entries, key=lambda e: e.split("-m")[1])):
         assert entry.startswith(f"{stages[i].hash}-")
-        assert entry.endswith(f"-{episodes}-m{i + 1}-w{windows}")
+        assert entry.endswith(f"-m{i + 1}-w{windows}-{episodes}")
 
     def refuse(self):
         raise AssertionError("the previous stage was loaded again: the cache was not reused")

@@ -45,7 +45,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,13 +55,13 @@ import trimesh
 from torch.utils.data import Dataset
 
 from zoo.data.cache import BrokenCacheError, CacheFolder, CacheWriter
+from zoo.data.derived import DerivedData
 from zoo.data.shape_specs import ShapeSpec, check_split_settings, procedural_specs
 from zoo.data.split_data import PreparedDataModule, data_config
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.mesh_io import MeshError, require_volume
 from zoo.geometry.occupancy import OccupancyOracle
 from zoo.geometry.shapes import FAMILIES
-from zoo.paths import cache_root
 from zoo.registry import DATAMODULES
 from zoo.systems.pregrasp.antipodal import sample_candidates
 from zoo.systems.pregrasp.depth_view import depth_view, random_camera
@@ -336,18 +336,17 @@ class GraspViewData(PreparedDataModule):
 
     def use_generated(
         self,
-        key: str,
+        derived: DerivedData,
         generate: Callable[[], tuple[np.ndarray, np.ndarray, list[str]]],
         progress: bool = True,
     ) -> Path:
         """Train on generated shapes (the split ``generated``), labelled like the real ones.
 
-        Two cache entries: the shapes, ``generated/<key>`` (``generate()`` makes them when the
-        entry is missing: grids ``(M, R, R, R)`` bool, classes ``(M,)`` and the class names; a
-        stage of its own, its time logged), and their labelled views,
-        ``grasp_views/<key>-<this data's entry>``. Returns the second.
+        Two cache entries: the shapes, ``derived``'s entry (``generate()`` makes them when it
+        is missing: grids ``(M, R, R, R)`` bool, classes ``(M,)`` and the class names; a stage
+        of its own, its time logged), and their labelled views,
+        ``grasp_views/<its key>-<this data's entry>``. Returns the second.
         """
-        shapes = CacheFolder(cache_root("generated") / key, FORMAT_VERSION)
 
         def fill_shapes(writer: CacheWriter) -> None:
             started = time.perf_counter()
@@ -374,12 +373,9 @@ class GraspViewData(PreparedDataModule):
             grids = np.unpackbits(arrays["grid"], axis=1)[:, : r**3].astype(bool)
             return grids.reshape(n, r, r, r), arrays["label"], list(meta["classes"])
 
-        if shapes.complete:
-            log.info("data: using the generated shapes %s", shapes.folder)
-        grids, labels, classes = shapes.load(fill_shapes, read_shapes)
+        grids, labels, classes = derived.load(FORMAT_VERSION, fill_shapes, read_shapes)
         self.generated_grids = grids
-        entry = f"{key}-{self.cache.folder.name}"
-        labelled = CacheFolder(cache_root("grasp_views") / entry, FORMAT_VERSION)
+        labelled = replace(derived, kind="grasp_views", what="the generated shapes' grasps")
         seed = int(self.config["seed"])
 
         def fill(writer: CacheWriter) -> None:
@@ -405,7 +401,7 @@ class GraspViewData(PreparedDataModule):
             writer.write_arrays("generated.npz", arrays)
             writer.meta = {
                 "counts": {"generated": len(kept)},
-                "key": key,
+                "key": derived.key(),
                 "dropped": {str(i): why for i, why in dropped.items()},
             }
 
@@ -419,11 +415,10 @@ class GraspViewData(PreparedDataModule):
             self.generated_shapes = shape
             return GraspViewSplit(arrays, self.families)
 
-        if labelled.complete:
-            log.info("data: using the grasps labelled on generated shapes %s", labelled.folder)
-        self.splits["generated"] = labelled.load(fill, read)
+        own = self.cache.folder.name
+        self.splits["generated"] = labelled.load(FORMAT_VERSION, fill, read, own)
         self.train_split = "generated"
-        return labelled.folder
+        return labelled.entry(FORMAT_VERSION, own).folder
 
 
 @DATAMODULES.register("grasp_views")

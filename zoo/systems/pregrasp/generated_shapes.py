@@ -4,25 +4,35 @@
 checkpoint, split evenly over the classes it was trained on (the first ``n mod classes``
 classes get one more), ``batch`` at a time with classifier-free guidance ``guidance`` and the
 sampler's ``steps``. Batch ``b`` of class ``c`` draws from the seed ``(seed, c, b)``, so the
-shapes depend on nothing else. :func:`generation_key` names them for the cache
-(:meth:`zoo.systems.pregrasp.datamodule.GraspViewData.use_generated` keeps them, a stage of their
-own, under ``generated/<key>``).
+shapes depend on nothing else. :func:`generated_shapes` names them as a derived dataset
+(:class:`zoo.data.derived.DerivedData`), which
+:meth:`zoo.systems.pregrasp.datamodule.GraspViewData.use_generated` keeps, a stage of its own,
+under ``generated/<key>``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from zoo.checkpoint import checkpoint_key
 from zoo.checkpoint import load as load_checkpoint
+from zoo.data.derived import DerivedData
 from zoo.errors import RecipeError
 
 
-def generation_key(checkpoint: Path, n: int, guidance: float, steps: int, batch: int, seed: int):
-    """``<ldm hash>-<checkpoint digest>-n<n>-g<guidance>-s<steps>-b<batch>-seed<seed>``."""
-    return f"{checkpoint_key(checkpoint)}-n{n}-g{guidance:g}-s{steps}-b{batch}-seed{seed}"
+def generated_shapes(
+    checkpoint: Path, n: int, guidance: float, steps: int, batch: int, seed: int
+) -> tuple[DerivedData, Callable[[], tuple[np.ndarray, np.ndarray, list[str]]]]:
+    """The derived dataset of these settings (cached under ``generated/<ldm hash>-<checkpoint
+    digest>-n<n>-g<guidance>-s<steps>-b<batch>-seed<seed>``) and the function that makes it."""
+    derived = DerivedData(
+        "generated", checkpoint, {"n": n, "g": float(guidance), "s": steps, "b": batch,
+                                  "seed": seed}, "the generated shapes",
+    )  # fmt: skip
+    return derived, partial(generate_shapes, checkpoint, n, guidance, steps, batch, seed)
 
 
 def generate_shapes(

@@ -36,14 +36,15 @@ import torch.nn.functional as F
 from torch import nn
 from torchmetrics import MeanMetric
 
-from zoo.checkpoint import load as load_checkpoint
-from zoo.checkpoint import load_submodule
 from zoo.errors import RecipeError
 from zoo.metrics import PrecisionAtK, rank_candidates
 from zoo.models.grasp_evaluator import GraspEvaluator
 from zoo.models.item_random import ItemRandom
 from zoo.registry import TASKS
 from zoo.tasks.evaluation_table import EvaluationTableTask
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.pictures import picture_count
+from zoo.tasks.required_stages import RequiredStage
 
 TrainSplit = Literal["train", "extra", "generated"]
 #: rows every evaluation table has besides the model and the compared stages
@@ -116,6 +117,8 @@ class GraspNetTask(EvaluationTableTask):
             evaluation, a random subset in training).
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         train_on: the split training items come from: ``train``, ``extra`` or ``generated``.
         init_from: a required ``grasp_net`` stage whose weights this stage starts from.
         compare_with: required ``grasp_net`` stages evaluated as rows beside this one.
@@ -156,6 +159,8 @@ class GraspNetTask(EvaluationTableTask):
         points: int = 512,
         lr: float = 1e-3,
         weight_decay: float = 1e-4,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         train_on: TrainSplit = "train",
         init_from: str | None = None,
         compare_with: Sequence[str] = (),
@@ -166,7 +171,7 @@ class GraspNetTask(EvaluationTableTask):
         generation_batch: int = 16,
         ks: Sequence[int] = (1, 5, 10),
         tau: int = 50,
-        pictures: int = 4,
+        pictures: int | bool = 4,
     ) -> None:
         super().__init__()
         if train_on not in ("train", "extra", "generated"):
@@ -184,8 +189,7 @@ class GraspNetTask(EvaluationTableTask):
             )
         self.evaluator = evaluator
         self.points = points
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.train_on = train_on
         self.init_from = init_from
         self.compare_with = list(compare_with)
@@ -196,7 +200,7 @@ class GraspNetTask(EvaluationTableTask):
         self.generation_batch = generation_batch
         self.ks = tuple(int(k) for k in ks)
         self.tau = tau
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 4)
         #: the gripper's opening in metres, from the data (saved with the checkpoint)
         self.opening_m = 0.08
         #: the compared stages' evaluators (not submodules: their weights stay in their runs)
@@ -215,37 +219,36 @@ class GraspNetTask(EvaluationTableTask):
         if self.train_on == "extra" and not getattr(datamodule, "config", {}).get("n_extra"):
             raise RecipeError("task.train_on: extra needs data.n_extra > 0")
 
-    def check_requirements(self, stages: set[str]) -> None:
-        wanted = [s for s in (self.init_from, self.generator_stage, *self.compare_with) if s]
-        missing = [s for s in wanted if s not in stages]
-        if missing:
-            raise RecipeError(
-                f"task/grasp_net names the stages {missing} (init_from, generator_stage, "
-                f"compare_with) but requires: has only {sorted(stages)}; add them to requires:"
-            )
+    def required_stages(self) -> list[RequiredStage]:
+        """The grasp net it starts from (``init_from``, fine-tuned), the voxel LDM that generates
+        its training shapes (``generator_stage``) and the compared grasp nets' evaluators
+        (``compare_with``, frozen, needed again by each evaluation)."""
+        from zoo.systems.voxel_ldm.ldm import VoxelLDMTask
 
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        super().use_requirements(checkpoints)
+        add = "; add it to requires:"
+        rows = []
         if self.init_from:
-            self._check_grasp_stage(self.init_from, checkpoints[self.init_from])
-            load_submodule(self.evaluator, checkpoints[self.init_from], "evaluator.")
-        self.use_evaluation_requirements(checkpoints)
-
-    def evaluation_requirements(self) -> list[str]:
-        return list(self.compare_with)
-
-    def use_evaluation_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        for stage in self.compare_with:
-            other = self._check_grasp_stage(stage, checkpoints[stage])
-            self.compared[stage] = other.evaluator.eval().requires_grad_(False)
-
-    def _check_grasp_stage(self, stage: str, path: Path) -> GraspNetTask:
-        other = load_checkpoint(path)
-        if not isinstance(other, GraspNetTask):
-            raise RecipeError(
-                f"requires.{stage} is a {type(other).__name__}, not a grasp_net stage"
+            rows.append(
+                RequiredStage(
+                    self.init_from, GraspNetTask, "weights", into="evaluator",
+                    prefix="evaluator.", frozen=False, missing=f"task.init_from names it{add}",
+                )
+            )  # fmt: skip
+        if self.generator_stage:
+            rows.append(
+                RequiredStage(
+                    self.generator_stage, VoxelLDMTask, "checkpoint",
+                    missing=f"task.generator_stage names it{add}",
+                )
+            )  # fmt: skip
+        rows += [
+            RequiredStage(
+                stage, GraspNetTask, "task", into="compared", key=stage, part="evaluator",
+                evaluation=True, missing=f"task.compare_with names it{add}",
             )
-        return other
+            for stage in self.compare_with
+        ]  # fmt: skip
+        return rows
 
     def checkpoint_extras(self) -> dict[str, Any]:
         return {"opening_m": self.opening_m}
@@ -257,13 +260,12 @@ class GraspNetTask(EvaluationTableTask):
         data = self.datamodule
         self.opening_m = float(data.settings.opening_m)
         if self.train_on == "generated":
-            from zoo.systems.pregrasp.generated_shapes import generate_shapes, generation_key
+            from zoo.systems.pregrasp.generated_shapes import generated_shapes
 
-            settings = (
+            data.use_generated(*generated_shapes(
                 Path(self.required_checkpoints[self.generator_stage]), self.generated_shapes,
                 self.guidance_scale, self.generation_steps, self.generation_batch, self.seed,
-            )  # fmt: skip
-            data.use_generated(generation_key(*settings), lambda: generate_shapes(*settings))
+            ))  # fmt: skip
         else:
             data.train_split = self.train_on
 
@@ -322,11 +324,6 @@ class GraspNetTask(EvaluationTableTask):
         self.log("val/p_at_5", self.val_precision.compute().reshape(-1)[0])
         self.val_precision.reset()
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(
-            self.evaluator.parameters(), lr=self.lr, weight_decay=self.weight_decay
-        )
-
     # -- evaluation -------------------------------------------------------------------------------
 
     def eval_rows(self) -> list[str]:
@@ -364,16 +361,13 @@ class GraspNetTask(EvaluationTableTask):
                     theirs = rows[stage].precision.per_shape().cpu().numpy()
                 for j, k in enumerate(self.ks):
                     self.log_paired_difference(split, stage, f"p_at_{k}", mine[:, j], theirs[:, j])
-        if self.pictures and self.trainer.is_global_zero:
-            self._write_pictures()
 
-    def _write_pictures(self) -> None:
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
         """The model's top 5 on the first :attr:`pictures` val shapes, and on as many of the
         generated shapes it trained on (their own meshes are their truth)."""
         from zoo.systems.pregrasp.grasps_on_meshes import draw_grasps
 
         data = self.datamodule
-        folder = Path(self.trainer.default_root_dir) / "pictures"
         paths = []
         for split in [s for s in ("val", "generated") if s in data.splits]:
             a = data.split(split).arrays
@@ -393,9 +387,4 @@ class GraspNetTask(EvaluationTableTask):
                     a["success"][i][top], data.settings.gripper(scale),
                     f"{split} shape {i}: the model's top {len(top)}",
                 ))  # fmt: skip
-        self._log_pictures(paths)
-
-    def _log_pictures(self, paths: Sequence[Path]) -> None:
-        logger = self.logger
-        if logger is not None and hasattr(logger, "log_image") and paths:
-            logger.log_image(key="pictures/grasps", images=[str(p) for p in paths])
+        return {"grasps": paths}

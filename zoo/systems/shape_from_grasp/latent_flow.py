@@ -14,14 +14,12 @@ grasp condition with its warm-init source, and the shape evaluation.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
 
 import torch
 from torch import nn
 
-from zoo.checkpoint import load_submodule
 from zoo.errors import RecipeError
 from zoo.metrics import OccupancyIoU
 from zoo.models.condition import Condition, Conditioner
@@ -45,8 +43,11 @@ from zoo.systems.shape_from_grasp.touches import (
     touch_keys_read,
     union_of_touches,
 )
+from zoo.systems.shape_from_grasp.vae import VAETask
 from zoo.tasks.latent_generative import LatentGenerativeTask
 from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.pictures import picture_count
+from zoo.tasks.required_stages import RequiredStage
 
 
 @TASKS.register("latent_flow")
@@ -127,7 +128,7 @@ class LatentFlowTask(LatentGenerativeTask):
         iou_shapes: int = 32,
         chamfer_points: int = 2048,
         compare_with: list[str] | None = None,
-        pictures: int = 4,
+        pictures: int | bool = 4,
         eval_shapes: int | None = None,
         batch_size: int | None = None,
         baselines: bool = True,
@@ -158,7 +159,7 @@ class LatentFlowTask(LatentGenerativeTask):
         self.warm_sigma = warm_sigma
         self.iou_shapes = iou_shapes
         self.chamfer_points = chamfer_points
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 4)
         self.eval_shapes = eval_shapes
         self.baselines = baselines
         self.probability_samples = probability_samples
@@ -199,16 +200,15 @@ class LatentFlowTask(LatentGenerativeTask):
     def shape_data(self) -> ShapeData:
         return self.datamodule
 
-    def check_requirements(self, stages: set[str]) -> None:
-        if "vae" not in stages:
-            raise RecipeError("task/latent_flow needs `requires: {vae: <vae recipe>}`")
-        super().check_requirements(stages)
-
     # -- stages ----------------------------------------------------------------------------------
 
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        load_submodule(self.vae, checkpoints["vae"], "vae.")
-        super().use_requirements(checkpoints)
+    def required_stages(self) -> list[RequiredStage]:
+        """The occupancy VAE (stage ``vae``, frozen), then the compared stages."""
+        vae = RequiredStage(
+            "vae", VAETask, "weights", into="vae", prefix="vae.",
+            missing="add `requires: {vae: <vae recipe>}` (recipes/vae_occupancy.yaml)",
+        )  # fmt: skip
+        return [vae, *super().required_stages()]
 
     # -- latents and conditions -------------------------------------------------------------------
 
@@ -431,9 +431,8 @@ class LatentFlowTask(LatentGenerativeTask):
     def on_test_epoch_end(self) -> None:
         super().on_test_epoch_end()
         self._log_differences()
-        if not self._figures.figures or not self.trainer.default_root_dir:
-            return
-        paths = self._figures.write(Path(self.trainer.default_root_dir) / "pictures")
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None:
-            log_image(key="shape_estimates", images=[str(p) for p in paths])
+
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
+        """The shape estimates of the first :attr:`pictures` val shapes, gathered by the
+        evaluation (:meth:`test_step`)."""
+        return {"shape_estimates": self._figures.write(folder)} if self._figures.figures else {}

@@ -17,7 +17,9 @@ from zoo.systems.shape_from_grasp.shape_data import MEMBERS as SHAPE_DATA_MEMBER
 from zoo.systems.shape_from_grasp.shape_data import READS as SHAPE_DATA_READS
 from zoo.systems.shape_from_grasp.shape_data import ShapeData
 from zoo.tasks.base import Task, log_eval_metric
-from zoo.tasks.lr_schedule import LRSchedule, check_lr_schedule, scheduled_optimizer
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.optimizers import OptimizerSpec
+from zoo.tasks.pictures import picture_count
 
 
 def pick_points(
@@ -70,8 +72,9 @@ class VAETask(Task):
         iou_shapes: val shapes whose grids are decoded at each validation (the final test
             decodes all of them).
         pictures: after the final evaluation, picture the decoded interpolation between the
-            first two val shapes (the paper's Fig. 3) and a t-SNE of the val and held-out
-            latents coloured by family, in the run's ``pictures/`` (and wandb).
+            first two val shapes in this many steps (the paper's Fig. 3) and a t-SNE of the val
+            and held-out latents coloured by family, in the run's ``pictures/`` (and wandb);
+            0: none.
 
     Evaluation metrics per split: ``bce``, ``kl``, ``loss``, ``sigma_spread`` (the paper's
     std(σ/dim), :class:`~zoo.metrics.PosteriorSigmaSpread`), ``entropy`` of the decoded grids
@@ -80,9 +83,6 @@ class VAETask(Task):
 
     datamodule_needs = SHAPE_DATA_MEMBERS
     datamodule_reads = SHAPE_DATA_READS
-
-    #: the setting that switches this task's pictures off
-    pictures_off = "pictures=false"
 
     stage = "vae"
     summary_keys = (
@@ -116,26 +116,22 @@ class VAETask(Task):
         decode_points: int | None = None,
         cross_view: bool = False,
         iou_shapes: int = 64,
-        pictures: bool = True,
+        pictures: int | bool = 7,
     ) -> None:
         super().__init__()
         if not cross_view and decode_points not in (None, encode_points):
             raise ValueError(
                 "without cross_view the decoded points are the encoded ones: leave decode_points unset"
             )
-        check_lr_schedule(lr_schedule, warmup_steps)
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.vae = vae
-        self.lr = lr
-        self.weight_decay = weight_decay
-        self.lr_schedule = lr_schedule
-        self.warmup_steps = warmup_steps
         self.kl_weight = kl_weight
         self.kl_ramp_steps = kl_ramp_steps
         self.encode_points = encode_points
         self.decode_points = decode_points
         self.cross_view = cross_view
         self.iou_shapes = iou_shapes
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 7)
         self.eval_metrics = nn.ModuleDict()
         self._random_latents: torch.Tensor | None = None
         self._iou_seen = 0
@@ -204,9 +200,10 @@ class VAETask(Task):
         self.log("train/beta", beta, on_step=True, on_epoch=False, batch_size=B)
         return loss
 
-    def configure_optimizers(self):
-        optimizer = torch.optim.Adam(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-        return scheduled_optimizer(self, optimizer)
+    def optimizer_specs(self) -> list[OptimizerSpec]:
+        """Adam, its weight decay an L2 term in the gradient (not AdamW's decoupled decay)."""
+        return [OptimizerSpec("model", list(self.parameters()), self.lr, self.weight_decay,
+                              kind="adam")]  # fmt: skip
 
     # -- evaluation -------------------------------------------------------------------------------
 
@@ -264,12 +261,7 @@ class VAETask(Task):
     ) -> None:
         self._evaluate(batch, self.shape_data.eval_splits[dataloader_idx], limit=None)
 
-    def on_test_epoch_end(self) -> None:
-        if self.pictures and self.trainer.default_root_dir and self.trainer.is_global_zero:
-            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
-
-    @torch.no_grad()
-    def _write_pictures(self, folder: Path, steps: int = 7) -> None:
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
         """The paper's Fig. 3 (decoded interpolation between val shapes 0 and 1) and a t-SNE of
         the val and held-out posterior means coloured by family."""
         from zoo.systems.shape_from_grasp.latent_space import plot_interpolation, plot_tsne, tsne_2d
@@ -284,7 +276,7 @@ class VAETask(Task):
         every = torch.cat(latents)
         if len(every) >= 2:  # the first two val shapes (a held-out one if val has only one)
             ends = every[:2]
-            alphas = torch.linspace(0, 1, steps, device=self.device)
+            alphas = torch.linspace(0, 1, max(2, self.pictures), device=self.device)
             path_z = (1 - alphas[:, None]) * ends[0] + alphas[:, None] * ends[1]
             resolution = data.shape_grids(data.eval_splits[0], [0]).shape[-1]
             grids = decode_grid(self.vae, path_z, resolution).cpu().numpy()
@@ -303,6 +295,4 @@ class VAETask(Task):
                     tsne_2d(z), labels, folder / "latent_tsne.png", title="t-SNE of VAE latents"
                 )
             )
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None and paths:
-            log_image(key="latent_space", images=[str(p) for p in paths])
+        return {"latent_space": paths}

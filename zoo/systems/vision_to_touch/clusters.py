@@ -43,6 +43,7 @@ from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEM
 from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_surface_data
 from zoo.tasks.base import Task
+from zoo.tasks.lr_schedule import LRSchedule
 
 #: λ at the end of training: ``0.95 - λ = 0.455 + 0.1 λ``
 LAMBDA_END = 0.45
@@ -114,6 +115,8 @@ class VisualTactileClusterTask(Task):
         head_weight: weight of the head's cross-entropy.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
     """
 
     datamodule_needs = SURFACE_DATA_MEMBERS
@@ -143,6 +146,8 @@ class VisualTactileClusterTask(Task):
         head_weight: float = 1.0,
         lr: float = 1e-3,
         weight_decay: float = 1e-4,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
     ) -> None:
         super().__init__()
         self.model = VisualTactileClusters(clusters, properties, channels, hidden, sharpness)
@@ -150,8 +155,7 @@ class VisualTactileClusterTask(Task):
         self.properties = properties
         self.balance = balance
         self.head_weight = head_weight
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.val_row = ClusterRow()
         self.rows = nn.ModuleDict()
 
@@ -216,6 +220,3 @@ class VisualTactileClusterTask(Task):
             for name, value in row.compute().items():
                 self.log(f"{split}/{name}", value, add_dataloader_idx=False)
             row.reset()
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)

@@ -22,6 +22,7 @@ from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEM
 from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.base import Task, log_eval_metric
+from zoo.tasks.lr_schedule import LRSchedule
 
 #: where this stage's checkpoint holds the encoder's weights
 ENCODER_PREFIX = "autoencoder.encoder."
@@ -37,6 +38,8 @@ class CodeFeatureTask(Task):
         noise: std of the Gaussian noise on the input codes (a denoising autoencoder).
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
     """
 
     datamodule_needs = SURFACE_DATA_MEMBERS
@@ -57,13 +60,14 @@ class CodeFeatureTask(Task):
         noise: float = 0.05,
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
     ) -> None:
         super().__init__()
         self.code = code
         self.autoencoder = CodeAutoencoder(encoder, code.size)
         self.noise = noise
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.val_loss = MeanMetric()  # reduced over processes
         self.eval_metrics = nn.ModuleDict()
 
@@ -95,6 +99,3 @@ class CodeFeatureTask(Task):
         split = self.trainer.datamodule.eval_splits[dataloader_idx]
         loss = self.loss(batch, ItemRandom.of(self.seed, split, "loss", batch["index"]))
         log_eval_metric(self, f"{split}/loss", MeanMetric, loss, len(batch["index"]))
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)

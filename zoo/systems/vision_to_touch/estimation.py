@@ -10,18 +10,16 @@ what its rows estimate (:meth:`~TactileEstimationTask.estimate`,
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
 
 import torch
 from torch import nn
 
-from zoo.checkpoint import load_submodule
 from zoo.errors import RecipeError
 from zoo.models.feature_extractors import FeatureExtractor
 from zoo.models.item_random import ItemRandom
 from zoo.models.tactile_codes import TactileCode
-from zoo.systems.vision_to_touch.code_features import ENCODER_PREFIX
+from zoo.systems.vision_to_touch.code_features import ENCODER_PREFIX, CodeFeatureTask
 from zoo.systems.vision_to_touch.materials import PROPERTY_NAMES
 from zoo.systems.vision_to_touch.perturbations import (
     ANGLE_DEVIATIONS,
@@ -34,6 +32,8 @@ from zoo.systems.vision_to_touch.surface_data import MEMBERS as SURFACE_DATA_MEM
 from zoo.systems.vision_to_touch.surface_data import READS as SURFACE_DATA_READS
 from zoo.systems.vision_to_touch.surface_data import check_code_locations, check_surface_data
 from zoo.tasks.evaluation_table import EvaluationTableTask
+from zoo.tasks.pictures import picture_count
+from zoo.tasks.required_stages import RequiredStage
 
 #: the floor row: every material given the training set's mean of each property
 TRAIN_MEAN = "train_mean"
@@ -67,7 +67,7 @@ class TactileEstimationTask(EvaluationTableTask):
         code: TactileCode,
         fid_extractor: FeatureExtractor | None = None,
         perturbation: str = "none",
-        pictures: int = 4,
+        pictures: int | bool = 4,
         batch_size: int | None = None,
     ) -> None:
         super().__init__()
@@ -80,7 +80,7 @@ class TactileEstimationTask(EvaluationTableTask):
         if fid_extractor is not None:
             fid_extractor.requires_grad_(False).eval()
         self.perturbation = perturbation
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 4)
         self.batch_size = batch_size
         self.register_buffer("train_mean", torch.zeros(code.properties))
         self.higher_is_better = {**higher_is_better(PROPERTY_NAMES), "loss": False}
@@ -111,19 +111,19 @@ class TactileEstimationTask(EvaluationTableTask):
     def check_compatible(self, datamodule: object) -> None:
         check_surface_data(datamodule, self.task_name, self.code)
 
-    def check_requirements(self, stages: set[str]) -> None:
-        extractor = self.fid_extractor
-        if extractor is not None and extractor.trained_in_stage and "features" not in stages:
-            raise RecipeError(
-                "task.fid_extractor is trained in its own stage: add `requires: {features: "
-                "gasf_features.yaml}` and link `fid_extractor: ${requires.features.task.encoder}`"
-                ", or set task.fid_extractor: null"
+    def required_stages(self) -> list[RequiredStage]:
+        """The stage that trained the FID feature extractor, when it is one (frozen)."""
+        if self.fid_extractor is None or not self.fid_extractor.trained_in_stage:
+            return []
+        return [
+            RequiredStage(
+                "features", CodeFeatureTask, "weights", into="fid_extractor",
+                prefix=ENCODER_PREFIX,
+                missing="task.fid_extractor is trained in its own stage: add `requires: "
+                "{features: gasf_features.yaml}` and link `fid_extractor: "
+                "${requires.features.task.encoder}`, or set task.fid_extractor: null",
             )
-
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        super().use_requirements(checkpoints)
-        if self.fid_extractor is not None and self.fid_extractor.trained_in_stage:
-            load_submodule(self.fid_extractor, checkpoints["features"], ENCODER_PREFIX)
+        ]  # fmt: skip
 
     def on_fit_start(self) -> None:
         data = self.trainer.datamodule
@@ -157,13 +157,7 @@ class TactileEstimationTask(EvaluationTableTask):
         for row, (values, codes) in self.eval_estimates(images, split).items():
             self.metric_row(split, row).update(values, batch["target"], codes, real_codes)
 
-    def on_test_epoch_end(self) -> None:
-        super().on_test_epoch_end()
-        if self.pictures > 0 and self.trainer.default_root_dir and self.trainer.is_global_zero:
-            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
-
-    @torch.no_grad()
-    def _write_pictures(self, folder: Path) -> None:
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
         """The first ``pictures`` val materials, as evaluated (under :attr:`perturbation`): the
         image, the code images of the truth and of the estimate, and the properties."""
         from torch.utils.data import default_collate
@@ -196,6 +190,4 @@ class TactileEstimationTask(EvaluationTableTask):
             folder / f"property_estimates{suffix}.png",
             title=f"{self.row_name} estimates of val materials (perturbation: {self.perturbation})",
         )
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None:
-            log_image(key="property_estimates", images=[str(path)])
+        return {"property_estimates": [path]}

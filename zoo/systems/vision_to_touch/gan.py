@@ -26,14 +26,12 @@ requires the regression stage (``regressor_channels`` linked from it), the CNN r
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import torch
 from torchmetrics import MeanMetric
 from torchmetrics.regression import R2Score
 
-from zoo.checkpoint import load_submodule
 from zoo.errors import RecipeError
 from zoo.models.feature_extractors import FeatureExtractor
 from zoo.models.gan import ClusterFusion, Discriminator, Generator
@@ -41,6 +39,7 @@ from zoo.models.property_cnn import PropertyCNN
 from zoo.models.tactile_codes import TactileCode
 from zoo.models.visual_tactile_clusters import VisualTactileClusters
 from zoo.registry import TASKS
+from zoo.systems.vision_to_touch.clusters import VisualTactileClusterTask
 from zoo.systems.vision_to_touch.estimation import TRAIN_MEAN, TactileEstimationTask
 from zoo.systems.vision_to_touch.gan_losses import (
     estimation_loss,
@@ -48,6 +47,10 @@ from zoo.systems.vision_to_touch.gan_losses import (
     gradient_penalty,
     wasserstein_critic_loss,
 )
+from zoo.systems.vision_to_touch.regression import TactileRegressionTask
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.optimizers import OptimizerSpec
+from zoo.tasks.required_stages import RequiredStage
 
 #: where the required stages' checkpoints hold the networks this task reads
 CLUSTERS_PREFIX = "model."
@@ -75,8 +78,12 @@ class GASFGANTask(TactileEstimationTask):
         adversarial: the generator's ``-D(fake)`` term.
         alpha: weight of feature matching ``L_fm`` (0: off).
         beta: weight of the estimation MSE ``L_est`` (0: off).
-        lr_generator, lr_critic: Adam learning rates.
+        lr_generator, lr_critic: Adam learning rates of the optimisers ``generator`` and
+            ``critic``.
         betas: Adam's ``(β₁, β₂)`` for both (WGAN-GP's ``(0, 0.9)``).
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup, for both optimisers
+            (:mod:`zoo.tasks.optimizers`).
         perturbation, pictures, batch_size: as in
             :class:`~zoo.systems.vision_to_touch.estimation.TactileEstimationTask`.
     """
@@ -117,8 +124,10 @@ class GASFGANTask(TactileEstimationTask):
         lr_generator: float = 1e-4,
         lr_critic: float = 1e-4,
         betas: Sequence[float] = (0.0, 0.9),
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         perturbation: str = "none",
-        pictures: int = 4,
+        pictures: int | bool = 4,
         batch_size: int | None = None,
     ) -> None:
         super().__init__(code, fid_extractor, perturbation, pictures, batch_size)
@@ -153,6 +162,7 @@ class GASFGANTask(TactileEstimationTask):
         self.adversarial = adversarial
         self.alpha = alpha
         self.beta = beta
+        self.set_lr_schedule(lr_schedule, warmup_steps)
         self.lr_generator = lr_generator
         self.lr_critic = lr_critic
         self.betas = tuple(betas)
@@ -161,19 +171,31 @@ class GASFGANTask(TactileEstimationTask):
 
     # -- stages -----------------------------------------------------------------------------------
 
-    def check_requirements(self, stages: set[str]) -> None:
-        super().check_requirements(stages)
-        if self.clusters is not None and "clusters" not in stages:
-            raise RecipeError(
-                "task.cluster_fusion reads the visual-tactile clusters of their own stage: add "
-                "`requires: {clusters: vt_clusters.yaml}` and link its sizes (recipes/"
-                "vision_to_touch.yaml), or set task.cluster_fusion: false"
-            )
-        if self.regressor is not None and "regression" not in stages:
-            raise RecipeError(
-                "task.regressor_channels adds the CNN regressor's row: add `requires: "
-                "{regression: tactile_regression.yaml}`, or set task.regressor_channels: null"
-            )
+    def required_stages(self) -> list[RequiredStage]:
+        """The FID extractor's stage, then the clusters of ``cluster_fusion`` and the CNN
+        regressor of ``regressor_channels`` (each frozen, each from its own stage)."""
+        rows = super().required_stages()
+        if self.clusters is not None:
+            rows.append(
+                RequiredStage(
+                    "clusters", VisualTactileClusterTask, "weights", into="clusters",
+                    prefix=CLUSTERS_PREFIX,
+                    missing="task.cluster_fusion reads the visual-tactile clusters of their own "
+                    "stage: add `requires: {clusters: vt_clusters.yaml}` and link its sizes "
+                    "(recipes/vision_to_touch.yaml), or set task.cluster_fusion: false",
+                )
+            )  # fmt: skip
+        if self.regressor is not None:
+            rows.append(
+                RequiredStage(
+                    "regression", TactileRegressionTask, "weights", into="regressor",
+                    prefix=REGRESSOR_PREFIX,
+                    missing="task.regressor_channels adds the CNN regressor's row: add "
+                    "`requires: {regression: tactile_regression.yaml}`, or set "
+                    "task.regressor_channels: null",
+                )
+            )  # fmt: skip
+        return rows
 
     def setup(self, stage: str) -> None:
         """Under DDP, refuse a strategy that expects every parameter to get a gradient in every
@@ -191,13 +213,6 @@ class GASFGANTask(TactileEstimationTask):
                 "task/gasf_gan under DDP: the critic's backward passes leave the generator's "
                 "parameters without gradients; set trainer.strategy=ddp_find_unused_parameters_true"
             )
-
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        super().use_requirements(checkpoints)
-        if self.clusters is not None:
-            load_submodule(self.clusters, checkpoints["clusters"], CLUSTERS_PREFIX)
-        if self.regressor is not None:
-            load_submodule(self.regressor, checkpoints["regression"], REGRESSOR_PREFIX)
 
     # -- the model --------------------------------------------------------------------------------
 
@@ -277,7 +292,8 @@ class GASFGANTask(TactileEstimationTask):
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         """One batch: a critic update, then a generator update on every ``n_critic``-th batch.
         Returns the sum of the losses taken (the non-finite-loss guard reads it)."""
-        opt_critic, opt_generator = self.optimizers()
+        optimizers = self.named_optimizers()
+        opt_critic, opt_generator = optimizers["critic"], optimizers["generator"]
         images = batch["image"]
         real = self.code.encode(batch["properties"])
         update_generator = self.generator_updates_at(self.global_step)
@@ -303,6 +319,7 @@ class GASFGANTask(TactileEstimationTask):
                 key = "train/generator" if name == "loss" else f"train/{name}"
                 self.log(key, value, on_epoch=True, prog_bar=name == "loss", batch_size=size)
             total = total + terms["loss"].detach()
+        self.step_lr_schedules()
         return total
 
     def validation_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
@@ -315,11 +332,15 @@ class GASFGANTask(TactileEstimationTask):
         self.log("val/loss", self.val_loss, on_epoch=True)
         self.log("val/mean_r2", self.val_r2, on_epoch=True)
 
-    def configure_optimizers(self) -> list[torch.optim.Optimizer]:
+    def optimizer_specs(self) -> list[OptimizerSpec]:
+        """Two Adams: ``critic`` over the critic, ``generator`` over the generator and the
+        cluster fusion."""
         generator = [*self.generator.parameters()]
         if self.fusion is not None:
             generator += [*self.fusion.parameters()]
         return [
-            torch.optim.Adam(self.critic.parameters(), lr=self.lr_critic, betas=self.betas),
-            torch.optim.Adam(generator, lr=self.lr_generator, betas=self.betas),
-        ]
+            OptimizerSpec("critic", list(self.critic.parameters()), self.lr_critic,
+                          kind="adam", betas=self.betas),
+            OptimizerSpec("generator", generator, self.lr_generator, kind="adam",
+                          betas=self.betas),
+        ]  # fmt: skip

@@ -26,6 +26,7 @@ from zoo.models.property_cnn import PropertyCNN
 from zoo.models.tactile_codes import TactileCode
 from zoo.registry import TASKS
 from zoo.systems.vision_to_touch.estimation import TactileEstimationTask
+from zoo.tasks.lr_schedule import LRSchedule
 
 
 @TASKS.register("tactile_regression")
@@ -38,6 +39,8 @@ class TactileRegressionTask(TactileEstimationTask):
         channels: channels per level of the CNN.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         fid_extractor: FID's feature network (``null``: no FID). One trained in its own stage
             (``feature_extractor/code_encoder``) is linked from it,
             ``${requires.features.task.encoder}``, and its weights loaded from that stage.
@@ -64,15 +67,16 @@ class TactileRegressionTask(TactileEstimationTask):
         channels: Sequence[int] = (32, 64, 128, 256),
         lr: float = 1e-3,
         weight_decay: float = 1e-4,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         fid_extractor: FeatureExtractor | None = None,
         perturbation: str = "none",
-        pictures: int = 4,
+        pictures: int | bool = 4,
         batch_size: int | None = None,
     ) -> None:
         super().__init__(code, fid_extractor, perturbation, pictures, batch_size)
         self.net = PropertyCNN(code.properties, channels, value_range=code.value_range)
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.val_loss = MeanMetric()
         self.val_r2 = R2Score()  # the mean over properties of their R², over the val items
 
@@ -100,7 +104,3 @@ class TactileRegressionTask(TactileEstimationTask):
         self.val_r2.update(estimate, batch["target"])
         self.log("val/loss", self.val_loss, on_epoch=True)
         self.log("val/mean_r2", self.val_r2, on_epoch=True)
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        params = [p for p in self.parameters() if p.requires_grad]
-        return torch.optim.AdamW(params, lr=self.lr, weight_decay=self.weight_decay)

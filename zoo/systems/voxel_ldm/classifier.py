@@ -17,6 +17,7 @@ from zoo.models.attention import _groups
 from zoo.registry import TASKS
 from zoo.systems.voxel_ldm.vae import VOXEL_DATA_MEMBERS, VOXEL_DATA_READS, check_voxel_data
 from zoo.tasks.base import Task
+from zoo.tasks.lr_schedule import LRSchedule
 
 
 class VoxelCNN(nn.Module):
@@ -56,6 +57,8 @@ class VoxelClassifierTask(Task):
         channels: channels per level of the CNN.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
     """
 
     datamodule_needs = VOXEL_DATA_MEMBERS
@@ -76,14 +79,15 @@ class VoxelClassifierTask(Task):
         channels: Sequence[int] = (16, 32, 64),
         lr: float = 2e-3,
         weight_decay: float = 1e-4,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
     ) -> None:
         super().__init__()
         if n_classes < 2:
             raise RecipeError(f"task.n_classes must be >= 2, got {n_classes}")
         self.n_classes = n_classes
         self.net = VoxelCNN(n_classes, channels)
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.accuracy = MulticlassAccuracy(n_classes, average="micro")
         self.val_loss = MeanMetric()  # states reduced over processes, as the accuracy's
 
@@ -97,9 +101,6 @@ class VoxelClassifierTask(Task):
         loss = F.cross_entropy(self.net(batch["grid"]), batch["family"].long())
         self.log("train/loss", loss, on_epoch=True, prog_bar=True, batch_size=len(batch["grid"]))
         return loss
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
 
     def _evaluate(self, batch: dict[str, torch.Tensor]) -> None:
         logits = self.net(batch["grid"])

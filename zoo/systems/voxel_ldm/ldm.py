@@ -36,8 +36,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from zoo.checkpoint import load as load_checkpoint
-from zoo.checkpoint import load_submodule
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.meshing import grid_surface_points
 from zoo.geometry.prompts import detokenize
@@ -46,7 +44,7 @@ from zoo.models.denoisers import Denoiser
 from zoo.models.objectives import Objective
 from zoo.models.voxel_vae import VoxelVAE
 from zoo.registry import TASKS, Factory
-from zoo.systems.voxel_ldm.classifier import check_class_count
+from zoo.systems.voxel_ldm.classifier import VoxelClassifierTask, check_class_count
 from zoo.systems.voxel_ldm.evaluation import (
     CONDITION_KINDS,
     RowMeasures,
@@ -56,9 +54,17 @@ from zoo.systems.voxel_ldm.evaluation import (
     view_features,
     word_counts,
 )
-from zoo.systems.voxel_ldm.vae import VOXEL_DATA_MEMBERS, VOXEL_DATA_READS, check_voxel_data
+from zoo.systems.voxel_ldm.vae import (
+    VOXEL_DATA_MEMBERS,
+    VOXEL_DATA_READS,
+    VoxelVAETask,
+    check_voxel_data,
+)
 from zoo.systems.voxel_ldm.views import decode_views, write_view_png
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.pictures import picture_count
+from zoo.tasks.required_stages import RequiredStage
 
 HIGHER_IS_BETTER = {
     "mmd_cd": False,
@@ -93,17 +99,20 @@ class VoxelLDMTask(LatentGenerativeTask):
         standardize: the latents' standardisation (``channel``, ``element``, ``none``).
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         sample_steps: sampler steps at evaluation.
         p_uncond: condition dropout of classifier-free guidance (0: no guidance; the recipe
             sets 0.1).
         guidance_scale: the guidance scale of the conditional samples (evaluation-only; the
             recipes set 2).
-        eval_shapes: shapes of each split evaluated (generated and real: the set metrics'
-            100 and 100).
+        eval_shapes: shapes of each split evaluated (``null``: all; generated and real: the
+            set metrics' 100 and 100).
         eval_points: points sampled on each surface for the set metrics.
         classifier_stage: the required ``voxel_classifier`` stage that scores the samples
             (``null``: none).
-        pictures: after the evaluation, picture samples of every class.
+        pictures: after the evaluation, picture this many samples of every class (or of
+            the first val shapes' prompts or views), and as many unconditional ones (0: none).
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
@@ -116,8 +125,6 @@ class VoxelLDMTask(LatentGenerativeTask):
         "sample_steps=2",
         "denoiser.channels=8",
     )
-    #: the setting that switches this task's pictures off
-    pictures_off = "pictures=false"
 
     stage = "voxel_ldm"
     summary_keys = ("train/loss", "val/loss")
@@ -134,13 +141,15 @@ class VoxelLDMTask(LatentGenerativeTask):
         standardize: Standardize = "channel",
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         sample_steps: int = 50,
         p_uncond: float = 0.0,
         guidance_scale: float = 1.0,
-        eval_shapes: int = 100,
+        eval_shapes: int | None = 100,
         eval_points: int = 1024,
         classifier_stage: str | None = "classifier",
-        pictures: bool = True,
+        pictures: int | bool = 4,
         batch_size: int | None = None,
     ) -> None:
         if not isinstance(vae, VoxelVAE):
@@ -154,19 +163,21 @@ class VoxelLDMTask(LatentGenerativeTask):
             standardize=standardize,
             lr=lr,
             weight_decay=weight_decay,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
             sample_steps=sample_steps,
             batch_size=batch_size,
             p_uncond=p_uncond,
             guidance_scale=guidance_scale,
         )
-        if eval_shapes < 2 or eval_points < 1:
-            raise RecipeError("task.eval_shapes must be >= 2 and task.eval_points >= 1")
+        if (eval_shapes is not None and eval_shapes < 2) or eval_points < 1:
+            raise RecipeError("task.eval_shapes must be >= 2 (or null) and task.eval_points >= 1")
         self.vae = vae.requires_grad_(False).eval()
         self.n_classes = n_classes
         self.eval_shapes = eval_shapes
         self.eval_points = eval_points
         self.classifier_stage = classifier_stage
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 4)
         #: the classifier stage's task (not a submodule: its weights stay in its own run)
         self.scorers: dict[str, Any] = {}
         #: the class of each label (the data's families) and those seen in training, saved
@@ -193,38 +204,26 @@ class VoxelLDMTask(LatentGenerativeTask):
                 f"data (datamodule/voxels); the data node's {type(datamodule).__name__} lacks it"
             )
 
-    def check_requirements(self, stages: set[str]) -> None:
-        if "vae" not in stages:
-            raise RecipeError("task/voxel_ldm needs `requires: {vae: <voxel_vae recipe>}`")
-        if self.classifier_stage and self.classifier_stage not in stages:
-            raise RecipeError(
-                f"task.classifier_stage is {self.classifier_stage!r} but requires: has no such "
-                "stage; add `requires: {classifier: voxel_classifier.yaml}` or set "
-                "task.classifier_stage: null"
-            )
-        super().check_requirements(stages)
-
-    def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        load_submodule(self.vae, checkpoints["vae"], "vae.")
-        super().use_requirements(checkpoints)
-
-    def evaluation_requirements(self) -> list[str]:
-        return [*super().evaluation_requirements(), *filter(None, [self.classifier_stage])]
-
-    def use_evaluation_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        from zoo.systems.voxel_ldm.classifier import VoxelClassifierTask
-
-        super().use_evaluation_requirements(
-            {s: p for s, p in checkpoints.items() if s != self.classifier_stage}
-        )
+    def required_stages(self) -> list[RequiredStage]:
+        """The voxel VAE (stage ``vae``, frozen), the compared stages, and the classifier that
+        scores generated shapes (``classifier_stage``), needed again by each evaluation."""
+        rows = [
+            RequiredStage(
+                "vae", VoxelVAETask, "weights", into="vae", prefix="vae.",
+                missing="add `requires: {vae: <voxel_vae recipe>}` (recipes/voxel_vae.yaml)",
+            ),
+            *super().required_stages(),
+        ]  # fmt: skip
         if self.classifier_stage:
-            classifier = load_checkpoint(checkpoints[self.classifier_stage])
-            if not isinstance(classifier, VoxelClassifierTask):
-                raise RecipeError(
-                    f"task.classifier_stage {self.classifier_stage!r} is a "
-                    f"{type(classifier).__name__}, not a voxel_classifier stage"
+            rows.append(
+                RequiredStage(
+                    self.classifier_stage, VoxelClassifierTask, "task", into="scorers",
+                    key="classifier", evaluation=True,
+                    missing="add `requires: {classifier: voxel_classifier.yaml}` or set "
+                    "task.classifier_stage: null",
                 )
-            self.scorers["classifier"] = classifier
+            )  # fmt: skip
+        return rows
 
     # -- latents ----------------------------------------------------------------------------------
 
@@ -406,10 +405,11 @@ class VoxelLDMTask(LatentGenerativeTask):
         self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
     ) -> None:
         split = self.eval_split(dataloader_idx)
-        keep = batch["index"] < self.eval_shapes
-        if not bool(keep.any()):
-            return
-        batch = {k: v[keep] for k, v in batch.items()}
+        if self.eval_shapes is not None:  # the first eval_shapes shapes of the split
+            keep = batch["index"] < self.eval_shapes
+            if not bool(keep.any()):
+                return
+            batch = {k: v[keep] for k, v in batch.items()}
         real = batch["grid"]
         labels = batch["family"].long()
         seeds = self.item_random(batch, split, "surface").seeds
@@ -433,13 +433,7 @@ class VoxelLDMTask(LatentGenerativeTask):
             record("retrieval", self._retrieved(batch, split).float())
         record("vae_recon", self.decode_latents(self.encode_grids(real)))
 
-    def on_test_epoch_end(self) -> None:
-        super().on_test_epoch_end()
-        if self.pictures and self.trainer.default_root_dir and self.trainer.is_global_zero:
-            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
-
-    @torch.no_grad()
-    def _write_pictures(self, folder: Path, per_row: int = 4) -> None:
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
         """Samples of every trained class, or of the first val shapes' prompts or views (beside
         the shape the views show; the views also as PNG files that ``zoo sample --image``
         reads), and unconditional ones."""
@@ -447,6 +441,7 @@ class VoxelLDMTask(LatentGenerativeTask):
 
         data = self.voxel_data
         kind = self.condition_kind
+        per_row = self.pictures
         rows: dict[str, list[np.ndarray]] = {}
         titles = None
         if kind == "class":
@@ -475,9 +470,7 @@ class VoxelLDMTask(LatentGenerativeTask):
             rows, folder / "voxel_ldm_samples.png", titles=titles,
             title=f"{self.row_name} samples, guidance scale {self.guidance_scale:g}",
         )  # fmt: skip
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None:
-            log_image(key="samples", images=[str(path)])
+        return {"samples": [path]}
 
 
 def placeholder_condition(task: VoxelLDMTask, n: int) -> dict[str, torch.Tensor]:

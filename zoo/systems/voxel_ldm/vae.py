@@ -14,6 +14,8 @@ from zoo.metrics import OccupancyIoU
 from zoo.models.voxel_vae import VoxelVAE
 from zoo.registry import TASKS
 from zoo.tasks.base import Task, log_eval_metric
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.pictures import picture_count
 
 #: what the voxel tasks read of their datamodule's class (their ``datamodule_needs``), and the
 #: data that has it (their ``datamodule_reads``)
@@ -53,10 +55,12 @@ class VoxelVAETask(Task):
         vae: the ``vae/voxel`` node.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         kl_weight: weight of the KL term.
         occupied_weight: weight of an occupied voxel in the BCE (1: unweighted).
-        pictures: after the final evaluation, picture four val shapes beside their
-            reconstructions in the run's ``pictures/``.
+        pictures: after the final evaluation, picture this many shapes of each evaluated
+            split beside their reconstructions in the run's ``pictures/`` (0: none).
     """
 
     datamodule_needs = VOXEL_DATA_MEMBERS
@@ -67,8 +71,6 @@ class VoxelVAETask(Task):
         "vae.resolution=16",
         "vae.channels=[8,16,16]",
     )
-    #: the setting that switches this task's pictures off
-    pictures_off = "pictures=false"
 
     stage = "voxel_vae"
     summary_keys = ("train/loss", "val/loss", "val/iou")
@@ -79,9 +81,11 @@ class VoxelVAETask(Task):
         vae: VoxelVAE,
         lr: float = 2e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         kl_weight: float = 1e-5,
         occupied_weight: float = 2.0,
-        pictures: bool = True,
+        pictures: int | bool = 4,
     ) -> None:
         super().__init__()
         if not isinstance(vae, VoxelVAE):
@@ -89,11 +93,10 @@ class VoxelVAETask(Task):
         if occupied_weight <= 0 or kl_weight < 0:
             raise RecipeError("task.occupied_weight must be > 0 and task.kl_weight >= 0")
         self.vae = vae
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.kl_weight = kl_weight
         self.occupied_weight = occupied_weight
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 4)
         self.eval_metrics = nn.ModuleDict()
 
     @property
@@ -120,9 +123,6 @@ class VoxelVAETask(Task):
         )  # fmt: skip
         return out["loss"]
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-
     # -- evaluation -------------------------------------------------------------------------------
 
     def _evaluate(self, batch: dict[str, torch.Tensor], split: str) -> None:
@@ -145,23 +145,18 @@ class VoxelVAETask(Task):
     def on_test_epoch_end(self) -> None:
         for split in self.trainer.datamodule.eval_splits:
             self.log(f"{split}/parameters", float(self.parameter_count), add_dataloader_idx=False)
-        if self.pictures and self.trainer.default_root_dir and self.trainer.is_global_zero:
-            self._write_pictures(Path(self.trainer.default_root_dir) / "pictures")
 
-    @torch.no_grad()
-    def _write_pictures(self, folder: Path, n: int = 4) -> None:
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
         from zoo.systems.voxel_ldm.voxel_grids import plot_grid_rows
 
         data = self.trainer.datamodule
         rows = {}
         for split in data.eval_splits:
-            grids = data.grids(split, range(min(n, len(data.labels(split)))))
+            grids = data.grids(split, range(min(self.pictures, len(data.labels(split)))))
             truth = torch.from_numpy(grids).to(self.device)
             recon = torch.sigmoid(self.vae.decode(self.vae.encode(truth)[0])).cpu().numpy()
             rows[f"{split}: truth"] = list(grids)
             rows[f"{split}: VAE"] = list(recon)
         path = plot_grid_rows(rows, folder / "voxel_vae_reconstructions.png",
                               title=f"vae/voxel ({self.vae.variant}) reconstructions")  # fmt: skip
-        log_image = getattr(self.logger, "log_image", None)
-        if log_image is not None:
-            log_image(key="reconstructions", images=[str(path)])
+        return {"reconstructions": [path]}

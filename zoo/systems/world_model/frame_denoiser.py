@@ -28,6 +28,7 @@ from zoo.registry import TASKS, Factory
 from zoo.systems.world_model.evaluation import ImagePSNR
 from zoo.systems.world_model.task import check_weight_file, load_weight_file
 from zoo.tasks.base import Task
+from zoo.tasks.lr_schedule import LRSchedule
 
 ROWS = ("denoised", "noisy")
 
@@ -44,6 +45,8 @@ class FrameDenoiserTask(Task):
         eval_sigma: the noise level of the evaluation.
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         batch_size: this stage's batch size (``null``: the data node's).
     """
 
@@ -67,6 +70,8 @@ class FrameDenoiserTask(Task):
         eval_sigma: float = 0.5,
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         batch_size: int | None = None,
     ) -> None:
         super().__init__()
@@ -78,8 +83,7 @@ class FrameDenoiserTask(Task):
         self.denoiser = denoiser(shape=self.shape)
         self.max_sigma = max_sigma
         self.eval_sigma = eval_sigma
-        self.lr = lr
-        self.weight_decay = weight_decay
+        self.set_optimization(lr, weight_decay, lr_schedule, warmup_steps)
         self.batch_size = batch_size
         self.rows = nn.ModuleDict()
 
@@ -155,6 +159,3 @@ class FrameDenoiserTask(Task):
                 add_dataloader_idx=False,
                 metric_attribute=f"rows.{split}.{row}",
             )
-
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)

@@ -61,8 +61,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from zoo.checkpoint import checkpoint_key, read_checkpoint
 from zoo.checkpoint import load as load_checkpoint
+from zoo.checkpoint import read_checkpoint
 from zoo.errors import RecipeError, UsageError
 from zoo.models.condition import Condition, Conditioner
 from zoo.models.denoisers import Denoiser
@@ -75,6 +75,9 @@ from zoo.systems.world_model.evaluation import (
     reported_steps,
 )
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
+from zoo.tasks.lr_schedule import LRSchedule
+from zoo.tasks.pictures import PICTURES_FOLDER, picture_count
+from zoo.tasks.required_stages import RequiredStage
 
 Target = Literal["frame", "difference"]
 #: the rows whose actions were changed, and what they were changed to
@@ -100,13 +103,17 @@ class WorldModelTask(LatentGenerativeTask):
         standardize: the target's standardisation (``channel``, ``element``, ``none``).
         lr: AdamW learning rate.
         weight_decay: AdamW weight decay.
+        lr_schedule: ``constant`` or ``cosine`` (decays to 0 at ``trainer.max_steps``), and
+        warmup_steps: steps of its linear warmup (:mod:`zoo.tasks.optimizers`).
         sample_steps: sampler steps a frame (the seed: 10).
         p_uncond: action dropout of classifier-free guidance (0: no guidance).
         guidance_scale: the guidance scale over actions at sampling (evaluation-only).
         horizon: frames a rollout runs at evaluation (an evaluation setting).
         eval_rollouts: rollouts of each split evaluated.
         statistics_windows: training windows the target's statistics are taken from.
-        pictures: after the evaluation, strips and GIFs of the first rollouts.
+        pictures: after the evaluation, the metrics' curves over the rollout's steps, and
+            strips and GIFs of this many first rollouts of each split (0: none; the curves'
+            table, ``rollout_steps.csv``, is written either way).
         batch_size: this stage's batch size (``null``: the data node's).
         report_steps: the rollout steps whose PSNR and SSIM the table reports besides their
             means (``psnr_5``, ...; the last step always), those beyond ``horizon`` dropped.
@@ -133,8 +140,6 @@ class WorldModelTask(LatentGenerativeTask):
         "eval_rollouts=2",
         "statistics_windows=16",
     )
-    #: the setting that switches this task's pictures off
-    pictures_off = "pictures=false"
 
     stage = "world_model"
     monitor = "val/loss"
@@ -153,13 +158,15 @@ class WorldModelTask(LatentGenerativeTask):
         standardize: Standardize = "channel",
         lr: float = 1e-3,
         weight_decay: float = 0.0,
+        lr_schedule: LRSchedule = "constant",
+        warmup_steps: int = 0,
         sample_steps: int = 10,
         p_uncond: float = 0.1,
         guidance_scale: float = 1.0,
         horizon: int = 10,
         eval_rollouts: int = 32,
         statistics_windows: int = 1024,
-        pictures: bool = True,
+        pictures: int | bool = 3,
         batch_size: int | None = None,
         report_steps: Sequence[int] = (1, 5, 10),
         cascade_stage: int = 1,
@@ -197,6 +204,8 @@ class WorldModelTask(LatentGenerativeTask):
             standardize=standardize,
             lr=lr,
             weight_decay=weight_decay,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
             sample_steps=sample_steps,
             batch_size=batch_size,
             p_uncond=p_uncond,
@@ -215,7 +224,9 @@ class WorldModelTask(LatentGenerativeTask):
         self.horizon = horizon
         self.eval_rollouts = eval_rollouts
         self.statistics_windows = statistics_windows
-        self.pictures = pictures
+        self.pictures = picture_count(pictures, 3)
+        #: each split's rows' metrics per rollout step, from the last evaluation
+        self._steps: dict[str, dict[str, dict[str, list[float]]]] = {}
         self.report_steps = reported_steps(report_steps, horizon)
         self.higher_is_better = higher_is_better(self.report_steps)
         self.cascade_stage = cascade_stage
@@ -256,66 +267,50 @@ class WorldModelTask(LatentGenerativeTask):
         stage of the cascade predicted (0 for a first stage)."""
         return min(self.cascade_stage - 1, self.context_frames)
 
+    def required_stages(self) -> list[RequiredStage]:
+        """The cascade's previous stage (``previous``: its predictions are this stage's
+        contexts, and with ``cascade_init: previous`` its weights this stage's start), the frame
+        denoiser whose encoder starts this one's (:attr:`pretrained_stage`), then the compared
+        stages."""
+        from zoo.systems.world_model.frame_denoiser import FrameDenoiserTask
+
+        rows = []
+        if self.cascade_stage > 1:
+            rows.append(
+                RequiredStage(
+                    "previous", WorldModelTask, "checkpoint",
+                    missing=f"task.cascade_stage is {self.cascade_stage}: the stage trains on "
+                    "the predictions of the one before it, `requires: {previous: <stage "
+                    "recipe>}`; write the recipe as a cascade (`cascade: {stages: N}`, "
+                    "recipes/world_model_cascade.yaml)",
+                )
+            )  # fmt: skip
+        if self.pretrained_stage:
+            rows.append(
+                RequiredStage(
+                    self.pretrained_stage, FrameDenoiserTask, "weights", into="denoiser",
+                    prefix="denoiser.encoder.", loader="load_encoder", frozen=False,
+                    missing=f"task.pretrained_stage names it; add `requires: "
+                    f"{{{self.pretrained_stage}: world_model_encoder.yaml}}`",
+                )
+            )  # fmt: skip
+        if self.cascade_stage > 1 and self.cascade_init == "previous":
+            rows.append(RequiredStage("previous", WorldModelTask, "weights", frozen=False))
+        return [*rows, *super().required_stages()]
+
     def check_requirements(self, stages: set[str]) -> None:
-        if self.cascade_stage > 1 and "previous" not in stages:
-            raise RecipeError(
-                f"task.cascade_stage is {self.cascade_stage}: the stage trains on the "
-                "predictions of the one before it, `requires: {previous: <stage recipe>}`; "
-                "write the recipe as a cascade (`cascade: {stages: N}`, "
-                "recipes/world_model_cascade.yaml)"
-            )
-        if self.pretrained_stage and self.pretrained_stage not in stages:
-            raise RecipeError(
-                f"task.pretrained_stage is {self.pretrained_stage!r} but requires: has no such "
-                f"stage; add `requires: {{{self.pretrained_stage}: world_model_encoder.yaml}}`"
-            )
-        check_weight_file(self.denoiser)
         super().check_requirements(stages)
+        check_weight_file(self.denoiser)
 
     def use_requirements(self, checkpoints: Mapping[str, Path]) -> None:
-        """Start the denoiser's encoder from its weight file or from :attr:`pretrained_stage`'s,
-        and a stage of ``cascade_init: previous`` from the previous one (before training)."""
-        super().use_requirements(checkpoints)
+        """Start the denoiser's encoder from its weight file, then take the required stages
+        (:meth:`required_stages`), before training."""
         load_weight_file(self.denoiser)
-        if self.pretrained_stage:
-            path = checkpoints[self.pretrained_stage]
-            prefix = "denoiser.encoder."
-            state = {
-                k[len(prefix) :]: v
-                for k, v in read_checkpoint(path)["state_dict"].items()
-                if k.startswith(prefix)
-            }
-            if not state:
-                raise RecipeError(
-                    f"requires.{self.pretrained_stage} ({path}) has no denoiser encoder to start "
-                    "from: is it a frame_denoiser stage with denoiser: {name: resnet_unet}?"
-                )
-            self.denoiser.load_encoder(state, str(path))
-        if self.cascade_stage > 1 and self.cascade_init == "previous":
-            self.start_from_previous(checkpoints["previous"])
-
-    def start_from_previous(self, path: Path) -> None:
-        """Take every weight of the previous stage (``cascade_init: previous``); the target's
-        statistics are taken again from this stage's own windows when training starts."""
-        state = read_checkpoint(path)["state_dict"]
-        own = self.state_dict()
-        differ = [k for k in own if k not in state or state[k].shape != own[k].shape]
-        if differ:
-            raise RecipeError(
-                f"task.cascade_init: previous, but requires.previous ({path}) has another "
-                f"network (first difference: {differ[0]!r}); the stages must share the denoiser "
-                "and conditioner nodes"
-            )
-        self.load_state_dict({k: state[k] for k in own})
+        super().use_requirements(checkpoints)
 
     def previous_stage(self) -> WorldModelTask:
         """The cascade's previous stage, loaded from its checkpoint."""
-        previous = load_checkpoint(self.required_checkpoints["previous"])
-        if not isinstance(previous, WorldModelTask):
-            raise RecipeError(
-                f"requires.previous is a {type(previous).__name__} stage, not a world model"
-            )
-        return previous
+        return load_checkpoint(self.required_checkpoints["previous"])
 
     def predict_context(self) -> None:
         """Give the datamodule's training and validation windows the previous stage's
@@ -335,12 +330,11 @@ class WorldModelTask(LatentGenerativeTask):
             )
             return frames.cpu()
 
-        self.datamodule.predict_context(self.previous_key(), m, rollout, self.cascade_windows)
+        self.datamodule.predict_context(self.check_previous(), m, rollout, self.cascade_windows)
 
-    def previous_key(self) -> str:
-        """``<hash>-<digest>`` of the previous stage's checkpoint (its run hash, and the first
-        12 hex digits of its file's sha256: a refit of the same recipe with other weights is
-        other predictions), after checking that it is stage ``i - 1`` of the same data.
+    def check_previous(self) -> Path:
+        """The previous stage's checkpoint, after checking that it is stage ``i - 1`` of the
+        same data.
 
         Raises:
             RecipeError: the checkpoint is another stage, of other data, or has no hash.
@@ -365,7 +359,7 @@ class WorldModelTask(LatentGenerativeTask):
                     "a cascade's stages share their data: requires.previous was trained on "
                     "another data node than this stage's"
                 )
-        return checkpoint_key(path)
+        return path
 
     # -- training ---------------------------------------------------------------------------------
 
@@ -540,21 +534,19 @@ class WorldModelTask(LatentGenerativeTask):
             for split, split_rows in self.rows.items()
         }
         super().on_test_epoch_end()
+        self._steps = steps
         root = self.trainer.default_root_dir if self._trainer is not None else None
         if root and self.trainer.is_global_zero:
-            folder = Path(root) / "pictures"
-            write_step_table(steps, folder / "rollout_steps.csv")
-            from zoo.systems.world_model.video import plot_rollout_steps
+            write_step_table(steps, Path(root) / PICTURES_FOLDER / "rollout_steps.csv")
 
-            curves = plot_rollout_steps(steps, folder / "rollout_steps.png")
-            rollouts = self.write_rollout_pictures(folder) if self.pictures else []
-            self._log_pictures({"rollout_steps": [curves], "rollouts": rollouts})
+    def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
+        """The metrics' curves over the rollout's steps, and a strip (true frames above the
+        model's and the zero-action rollout) and a GIF of the first :attr:`pictures` rollouts
+        of every evaluated split."""
+        from zoo.systems.world_model.video import plot_rollout_steps, write_rollout
 
-    @torch.no_grad()
-    def write_rollout_pictures(self, folder: Path, per_split: int = 3) -> list[Path]:
-        """A strip (true frames above the model's and the zero-action rollout) and a GIF of the
-        first rollouts of every evaluated split."""
-        from zoo.systems.world_model.video import write_rollout
+        curves = plot_rollout_steps(self._steps, folder / "rollout_steps.png")
+        per_split = self.pictures
 
         paths = []
         for split in self.datamodule.eval_splits:
@@ -572,20 +564,7 @@ class WorldModelTask(LatentGenerativeTask):
                     folder / f"rollout_{split}_{i}",
                     title=f"{split} episode {int(item['episode'])}, from step {int(item['start'])}",
                 )
-        return paths
-
-    def _log_pictures(self, pictures: Mapping[str, Sequence[Path]]) -> None:
-        """Log the PNGs of each key as images and the GIFs as videos (to wandb; the csv logger
-        has neither)."""
-        log_image = getattr(self.logger, "log_image", None)
-        log_video = getattr(self.logger, "log_video", None)
-        for key, paths in pictures.items():
-            images = [str(p) for p in paths if p.suffix == ".png"]
-            videos = [str(p) for p in paths if p.suffix == ".gif"]
-            if log_image is not None and images:
-                log_image(key=key, images=images)
-            if log_video is not None and videos:
-                log_video(key=f"{key}_gif", videos=videos, format=["gif"] * len(videos))
+        return {"rollout_steps": [curves], "rollouts": paths}
 
 
 def check_weight_file(denoiser: nn.Module) -> None:

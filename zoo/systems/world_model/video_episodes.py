@@ -41,10 +41,10 @@ from torch.utils.data import DataLoader, Dataset
 from tqdm.auto import tqdm
 
 from zoo.data.cache import BrokenCacheError, CacheFolder, CacheWriter
+from zoo.data.derived import DerivedData
 from zoo.data.samplers import ShardSampler
 from zoo.data.split_data import PreparedDataModule
 from zoo.errors import RecipeError, UsageError
-from zoo.paths import cache_root
 
 log = logging.getLogger("zoo")
 
@@ -275,7 +275,7 @@ class VideoDataModule(PreparedDataModule):
 
     def predict_context(
         self,
-        key: str,
+        source: Path,
         frames: int,
         rollout: ContextRollout,
         windows: int,
@@ -283,14 +283,14 @@ class VideoDataModule(PreparedDataModule):
         progress: bool = True,
     ) -> Path:
         """Make the training and validation windows a cascade's stage: their last ``frames``
-        context frames predicted by ``rollout`` (the previous stage), read from the cache entry
-        ``predictions/<key>-<episodes>-m<frames>-w<windows>`` (``episodes``: this datamodule's
-        own entry) or computed into it. Returns the entry.
+        context frames predicted by ``rollout`` (the previous stage), read from the derived
+        dataset's cache entry (:class:`zoo.data.derived.DerivedData`)
+        ``predictions/<source key>-m<frames>-w<windows>-<episodes>`` (``episodes``: this
+        datamodule's own entry) or computed into it. Returns the entry.
 
         Args:
-            key: what determines the predictions besides ``frames`` and ``windows``: the
-                previous stage's hash (its recipe holds its data, model and sampler) and its
-                checkpoint's digest.
+            source: the previous stage's checkpoint: its hash (its recipe holds its data, model
+                and sampler) and its file's digest name the predictions.
             frames: ``m``, at most ``K``; windows that start fewer than ``m`` steps into their
                 episode have no ``m`` frames to roll from and are left out.
             rollout: the previous stage's rollout (:data:`ContextRollout`); item ``i``'s random
@@ -308,8 +308,9 @@ class VideoDataModule(PreparedDataModule):
             raise RecipeError(f"task.cascade_windows must be at least 1, got {windows}")
         self.setup()
         splits = [s for s in ("train", "val") if s in self.splits]
-        entry = f"{key}-{self.cache.folder.name}-m{frames}-w{windows}"  # and these episodes
-        cache = CacheFolder(cache_root("predictions") / entry, PREDICTIONS_FORMAT)
+        derived = DerivedData(
+            "predictions", source, {"m": frames, "w": windows}, "the previous stage's predictions"
+        )
 
         def fill(writer: CacheWriter) -> None:
             counts = {}
@@ -320,7 +321,7 @@ class VideoDataModule(PreparedDataModule):
                 )
                 writer.write_arrays(f"{split}.npz", {"picks": picks, "frames": predicted})
                 counts[split] = len(picks)
-            writer.meta = {"counts": counts, "frames": frames, "key": key}
+            writer.meta = {"counts": counts, "frames": frames, "key": derived.source_key}
 
         def read(entry: CacheFolder) -> dict[str, tuple[np.ndarray, np.ndarray]]:
             meta = entry.read_meta()
@@ -334,10 +335,8 @@ class VideoDataModule(PreparedDataModule):
                 out[split] = (picks, predicted)
             return out
 
-        if cache.complete:
-            log.info("data: using the previous stage's predictions %s", cache.folder)
-        self.predicted = cache.load(fill, read)
-        return cache.folder
+        self.predicted = derived.load(PREDICTIONS_FORMAT, fill, read, self.cache.folder.name)
+        return derived.entry(PREDICTIONS_FORMAT, self.cache.folder.name).folder
 
     def _predict_split(
         self,
