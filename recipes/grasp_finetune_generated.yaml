@@ -28,4 +28,4 @@ trainer:
   max_epochs: -1            # the same 1,400 steps as the other fine-tuning (about 3 epochs of the
   max_steps: 1400           # extra shapes' candidates), however many candidates its shapes give
   check_val_every_n_epoch: null   # validated by steps: once, after the last (the weights
-  val_check_interval: 1400        # are the last, not picked by val)
+  val_check_interval: ${trainer.max_steps}        # are the last, not picked by val)

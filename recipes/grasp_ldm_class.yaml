@@ -11,4 +11,4 @@ task:
   eval_shapes: 50
 trainer:
   check_val_every_n_epoch: null   # validated by steps: once, after the last of the 2,800
-  val_check_interval: 2800
+  val_check_interval: ${trainer.max_steps}

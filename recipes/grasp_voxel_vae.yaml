@@ -9,4 +9,4 @@ data:
   n_shapes: 556
 trainer:
   check_val_every_n_epoch: null   # validated by steps: once, after the last of the 336
-  val_check_interval: 336
+  val_check_interval: ${trainer.max_steps}

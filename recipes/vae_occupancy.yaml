@@ -42,7 +42,7 @@ trainer:
   accelerator: auto
   devices: 1
   # one validation, at the last step: the checkpoint is the cosine schedule's end, not a pick
-  val_check_interval: 2400
+  val_check_interval: ${trainer.max_steps}
   check_val_every_n_epoch: null
   log_every_n_steps: 20
 logger: wandb

@@ -18,6 +18,8 @@ import pytest
 # torch loads; a value in the environment wins.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from zoo.launch import LAUNCHER_VARIABLES  # noqa: E402  (imports no torch)
+
 REPO = Path(__file__).resolve().parents[1]
 
 # Trainer settings of a tiny stage: a few steps, validated once an epoch, nothing on the console.
@@ -121,11 +123,9 @@ def zoo_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shared_cache: Path
     return home
 
 
-# What Lightning's DDP launcher writes into os.environ (even for one process): left behind by an
-# in-process evaluation, a later `zoo` subprocess would inherit them and take itself for a rank
-# launched from outside (LOCAL_RANK: it spawns no peer and waits) on a port still held
-# (MASTER_PORT: EADDRINUSE).
-DISTRIBUTED_ENV = ("MASTER_ADDR", "MASTER_PORT", "NODE_RANK", "LOCAL_RANK", "WORLD_SIZE", "RANK")
+# What Lightning's DDP launcher writes into os.environ (even for one process): zoo restores them
+# (zoo.launch); the fixture below also covers a test that launches a Trainer of its own.
+DISTRIBUTED_ENV = LAUNCHER_VARIABLES
 
 
 @pytest.fixture(autouse=True)

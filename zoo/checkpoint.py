@@ -144,3 +144,11 @@ def checkpoint_key(path: str | Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             digest.update(chunk)
     return f"{saved['hash']}-{digest.hexdigest()[:12]}"
+
+
+def __getattr__(name: str) -> Any:
+    if name == "load_submodule":  # removed in plugin API 2: say what replaced it
+        from zoo.plugin_api import CHANGES
+
+        raise CHANGES["load_submodule"].error("zoo.checkpoint")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

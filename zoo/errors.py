@@ -26,3 +26,8 @@ class RecipeError(UsageError):
 
 class RegistryError(UsageError):
     """An unknown, duplicate or unimportable component name."""
+
+
+class PluginAPIError(RegistryError):
+    """A plugin uses a base class of zoo the way an earlier version of the plugin API did
+    (:mod:`zoo.plugin_api`): the message names the change and the section of docs/PLUGINS.md."""

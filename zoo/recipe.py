@@ -173,7 +173,7 @@ def load_recipe(
     if file in _chain:
         raise RecipeError("required stages loop: " + " -> ".join(str(p) for p in (*_chain, file)))
     node = _compose(file, file.parent, chain=())
-    own, per_stage = _split_overrides([_follow_links(node, item) for item in overrides])
+    own, per_stage = _split_overrides(_follow_links_in_order(node, overrides))
     stages = _cascade_length(node, own, file)
     if stages is None:
         return _load_stage(file, Path(path), node, own, per_stage, shared, _chain)
@@ -298,28 +298,55 @@ def _load_stage(
 _LINK = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")
 
 
-def _follow_links(node: DictConfig, item: str) -> str:
+def _follow_links_in_order(node: DictConfig, overrides: Sequence[str]) -> list[str]:
+    """:func:`_follow_links` of each override in turn: an override that replaced a link
+    (``data={name: grasps}`` where ``data`` was one) is the node that later overrides under it
+    (``data.n_shapes=8``) change, not the link's old target."""
+    replaced: list[list[str]] = []
+    out = []
+    for item in overrides:
+        key = item.partition("=")[0].split(".")
+        out.append(_follow_links(node, item, replaced))
+        if _link_target(node, key) is not None:
+            replaced.append(key)
+    return out
+
+
+def _follow_links(node: DictConfig, item: str, replaced: Sequence[list[str]] = ()) -> str:
     """Rewrite an override whose key passes through a link to the link's target.
 
     ``data.n_shapes=8`` where ``data: ${requires.vae.data}`` becomes
     ``requires.vae.data.n_shapes=8``: a link says two values are one, so an override changes
-    both, in the stage that owns the value.
+    both, in the stage that owns the value. Only links above the named key are followed: an
+    override whose key is itself a link (``trainer.val_check_interval=1.0`` where
+    ``val_check_interval: ${trainer.max_steps}``) replaces that link.
     """
     key, sep, value = item.partition("=")
     parts = key.split(".")
     for _ in range(16):  # links of links, but never a loop
         if parts[0] == "requires":
             break  # required stages are loaded on their own, with their overrides
-        for depth in range(1, len(parts) + 1):
-            target = _link_target(node, parts[:depth])
-            if target is not None:
-                parts = target.split(".") + parts[depth:]
-                break
-        else:
+        target, depth = _first_link(node, parts, replaced)
+        if target is None:
             break
+        parts = target.split(".") + parts[depth:]
     else:
         raise RecipeError(f"override {item!r}: its key runs through a loop of links")
     return ".".join(parts) + sep + value
+
+
+def _first_link(
+    node: DictConfig, parts: list[str], replaced: Sequence[list[str]]
+) -> tuple[str | None, int]:
+    """The target and depth of the first link above the key ``parts`` (the key itself is
+    not followed), or ``(None, 0)``; a link that an earlier override replaced stops the walk."""
+    for depth in range(1, len(parts)):
+        if parts[:depth] in replaced:
+            return None, 0
+        target = _link_target(node, parts[:depth])
+        if target is not None:
+            return target, depth
+    return None, 0
 
 
 def _link_target(node: DictConfig, parts: list[str]) -> str | None:

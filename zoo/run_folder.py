@@ -73,6 +73,20 @@ class RunFolder:
     def finished(self) -> bool:
         return self.metrics_file.is_file()
 
+    @property
+    def data_file(self) -> Path:
+        """``data.json``: what the run recorded of the data it read
+        (:meth:`zoo.data.split_data.SplitDataModule.data_identity`)."""
+        return self.path / "data.json"
+
+    def data_record(self) -> dict[str, Any] | None:
+        """The recorded identity of the data the run read (``None``: a run of a datamodule
+        without a cache, or one written before zoo recorded it)."""
+        try:
+            return json.loads(self.data_file.read_text()).get("data")
+        except (OSError, ValueError, AttributeError):
+            return None
+
     def resume_point(self) -> ResumePoint | None:
         """Where an unfinished run resumes: its ``last.ckpt`` when that can be read (``None``
         otherwise, with a warning when it exists but is damaged)."""

@@ -12,8 +12,8 @@ import logging
 import os
 import shutil
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Collection
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ from zoo.callbacks import (
 from zoo.checkpoint import read_checkpoint
 from zoo.console import quiet_lightning
 from zoo.errors import RecipeError, UsageError, ZooError
+from zoo.launch import launcher_environment_restored, watch_children
 from zoo.paths import runs_root
 from zoo.recipe import Recipe
 from zoo.registry import DATAMODULES, TASKS, check_arguments
@@ -168,39 +169,141 @@ class FitResult:
     trained: bool
 
 
+@dataclass
+class Refit:
+    """Which stages ``zoo fit --refit`` fits again: every one (``names`` is ``None``) or those
+    named (by their name under ``requires:`` or their recipe's name) and the stages that require
+    them; a stage shared by several others is fitted again once (:attr:`done`, by hash)."""
+
+    names: frozenset[str] | None = frozenset()
+    done: set[str] = field(default_factory=set)
+
+    @classmethod
+    def of(cls, names: Collection[str] | bool) -> Refit:
+        """``True``: every stage; names: those; ``False`` or empty: none."""
+        if names is True:
+            return cls(None)
+        return cls(frozenset(names or ()))
+
+    def check(self, recipe: Recipe) -> None:
+        """Raise :class:`~zoo.errors.UsageError` for a name that is no stage of ``recipe``."""
+        stages = stage_names(recipe)
+        unknown = sorted((self.names or set()) - stages)
+        if unknown:
+            raise UsageError(
+                f"--refit {unknown[0]} names no stage of this recipe (its stages: "
+                f"{', '.join(sorted(stages))})"
+            )
+
+    def wants(self, recipe: Recipe, stage: str | None = None) -> bool:
+        """Whether this stage is to be fitted again (and has not been yet in this fit): it is
+        named, or it requires a named stage (it trained on that stage's old weights)."""
+        return self._named(recipe, stage) and recipe.hash not in self.done
+
+    def _named(self, recipe: Recipe, stage: str | None) -> bool:
+        if self.names is None or recipe.name in self.names or stage in self.names:
+            return True
+        return any(self._named(sub, name) for name, sub in recipe.requires.items())
+
+
+def stage_names(recipe: Recipe) -> set[str]:
+    """Every name a stage of ``recipe`` goes by: its recipe's name and, for a required one, its
+    name under ``requires:``, all the way down."""
+    names = {recipe.name}
+    for stage, sub in recipe.requires.items():
+        names |= {stage, *stage_names(sub)}
+    return names
+
+
+def stale_reason(run: RunFolder, comp: Composition) -> str | None:
+    """Why a finished run of ``comp``'s recipe must not be reused (``None``: it may): the data
+    it recorded reading (``data.json``) is not the data the recipe reads now."""
+    from zoo.data.cache import identity_change
+
+    recorded = run.data_record()
+    current = data_identity(comp.datamodule)
+    if recorded is None or current is None:
+        return None
+    return identity_change(recorded, current)
+
+
+def data_identity(datamodule: Any) -> dict[str, Any] | None:
+    """What a run records of its data (a datamodule without ``data_identity``: nothing)."""
+    identity = getattr(datamodule, "data_identity", None)
+    return identity() if callable(identity) else None
+
+
 def fit(
     recipe: Recipe,
     fresh: bool = False,
     echo: Callable[[str], None] = log.info,
     composition: Composition | None = None,
     group: str | None = None,
+    refit: Collection[str] | bool | Refit = (),
 ) -> FitResult:
     """Fit ``recipe``'s required stages (or reuse them) and then the recipe itself.
 
     A finished run of the same resolved recipe is reported instead of trained again, and an
     unfinished one with a checkpoint is resumed from it, unless ``fresh``; ``fresh`` applies to
-    this stage only, never to reused required stages. ``group`` names the wandb group of every
-    run fitted here (default: each recipe's name).
+    this stage only, never to reused required stages. A finished run whose data changed since
+    (its generator or format version, its cache entry's contents: :func:`stale_reason`) is
+    fitted again, with one line saying why. ``refit`` fits again every stage (``True``) or the
+    named ones (their names under ``requires:`` or their recipes' names), required stages
+    included. ``group`` names the wandb group of every run fitted here (default: each
+    recipe's name).
 
     Under several processes (Lightning's DDP, torchrun, SLURM) every process runs this; only
     the first (global rank 0) writes or deletes anything in the run folder.
     """
+    with launcher_environment_restored():  # Lightning's launcher leaves its variables behind
+        return _fit(recipe, fresh, echo, composition, group, refit)
+
+
+def _fit(
+    recipe: Recipe,
+    fresh: bool,
+    echo: Callable[[str], None],
+    composition: Composition | None,
+    group: str | None,
+    refit: Collection[str] | bool | Refit,
+) -> FitResult:
     comp = composition or compose(recipe)  # every problem of every stage surfaces before any write
+    if not isinstance(refit, Refit):
+        refit = Refit.of(refit)
+        refit.check(recipe)
     run = RunFolder.of(recipe)
+    if refit.wants(recipe):
+        fresh = True
     if run.finished and not fresh:
-        echo(f"{recipe.name}: already finished in {run.path} (use --fresh to train again)")
-        return FitResult(run, run.metrics(), trained=False)
+        stale = stale_reason(run, comp)
+        if stale is None:
+            echo(f"{recipe.name}: already finished in {run.path} (use --fresh to train again)")
+            return FitResult(run, run.metrics(), trained=False)
+        echo(f"{recipe.name}: the finished run in {run.path} is stale, {stale}; fitting it again")
+        fresh = True
     checkpoints = {}
     for stage, sub in recipe.requires.items():
         found = find_finished_run(sub.hash)
-        if found is not None:
+        stale = None if found is None else stale_reason(found, comp.requires[stage])
+        again = refit.wants(sub, stage)
+        if found is not None and stale is None and not again:
             echo(f"requires.{stage}: reusing {sub.name} run {sub.hash} ({found.path})")
         else:
-            echo(
-                f"requires.{stage}: no finished {sub.name} run with hash {sub.hash}; fitting it first"
-            )
-            found = fit(sub, echo=echo, composition=comp.requires[stage], group=group).run
+            if again:
+                named = refit.names is None or {stage, sub.name} & refit.names
+                why = ("--refit names it" if refit.names else "--refit") if named else (
+                    "it requires a stage --refit names")  # fmt: skip
+                echo(f"requires.{stage}: fitting {sub.name} again ({why})")
+            elif stale is not None:
+                echo(f"requires.{stage}: the finished {sub.name} run {found.path} is stale, "
+                     f"{stale}; fitting it again")  # fmt: skip
+            else:
+                echo(f"requires.{stage}: no finished {sub.name} run with hash {sub.hash}; "
+                     "fitting it first")  # fmt: skip
+            found = _fit(sub, again or stale is not None, echo, comp.requires[stage], group,
+                         refit).run  # fmt: skip
         checkpoints[stage] = found.best_checkpoint
+    refit.done.add(recipe.hash)
     if not is_primary_process():  # rank 0 decided for this run before these processes began
         return _train(comp, run, checkpoints, echo, group, None if fresh else run.resume_point())
     make_writable_folder(run.path.parent)
@@ -306,30 +409,35 @@ def _fit_and_test(
     started = time.perf_counter()
     datamodule.prepare_data()
     prepared = time.perf_counter()
+    identity = data_identity(datamodule)
+    if identity is not None and is_primary_process():
+        write_json_atomic(run.data_file, {"data": identity})
     task.use_requirements(checkpoints)
     # training draws its own random numbers from the recipe's seed, whatever ran before it
     L.seed_everything(recipe.seed, workers=True, verbose=False)
     callbacks = FitCallbacks.of(recipe, task, run, echo)
     logger = make_logger(recipe, task.stage, run.path, group, resume=resume is not None)
     trainer = _make_trainer(comp, run, callbacks, logger)
-    trainer.fit(
-        task,
-        datamodule=datamodule,
-        ckpt_path=resume.checkpoint if resume else None,
-        weights_only=True,
-    )
+    with watch_children(trainer):
+        trainer.fit(
+            task,
+            datamodule=datamodule,
+            ckpt_path=resume.checkpoint if resume else None,
+            weights_only=True,
+        )
     fitted = time.perf_counter()
     if not callbacks.best.best_model_path:  # no validation ran: the final weights are the best
         trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
     trainer.strategy.barrier("best checkpoint")
     L.seed_everything(recipe.seed, workers=True, verbose=False)  # as `zoo eval` does
-    results = trainer.test(
-        task,
-        datamodule=datamodule,
-        ckpt_path=str(run.best_checkpoint),
-        verbose=False,
-        weights_only=True,
-    )
+    with watch_children(trainer):
+        results = trainer.test(
+            task,
+            datamodule=datamodule,
+            ckpt_path=str(run.best_checkpoint),
+            verbose=False,
+            weights_only=True,
+        )
     tested = time.perf_counter()
     values = _flatten(results)
     metrics = {
@@ -538,7 +646,8 @@ def evaluate_checkpoint(
         )
         L.seed_everything(recipe.seed, workers=True, verbose=False)
         started = time.perf_counter()
-        results = trainer.test(task, datamodule=datamodule, verbose=False)
+        with watch_children(trainer), launcher_environment_restored():
+            results = trainer.test(task, datamodule=datamodule, verbose=False)
     return {
         **run_info(recipe.name, task, info.get("hash"), Path(path)),
         "settings": dict(task_settings or {}),

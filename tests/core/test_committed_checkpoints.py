@@ -82,4 +82,10 @@ def test_a_committed_checkpoint_evaluates(system, runs, tmp_path):
     assert done.returncode == 0, done.stderr
     metrics = json.loads(out.read_text())["metrics"]
     fitted = json.loads((Path(checkpoint(runs, system)).parents[1] / "metrics.json").read_text())
-    assert metrics == fitted["metrics"], "the evaluation differs from the one at fit time"
+    fitted = fitted["metrics"]
+    if system == "vision_to_touch":  # R² is summed in float64 since these runs were written:
+        # their float32 sums cancelled to about 1e-4 of it
+        r2 = [k for k in fitted if "r2" in k.rsplit("/", 1)[-1]]
+        for key in r2:
+            assert metrics.pop(key) == pytest.approx(fitted.pop(key), rel=1e-3), key
+    assert metrics == fitted, "the evaluation differs from the one at fit time"

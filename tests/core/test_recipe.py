@@ -122,7 +122,8 @@ def test_override_through_a_link_changes_the_linked_value_in_its_own_stage(recip
     monkeypatch.chdir(recipes)
     r = load_recipe(Path("sub/flow.yaml"), ["data.n_shapes=99", "task.vae.latent_dim=0.25"])
     assert r.requires["vae"].cfg["data"]["n_shapes"] == 99 == r.cfg["data"]["n_shapes"]
-    assert r.requires["vae"].cfg["task"]["lr"] == 0.25 == r.cfg["task"]["vae"]["latent_dim"]
+    # the named key is itself a link: the override replaces it, the link's target stays
+    assert r.cfg["task"]["vae"]["latent_dim"] == 0.25 and r.requires["vae"].cfg["task"]["lr"] == 0.2
 
 
 def test_stages_are_shared_by_name_and_resolve_in_their_own_scope(recipes):
@@ -158,3 +159,33 @@ def test_a_base_node_naming_another_component_is_replaced_whole(tmp_path):
     assert same == {"name": "sinusoidal", "n_freqs": 4, "include_input": False}  # merged
     other = load_recipe(tmp_path / "other.yaml").cfg["task"]["vae"]["encoding"]
     assert other == {"name": "fourier", "n_features": 8}  # n_freqs was sinusoidal's
+
+
+def test_an_override_of_a_link_replaces_it_and_its_target_stays():
+    """``val_check_interval: ${trainer.max_steps}``: overriding the interval replaces the link
+    (it wrote through to max_steps before, and failed on a float); overriding max_steps alone
+    moves the validation with it."""
+    recipe = "recipes/vae_occupancy.yaml"
+    own = load_recipe(recipe, ["trainer.val_check_interval=1.0"]).cfg["trainer"]
+    assert own["val_check_interval"] == 1.0 and own["max_steps"] == 2400
+    moved = load_recipe(recipe, ["trainer.max_steps=7"]).cfg["trainer"]
+    assert moved["val_check_interval"] == 7 and moved["max_steps"] == 7
+    # a link above the named key is still followed: the flow stage's data is the VAE's
+    linked = load_recipe("recipes/cond_fm_contacts.yaml", ["data.n_shapes=40"])
+    assert linked.requires["vae"].cfg["data"]["n_shapes"] == 40
+
+
+def test_zoo_show_takes_an_override_of_a_linked_trainer_setting(capsys):
+    from zoo.cli import main
+
+    assert main(["show", "recipes/vae_occupancy.yaml", "trainer.val_check_interval=1.0"]) == 0
+    assert "val_check_interval: 1.0" in capsys.readouterr().out
+
+
+def test_an_override_under_a_replaced_link_changes_the_new_node_only():
+    """``data={...}`` replaces the link to the VAE's data; a later ``data.n_shapes`` changes
+    the new node, and the VAE keeps its own data."""
+    vae = load_recipe("recipes/cond_fm_contacts.yaml").requires["vae"].cfg["data"]["n_shapes"]
+    r = load_recipe("recipes/cond_fm_contacts.yaml", ["data={name: grasps}", "data.n_shapes=40"])
+    assert r.cfg["data"] == {"name": "grasps", "n_shapes": 40}
+    assert r.requires["vae"].cfg["data"]["n_shapes"] == vae != 40

@@ -12,12 +12,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fit", help="fit a recipe (and the stages it requires)")
     add_recipe_arguments(p)
     p.add_argument("--fresh", action="store_true", help="train again even if a finished run exists")
+    p.add_argument(
+        "--refit",
+        nargs="?",
+        const=ALL,
+        action="append",
+        metavar="NAME",
+        help="fit again every stage, the required ones included (--refit), or the stage NAME "
+        "(its name under requires: or its recipe's name; repeat for several) and the stages "
+        "that require it",
+    )
+
+
+#: ``--refit`` without a name: every stage
+ALL = "*"
 
 
 def run(args: argparse.Namespace) -> int:
     from zoo.runs import fit, is_primary_process
 
-    result = fit(load_recipe_of(args), fresh=args.fresh)
+    names = args.refit or []
+    refit = True if ALL in names else names
+    result = fit(load_recipe_of(args), fresh=args.fresh, refit=refit)
     if is_primary_process():  # the other processes of a multi-process run say nothing
         print(format_metrics(result.metrics))
     return 0

@@ -291,3 +291,31 @@ def parallel_map(
     context = multiprocessing.get_context("spawn")  # open3d and torch threads do not survive fork
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
         yield from pool.map(fn, jobs, chunksize=max(1, min(16, len(jobs) // (8 * workers))))
+
+
+def entry_identity(entry: CacheFolder, generator_version: int) -> dict[str, Any]:
+    """What a run records of the cache entry it read, and checks before it is reused: the
+    entry's name (the hash of what configures the data), its layout's version, the version of
+    the code that made it, and a checksum of its ``meta.json`` (which holds every file's sha256;
+    ``None`` while the entry is not prepared)."""
+    meta = entry.folder / META
+    checksum = hashlib.sha256(meta.read_bytes()).hexdigest()[:16] if meta.is_file() else None
+    return {
+        "entry": entry.folder.name,
+        "format": entry.format_version,
+        "generator": generator_version,
+        "checksum": checksum,
+    }
+
+
+def identity_change(recorded: Mapping[str, Any], current: Mapping[str, Any]) -> str | None:
+    """How the data a run read differs from the data its recipe reads now (``None``: the same).
+    A checksum is compared only when both are known (the entry may not be prepared yet)."""
+    for key, what in (("generator", "generator version"), ("format", "format version"),
+                      ("entry", "cache entry")):  # fmt: skip
+        if recorded.get(key) != current.get(key):
+            return f"its data's {what} was {recorded.get(key)}, now {current.get(key)}"
+    theirs, mine = recorded.get("checksum"), current.get("checksum")
+    if theirs and mine and theirs != mine:
+        return f"its data ({current.get('entry')}) was made again with other contents"
+    return None

@@ -23,6 +23,7 @@ from zoo.data.cache import (
     BrokenCacheError,
     CacheFolder,
     CacheWriter,
+    entry_identity,
     parallel_map,
 )
 from zoo.data.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
@@ -47,6 +48,11 @@ class SplitDataModule(L.LightningDataModule):
     """
 
     zoo_kind = "datamodule"
+    #: the version of the code that makes this data (the procedural generator, the renderer,
+    #: the labeller): bump it when that code changes what it makes. A later version is another
+    #: cache entry, and a finished run that read the earlier one is fitted again
+    #: (:meth:`data_identity`)
+    generator_version: int = 1
     #: the word for one item in error messages
     item_word = "shape"
     #: the settings that make a split larger, for error messages
@@ -67,6 +73,12 @@ class SplitDataModule(L.LightningDataModule):
         #: sweep vary the order, not the data)
         self.train_seed = seed
         self.splits: dict[str, Any] = {}
+
+    def data_identity(self) -> dict[str, Any] | None:
+        """What a run records of the data it read, to be checked before the run is reused
+        (:func:`zoo.data.cache.entry_identity` of the cache entry; ``None`` without a cache)."""
+        cache = getattr(self, "cache", None)
+        return None if cache is None else entry_identity(cache, self.generator_version)
 
     def dataset(self, split: str) -> Dataset:
         """The items of ``split``."""
@@ -162,6 +174,14 @@ class SplitDataModule(L.LightningDataModule):
             )
 
 
+def versioned_key(node: Mapping[str, Any], datamodule: SplitDataModule) -> str:
+    """The cache key of a data ``node``: its hash, with the datamodule's
+    :attr:`~SplitDataModule.generator_version` folded in once it is above 1 (so the entries
+    made before versions existed stay valid)."""
+    version = datamodule.generator_version
+    return data_hash({**node, "generator_version": version} if version > 1 else dict(node))
+
+
 def check_val_split(n: int, val_fraction: float, setting: str, word: str) -> int:
     """The number of val items of ``n`` at ``val_fraction``; refuses a fraction outside (0, 1)
     and a split that leaves train or val empty, naming ``setting`` (``data.n_episodes``)."""
@@ -232,8 +252,8 @@ class PreparedDataModule(SplitDataModule):
         """The prepared data's entry in zoo's cache."""
         if not self.cache_name:
             raise NotImplementedError(f"{type(self).__name__} must set cache_name")
-        key = data_hash({"name": self.cache_name, **self.config, **self.cache_extra()})
-        return CacheFolder(cache_root("data") / key, self.format_version)
+        node = {"name": self.cache_name, **self.config, **self.cache_extra()}
+        return CacheFolder(cache_root("data") / versioned_key(node, self), self.format_version)
 
     def cache_extra(self) -> dict[str, Any]:
         """What else keys the cache entry besides :attr:`config` (a user folder's fingerprint);

@@ -4,11 +4,13 @@ as ``<split>/<row>/<metric>`` (what ``zoo fit`` prints and ``zoo compare`` reads
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from torch import nn
 
 from zoo.metrics import paired_bootstrap
+from zoo.plugin_api import check_method
 from zoo.tasks.base import Task
 
 
@@ -22,6 +24,12 @@ class EvaluationTableTask(Task):
     task to its device, so that their states sit there and are synchronised over processes;
     every process makes every row, whatever items it sees.
     """
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Refuse, in one line, a ``new_metric_row`` written for plugin API 1 (no arguments)."""
+        super().__init_subclass__(**kwargs)
+        for parameter in ("split", "row"):
+            check_method(cls, "new_metric_row", parameter, "metric_row")
 
     def __init__(self) -> None:
         super().__init__()

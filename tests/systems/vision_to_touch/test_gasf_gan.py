@@ -290,3 +290,44 @@ def test_ddp_without_unused_parameter_search_is_refused_naming_the_strategy():
         strategy=DDPStrategy(find_unused_parameters=True), datamodule=None
     )
     task.setup("fit")
+
+
+@pytest.mark.slow
+def test_the_gan_fits_on_two_processes_and_evaluates_as_one_process_does(zoo_home):
+    """Two gloo processes fit the GAN to the end (its strategy finds the parameters a critic
+    step leaves without gradients); the synchronised evaluation equals one process's
+    evaluation of the same checkpoint, to the flow stage's tolerance."""
+    import math
+
+    from conftest import free_port, zoo_env
+
+    from zoo.runs import evaluate_checkpoint
+
+    two = [
+        "trainer.devices=2", "trainer.strategy=ddp_find_unused_parameters_true",
+        # a bottleneck of 16 channels: GroupNorm's 8 groups hold 2 each. At the tiny 8, each
+        # group is one channel of the cluster fusion's spatially constant map, whose variance
+        # is 0: it normalises rounding noise, amplified 300-fold, and the estimates then
+        # depend on the batch (1e-2 in a code image) whatever the process count
+        "task.generator.channels=[4,16]",
+    ]  # fmt: skip
+    env = {**zoo_env(zoo_home), "OMP_NUM_THREADS": "1", "MASTER_PORT": str(free_port())}
+    done = subprocess.run(
+        [ZOO, "fit", RECIPE, *tiny_gan(*two)], cwd=REPO, env=env, capture_output=True,
+        text=True, timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    (metrics_file,) = (zoo_home / "runs" / "vision_to_touch").glob("*/metrics.json")
+    fitted = json.loads(metrics_file.read_text())
+    assert fitted["processes"] == 2 and fitted["steps"] == 3
+    single = evaluate_checkpoint(fitted["checkpoint"], trainer_settings={"devices": 1})
+    assert single["processes"] == 1 and set(single["metrics"]) == set(fitted["metrics"])
+    differ = {}
+    for key, value in single["metrics"].items():
+        theirs = fitted["metrics"][key]
+        if value is None or theirs is None:
+            assert value == theirs, key
+            continue
+        if not math.isclose(theirs, value, rel_tol=1e-6, abs_tol=1e-6):
+            differ[key] = (value, theirs)
+    assert not differ, differ

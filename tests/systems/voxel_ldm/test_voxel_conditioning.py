@@ -274,5 +274,42 @@ def test_a_text_model_trains_on_a_local_clip_folder_through_the_recipe(shared, p
     node = f"{{name: text_clip, path: {pretrained['clip']}, max_length: 20}}"
     result = fit(load_recipe(TEXT, [*tiny(TEXT, pictures=False), f"task.conditioner={node}"]))
     assert result.metrics["row"] == "flow_text"
-    state = torch.load(result.run.best_checkpoint, weights_only=False)["state_dict"]
-    assert any(k.startswith("conditioner.model.") for k in state)
+    state = torch.load(result.run.best_checkpoint, weights_only=True)["state_dict"]
+    # the frozen tower is referenced, not copied: its folder and files' sha256
+    assert not any(k.startswith("conditioner.model.") for k in state)
+    reference = state["conditioner._extra_state"]
+    assert reference["folder"] == str(pretrained["clip"])
+    assert set(reference["files"]) >= {"config.json", "model.safetensors", "vocab.json"}
+    from transformers import CLIPTextModel
+
+    task = load(result.run.best_checkpoint)  # reads the folder again
+    own = CLIPTextModel.from_pretrained(str(pretrained["clip"])).state_dict()
+    for key, value in task.conditioner.model.state_dict().items():
+        assert torch.equal(value, own[key]), key
+
+
+def test_a_referenced_encoder_refuses_a_changed_folder_and_embed_keeps_the_weights(
+    pretrained, tmp_path
+):
+    """DINOv2 as CLIP: the state references the folder; a folder whose weights changed is one
+    line naming it; ``embed: true`` keeps the weights in the state instead."""
+    import shutil
+
+    from zoo.models.conditioners import DINOv2ImageEncoder
+
+    folder = shutil.copytree(pretrained["dinov2"], tmp_path / "dinov2")
+    encoder = DINOv2ImageEncoder(str(folder), image_size=32)
+    state = encoder.state_dict()
+    assert not any(k.startswith("model.") for k in state)
+    DINOv2ImageEncoder(str(folder), image_size=32).load_state_dict(state)  # the same folder
+    from transformers import Dinov2Model
+
+    torch.manual_seed(1)  # other weights of the same architecture, in the same folder
+    Dinov2Model(Dinov2Model.from_pretrained(str(folder)).config).save_pretrained(folder)
+    with pytest.raises(RecipeError, match="is not the one the checkpoint references") as error:
+        DINOv2ImageEncoder(str(folder), image_size=32).load_state_dict(state)
+    message = str(error.value)
+    assert "\n" not in message and str(folder) in message
+    embedded = DINOv2ImageEncoder(str(pretrained["dinov2"]), image_size=32, embed=True)
+    kept = embedded.state_dict()
+    assert any(k.startswith("model.") for k in kept) and kept["_extra_state"] == {"embedded": True}

@@ -8,14 +8,20 @@ a machine with a network. A missing folder, another architecture or weights that
 are one line naming the folder and the architecture expected. ``transformers`` is imported only
 when such a conditioner is built (``pip install transformers``; the ``dev`` extra has it).
 
-The encoders stay frozen and in eval mode; their weights are saved in the stage's checkpoint
-with the rest, and rebuilding the task (``zoo eval``, ``zoo sample``) reads the folder again.
+The encoders stay frozen and in eval mode. Their weights are not copied into the stage's
+checkpoints (a real CLIP text tower is about 500 MB a checkpoint): a checkpoint holds a
+reference instead, the folder and each of its files' sha256, and rebuilding the task
+(``zoo eval``, ``zoo sample``, ``zoo.load``) reads the folder again and checks it against the
+reference; a folder that is missing or changed is one line naming it. ``embed: true`` copies
+the weights into the checkpoint, which then needs the folder only for its configuration and
+tokenizer.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -70,8 +76,40 @@ def _load_pretrained(
 
 
 class FrozenEncoder(Conditioner):
-    """A conditioner around a pretrained network that never trains: no gradients, and eval
-    mode whatever the task's mode."""
+    """A conditioner around a pretrained network, ``self.model`` read from the folder ``path``,
+    that never trains: no gradients, and eval mode whatever the task's mode.
+
+    Its state in a checkpoint is a reference to the folder unless ``embed`` (module
+    docstring): the ``model.`` weights are left out of :meth:`state_dict` and its extra state
+    is ``{"folder": ..., "files": {name: sha256}}``; loading such a state checks the folder's
+    files against it and keeps the weights read from the folder.
+    """
+
+    def __init__(self, path: str, embed: bool = False) -> None:
+        super().__init__()
+        self.path = str(Path(path).expanduser())
+        self.embed = embed
+        self._files: dict[str, str] | None = None
+        self.register_state_dict_post_hook(_leave_out_referenced_weights)
+        self.register_load_state_dict_pre_hook(_check_reference_and_keep_weights)
+
+    def folder_files(self) -> dict[str, str]:
+        """The sha256 of every file of the folder, by its path in the folder (hashed once)."""
+        if self._files is None:
+            folder = Path(self.path)
+            self._files = {
+                str(p.relative_to(folder)): _sha256(p) for p in sorted(folder.rglob("*"))
+                if p.is_file()
+            }  # fmt: skip
+        return self._files
+
+    def get_extra_state(self) -> dict[str, Any]:
+        if self.embed:
+            return {"embedded": True}
+        return {"folder": self.path, "files": self.folder_files()}
+
+    def set_extra_state(self, state: Any) -> None:
+        """Checked by the load pre-hook, before the weights (nothing left to do)."""
 
     def freeze(self) -> None:
         self.requires_grad_(False)
@@ -79,6 +117,47 @@ class FrozenEncoder(Conditioner):
 
     def train(self, mode: bool = True) -> FrozenEncoder:
         return super().train(False)
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _leave_out_referenced_weights(
+    module: FrozenEncoder, state: dict[str, Any], prefix: str, local_metadata: Any
+) -> None:
+    if not module.embed:
+        for key in [k for k in state if k.startswith(f"{prefix}model.")]:
+            del state[key]
+
+
+def _check_reference_and_keep_weights(
+    module: FrozenEncoder, state: dict[str, Any], prefix: str, *args: Any
+) -> None:
+    """Before loading: a state that references the folder (no ``model.`` weights) is checked
+    against this encoder's folder, and its weights are this encoder's own (read from it)."""
+    extra = state.get(f"{prefix}_extra_state")
+    if any(k.startswith(f"{prefix}model.") for k in state):
+        state.setdefault(f"{prefix}_extra_state", {"embedded": True})  # saved before references
+        return
+    if not isinstance(extra, Mapping) or "files" not in extra:
+        return  # not a state of this encoder's: load_state_dict names the missing weights
+    name = type(module).__name__
+    saved, now = dict(extra["files"]), module.folder_files()
+    changed = sorted(f for f in set(saved) | set(now) if saved.get(f) != now.get(f))
+    if changed:
+        raise RecipeError(
+            f"{name}: the folder {module.path} is not the one the checkpoint references "
+            f"({extra.get('folder')}): {changed[0]} {'differs' if changed[0] in now else 'is missing'}"
+            "; restore the folder, or fit again (with embed: true the weights are kept in "
+            "the checkpoint)"
+        )
+    for key, value in module.model.state_dict(prefix=f"{prefix}model.").items():
+        state[key] = value
 
 
 @CONDITIONERS.register("text_clip")
@@ -95,14 +174,17 @@ class CLIPTextEncoder(FrozenEncoder):
         path: the local folder (module docstring).
         key: the batch key of the grammar token ids.
         max_length: CLIP tokens a prompt (padded and truncated).
+        embed: copy the weights into the checkpoints instead of referencing the folder.
 
     Shapes:
         ``forward(batch) -> Condition(pooled (B, H), tokens (B, max_length, H), mask)`` from
         ``batch[key] (B, L)``; ``H`` is the model's ``hidden_size``.
     """
 
-    def __init__(self, path: str, key: str = "prompt", max_length: int = 32) -> None:
-        super().__init__()
+    def __init__(
+        self, path: str, key: str = "prompt", max_length: int = 32, embed: bool = False
+    ) -> None:
+        super().__init__(path, embed)
         from transformers import CLIPTextModel, CLIPTokenizer
 
         types = ("clip_text_model", "clip")
@@ -151,6 +233,7 @@ class DINOv2ImageEncoder(FrozenEncoder):
         views: which of the data's views to read.
         image_size: the side DINOv2 sees (a multiple of its patch size; 224 as trained).
         key: the batch key of the views.
+        embed: copy the weights into the checkpoints instead of referencing the folder.
 
     Shapes:
         ``forward(batch) -> Condition(pooled (B, H), tokens (B, V' * (1 + P), H))`` from
@@ -159,9 +242,9 @@ class DINOv2ImageEncoder(FrozenEncoder):
 
     def __init__(
         self, path: str, views: Sequence[int] = (0,), image_size: int = 224,
-        key: str = "views",
+        key: str = "views", embed: bool = False,
     ) -> None:  # fmt: skip
-        super().__init__()
+        super().__init__(path, embed)
         from transformers import Dinov2Model
 
         self.model = _load_pretrained(path, "image_dinov2", ("dinov2",), Dinov2Model, "Dinov2Model")

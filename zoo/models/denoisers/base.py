@@ -28,6 +28,7 @@ from torch import nn
 
 from zoo.models.condition import Condition, pooled_or_none
 from zoo.models.time_embedding import SinusoidalTimeEmbedding
+from zoo.plugin_api import CHANGES
 
 
 class Denoiser(nn.Module):
@@ -38,6 +39,11 @@ class Denoiser(nn.Module):
     """
 
     zoo_kind = "denoiser"
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        if args or kwargs:  # a plugin of plugin API 1: Denoiser(dim, cond_dim)
+            raise CHANGES["denoiser_sizes"].error(type(self).__qualname__)
+        super().__init__()
 
 
 class VectorDenoiser(Denoiser):

@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from zoo.models.item_random import GLOBAL, Random
+from zoo.plugin_api import check_method
 
 
 class Objective(nn.Module):
@@ -42,6 +43,12 @@ class Objective(nn.Module):
     row_label = "model"
     #: True when sampling ignores the source (a regressor): its table row has no source
     deterministic = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Refuse, in one line, an objective written for plugin API 1 (no ``rng``)."""
+        super().__init_subclass__(**kwargs)
+        for method in ("loss", "sample"):
+            check_method(cls, method, "rng", "objective_rng")
 
     def loss(
         self,

@@ -15,10 +15,9 @@ from torch.utils.data import Dataset
 
 from zoo.data.cache import CacheFolder, CacheWriter
 from zoo.data.shape_specs import check_split_settings, mesh_file_specs, procedural_specs
-from zoo.data.split_data import SplitDataModule
+from zoo.data.split_data import SplitDataModule, versioned_key
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
-from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 from zoo.systems.shape_from_grasp.grasp_data import (
     FORMAT_VERSION,
@@ -246,7 +245,7 @@ class GraspDataModule(SplitDataModule):
     def cache_dir(self) -> Path:
         """``$ZOO_CACHE/data/<hash of this data node>``."""
         node = {k: v for k, v in self.config.items() if _DATA_DEFAULTS.get(k, ...) != v}
-        return cache_root("data") / data_hash({"name": "grasps", **node})
+        return cache_root("data") / versioned_key({"name": "grasps", **node}, self)
 
     @property
     def cache(self) -> CacheFolder:

@@ -51,7 +51,10 @@ class PropertyRowMetrics(nn.Module):
     def __init__(self, names: Sequence[str], extractor: nn.Module | None = None) -> None:
         super().__init__()
         self.names = list(names)
-        self.r2 = R2Score(multioutput="raw_values")
+        # R² in float64: 1 - RSS / TSS with TSS = Σy² - (Σy)²/n cancels for properties far
+        # from 0 with a small spread, and float32 sums then make it depend on their order (the
+        # process count) in the fifth digit
+        self.r2 = R2Score(multioutput="raw_values").set_dtype(torch.float64)
         self.mae = MeanAbsoluteError(num_outputs=len(self.names))
         self.fid = None
         if extractor is not None:
@@ -63,7 +66,7 @@ class PropertyRowMetrics(nn.Module):
         """Give every state its shape before any item arrives, so that a process that sees no
         item of a split still synchronises states of the others' shapes: an empty update
         shapes R²'s per-property sums, and FID's output dtype is set (its update sets it)."""
-        empty = torch.zeros(0, len(self.names))
+        empty = torch.zeros(0, len(self.names), dtype=torch.float64)
         self.r2.update(empty, empty)
         if self.fid is not None:
             self.fid.orig_dtype = torch.float32
@@ -77,7 +80,7 @@ class PropertyRowMetrics(nn.Module):
     ) -> None:
         """Add a batch: ``estimate (B, P)`` against ``target (B, P)``; the code images
         ``(B, 1, S, S)`` of both for the FID."""
-        self.r2.update(estimate.float(), target.float())
+        self.r2.update(estimate.double(), target.double())
         self.mae.update(estimate.float(), target.float())
         if self.fid is not None and estimate_codes is not None and real_codes is not None:
             self.fid.update(real_codes.float(), real=True)

@@ -34,10 +34,9 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from zoo.data.cache import CacheFolder, CacheWriter, folder_fingerprint
-from zoo.data.split_data import data_config
+from zoo.data.split_data import data_config, versioned_key
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
-from zoo.recipe import data_hash
 from zoo.registry import DATAMODULES
 from zoo.systems.world_model.video_episodes import EpisodeSplit, VideoDataModule
 
@@ -349,7 +348,8 @@ class LeRobotDataModule(VideoDataModule):
 
     @property
     def cache(self) -> CacheFolder:
-        key = data_hash({"name": "lerobot", **self.config, "files": folder_fingerprint(self.root)})
+        node = {"name": "lerobot", **self.config, "files": folder_fingerprint(self.root)}
+        key = versioned_key(node, self)
         return CacheFolder(cache_root("data") / key, FORMAT_VERSION)
 
     def split_episodes(self) -> dict[str, list[LeRobotEpisode]]:
