@@ -50,6 +50,9 @@ def watch_children(trainer: Any) -> Iterator[None]:
     """While the block runs (``trainer.fit``, ``trainer.test``), stop the run in one line when a
     process that ``trainer``'s launcher started ends before the process group is up, or ends
     with a failure at any time (module docstring). A run of one process is not watched."""
+    if getattr(trainer, "world_size", 1) <= 1:
+        yield
+        return
     stop = threading.Event()
     thread = threading.Thread(
         target=_watch, args=(trainer, stop), name="zoo-child-watch", daemon=True

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any, TypeVar
@@ -62,6 +62,13 @@ class DerivedData:
         from zoo.checkpoint import checkpoint_key
 
         return checkpoint_key(self.source)
+
+    def beside(self, kind: str, what: str) -> DerivedData:
+        """Data of another ``kind`` made from this one (the labels of generated shapes): the
+        same source and settings, its checkpoint not hashed again."""
+        other = replace(self, kind=kind, what=what)
+        other.__dict__["source_key"] = self.source_key  # what cached_property would store
+        return other
 
     def entry(self, format_version: int, *parts: str) -> CacheFolder:
         """The cache entry of this data (``parts``: what else of the consuming data it

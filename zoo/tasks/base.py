@@ -122,7 +122,9 @@ class Task(L.LightningModule):
         needs no trainer: a plain PyTorch loop can call this)."""
         cosine = self.lr_schedule == "cosine"
         total = self.trainer.estimated_stepping_batches if cosine else math.inf
-        return configure(self.optimizer_specs(), self.lr_schedule, self.warmup_steps, total)
+        specs = self.optimizer_specs()
+        self._optimizer_names = [s.name for s in specs]  # for named_optimizers, once
+        return configure(specs, self.lr_schedule, self.warmup_steps, total)
 
     def named_optimizers(self) -> dict[str, Any]:
         """The trainer's optimisers by the names of :meth:`optimizer_specs` (for manual
@@ -130,8 +132,7 @@ class Task(L.LightningModule):
         optimizers = self.optimizers(use_pl_optimizer=True)
         if not isinstance(optimizers, list):
             optimizers = [optimizers]
-        names = [s.name for s in self.optimizer_specs()]
-        return dict(zip(names, optimizers, strict=True))
+        return dict(zip(self._optimizer_names, optimizers, strict=True))
 
     def step_lr_schedules(self) -> None:
         """Step every optimiser's schedule once (a task under manual optimisation calls this

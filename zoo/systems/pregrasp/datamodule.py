@@ -45,7 +45,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -375,7 +375,7 @@ class GraspViewData(PreparedDataModule):
 
         grids, labels, classes = derived.load(FORMAT_VERSION, fill_shapes, read_shapes)
         self.generated_grids = grids
-        labelled = replace(derived, kind="grasp_views", what="the generated shapes' grasps")
+        labelled = derived.beside("grasp_views", "the generated shapes' grasps")
         seed = int(self.config["seed"])
 
         def fill(writer: CacheWriter) -> None:
