@@ -1,142 +1,149 @@
-"""The main job's compute, before and after issue 19, measured side by side in one process.
+"""The main job's stages, before and after issue 37, measured side by side in one run.
 
-The main job's wall time on a shared 2-core machine swings with the machine's load (the same
-VAE stage took 612 s and 1,143 s on the same day), so this script measures what the time is
-made of, old and new settings alternating round by round so that neither gets a quieter machine:
+The main job's wall time on a shared 2-core machine swings with the machine's load, so this
+script times what each stage is made of, the old and the new settings alternating round by
+round so that neither gets a quieter machine, on the finished runs of the main job in
+``--home`` (``zoo fit recipes/cond_fm_contacts.yaml`` there first):
 
-- a VAE training step (batch 32, 512 points encoded and 512 decoded): the old decoder (latent
-  into the first layer) and the new one (into every layer);
-- a flow training step (batch 256, 32-d latents): the old ResMLP 512 x 4 with the VAE-encoded
-  condition, the new ResMLP 256 x 4 with the PointNet condition;
-- decoding one 32³ grid (the evaluation's unit of cost).
+- **fit**: the time each finished run recorded (its training is the same code and settings
+  before and after, so it is not timed again);
+- **evaluation**: ``zoo eval`` of each stage's checkpoint: the VAE's on every shape, the flow
+  stages' on the first ``n`` and ``2 n`` shapes of each split (``--shapes``), extrapolated
+  to every shape (200 val, 100 held-out) from the time a shape between the two. Before: grids decoded through the
+  plain decoder path (``zoo.models.vae.IN_PLACE_DECODING = False``) and the warm-init stage
+  evaluating the baselines beside its row; after: the in-place decoder and the warm-init stage
+  evaluating its own row only (``recipes/cond_fm_contacts_warm.yaml``, ``baselines: false``).
 
-It prints each one's seconds and the projected stage times (steps x step time; grids decoded x
-decode time; preparation, pictures and metrics not included), and the ratio new / old.
+The data's preparation (the same before and after) is not timed. Prints a table of seconds
+and ratios (after / before) and writes it with ``--out``.
 
-Usage: ``python benchmarks/main_job_cost.py [--rounds 3] [--steps 20]``.
+Usage: ``python benchmarks/main_job_cost.py --home ~/.zoo [--rounds 2] [--shapes 16]
+[--out FILE]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import sys
 import time
-from collections.abc import Callable
+from pathlib import Path
 
 import torch
-import torch.nn.functional as F
 
-from zoo.models.condition import Condition
-from zoo.models.conditioners import PointNetEncoder
-from zoo.models.denoisers import ResMLP
-from zoo.models.encodings import SinusoidalEncoding
-from zoo.models.vae import OccupancyVAE, decode_grid
+import zoo.models.vae as vae_module
 
-#: (stage, steps or grids) of the main job, before and after: VAE 2,400 steps both; two flow
-#: stages of 2,000 steps; grids decoded in evaluation: before, 100 shapes a split and 2 flow
-#: rows + 2 baselines (main stage) and 1 + 2 (warm stage), VAE 300 x 2; after, every shape
-#: (200 + 100) with the same rows
-PLAN = {
-    "old": {"vae": 2400, "flow": 2 * 2000, "grids": 200 * 4 + 200 * 3 + 300 * 2},
-    "new": {"vae": 2400, "flow": 2 * 2000, "grids": 300 * 4 + 300 * 3 + 300 * 2},
-}
+#: the main job's stages: (their name in the table, recipe name, the evaluation setting that
+#: differs before and after)
+STAGES = (
+    ("vae", "vae_occupancy", {}),
+    ("warm", "cond_fm_contacts_warm", {"baselines": (True, False)}),
+    ("model", "cond_fm_contacts", {}),
+)
+#: shapes evaluated a split in the main job
+SHAPES = {"val": 200, "heldout": 100}
 
 
-def vae_step(every_layer: bool) -> Callable[[], None]:
-    torch.manual_seed(0)
-    vae = OccupancyVAE(32, 128, 4, SinusoidalEncoding(6), latent_every_layer=every_layer)
-    opt = torch.optim.Adam(vae.parameters(), 1e-3)
-    points, occ = torch.rand(32, 1024, 3) - 0.5, torch.rand(32, 1024) > 0.5
-
-    def step() -> None:
-        mu, logvar = vae.encode(points[:, :512], occ[:, :512])
-        z = vae.sample_posterior(mu, logvar)
-        bce = F.binary_cross_entropy_with_logits(
-            vae.decode(points[:, 512:], z), occ[:, 512:].float()
+def finished_run(home: Path, name: str) -> Path:
+    runs = sorted((home / "runs" / name).glob("*/metrics.json"), key=lambda f: f.stat().st_mtime)
+    if not runs:
+        sys.exit(
+            f"{home} holds no finished {name} run: zoo fit recipes/cond_fm_contacts.yaml first"
         )
-        loss = bce + 1e-4 * vae.kl(mu, logvar).mean()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    return step
+    return runs[-1].parent / "checkpoints" / "best.ckpt"
 
 
-def flow_step(hidden: int, pointnet: bool) -> Callable[[], None]:
-    torch.manual_seed(0)
-    net = ResMLP(dim=32, cond_dim=128, hidden=hidden, blocks=4, time_dim=32, time_mode="film")
-    encoder = PointNetEncoder("contacts", normals=True, cond_dim=128) if pointnet else None
-    proj = torch.nn.Linear(32, 128)  # the VAE encoding's learned map (its latents precomputed)
-    params = [*net.parameters(), *(encoder or proj).parameters()]
-    opt = torch.optim.AdamW(params, 1e-3, fused=True)
-    x1, mu_c = torch.randn(256, 32), torch.randn(256, 32)
-    batch = {
-        "contacts": torch.rand(256, 16, 3) - 0.5,
-        "normals": F.normalize(torch.randn(256, 16, 3), dim=-1),
-        "contact_mask": torch.rand(256, 16) > 0.3,
-    }
+def time_evaluation(checkpoint: Path, settings: dict, in_place: bool) -> float:
+    from zoo.runs import evaluate_checkpoint
 
-    def step() -> None:
-        cond = encoder(batch) if encoder is not None else Condition(pooled=proj(mu_c))
-        x0, t = torch.randn_like(x1), torch.rand(256)
-        xt = (1 - t[:, None]) * x0 + t[:, None] * x1
-        loss = F.mse_loss(net(xt, t, cond), x1 - x0)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    return step
+    vae_module.IN_PLACE_DECODING = in_place
+    try:
+        start = time.perf_counter()
+        evaluate_checkpoint(checkpoint, settings)
+        return time.perf_counter() - start
+    finally:
+        vae_module.IN_PLACE_DECODING = True
 
 
-def decode_one(every_layer: bool) -> Callable[[], None]:
-    vae = OccupancyVAE(32, 128, 4, SinusoidalEncoding(6), latent_every_layer=every_layer).eval()
-    z = torch.randn(8, 32)
-    return lambda: decode_grid(vae, z, 32)  # 8 grids a call
+def extrapolated(checkpoint: Path, settings: dict, in_place: bool, n: int) -> float:
+    """The evaluation's seconds on every shape, from timing it on the first ``n`` and ``2 n``
+    shapes of each split: its fixed part (the splits' latents, the retrieval index) once, and
+    the time a shape times the shapes left."""
+    counts = [sum(min(k, size) for size in SHAPES.values()) for k in (n, 2 * n)]
+    t1, t2 = (
+        time_evaluation(checkpoint, {**settings, "eval_shapes": k}, in_place) for k in (n, 2 * n)
+    )
+    per_shape = (t2 - t1) / (counts[1] - counts[0])
+    return t1 + per_shape * (sum(SHAPES.values()) - counts[0])
 
 
-def seconds(fn: Callable[[], None], repeats: int) -> float:
-    fn()  # warm-up
-    start = time.perf_counter()
-    for _ in range(repeats):
-        fn()
-    return (time.perf_counter() - start) / repeats
+def recorded_fit(checkpoint: Path) -> float:
+    """The fit's wall time that the finished run recorded (``metrics.json``)."""
+    return float(
+        json.loads((checkpoint.parents[1] / "metrics.json").read_text())["wall_time_s"]["fit"]
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--steps", type=int, default=20, help="steps timed per measurement")
+    parser.add_argument("--home", type=Path, default=Path(os.environ.get("ZOO_HOME", "~/.zoo")))
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument(
+        "--shapes",
+        type=int,
+        default=16,
+        help="n: the flow stages are timed on n and 2n shapes a split",
+    )
+    parser.add_argument("--out", type=Path, help="write the table here (Markdown)")
     args = parser.parse_args()
-    cases = {
-        ("old", "vae"): vae_step(False),
-        ("new", "vae"): vae_step(True),
-        ("old", "flow"): flow_step(512, pointnet=False),
-        ("new", "flow"): flow_step(256, pointnet=True),
-        ("old", "grids"): decode_one(False),
-        ("new", "grids"): decode_one(True),
-    }
-    times: dict[tuple[str, str], list[float]] = {k: [] for k in cases}
+    home = args.home.expanduser()
+    os.environ["ZOO_HOME"] = str(home)  # the evaluations find the compared stages here
+    checkpoints = {stage: finished_run(home, name) for stage, name, _ in STAGES}
+    evals: dict[tuple[str, str], list[float]] = {}
     for _ in range(args.rounds):
-        for key, fn in cases.items():
-            per = seconds(fn, args.steps if key[1] != "grids" else 3)
-            times[key].append(per / 8 if key[1] == "grids" else per)
-    print(
-        f"torch {torch.__version__}, {torch.get_num_threads()} threads; median of {args.rounds} rounds"
+        for stage, _name, differs in STAGES:
+            for version, in_place in (("before", False), ("after", True)):
+                settings = {"pictures": 0, **{k: v[version == "after"] for k, v in differs.items()}}
+                if stage == "vae":  # its evaluation has no subset: all of it
+                    seconds = time_evaluation(checkpoints[stage], settings, in_place)
+                else:
+                    seconds = extrapolated(checkpoints[stage], settings, in_place, args.shapes)
+                evals.setdefault((stage, version), []).append(seconds)
+    fits = {stage: recorded_fit(checkpoints[stage]) for stage, _name, _ in STAGES}
+    lines = [
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
+        f"{os.getloadavg()[0]:.2f}; evaluation: median of {args.rounds} rounds, the flow "
+        f"stages' timed on {args.shapes} and {2 * args.shapes} shapes a split and extrapolated "
+        f"to all {sum(SHAPES.values())}; fit: the time the "
+        "finished run recorded (the same code and settings before and after)",
+        "",
+        "| stage | fit before s | fit after s | evaluation before s | evaluation after s | "
+        "evaluation ratio |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    totals = {"before": 0.0, "after": 0.0}
+    for stage, _name, _ in STAGES:
+        before = statistics.median(evals[(stage, "before")])
+        after = statistics.median(evals[(stage, "after")])
+        totals["before"] += fits[stage] + before
+        totals["after"] += fits[stage] + after
+        lines.append(
+            f"| {stage} | {fits[stage]:.0f} | {fits[stage]:.0f} | {before:.0f} | {after:.0f} | "
+            f"{after / before:.2f} |"
+        )
+    ratio = totals["after"] / totals["before"]
+    lines.append(
+        f"| total | | | {totals['before']:.0f} (with fits) | {totals['after']:.0f} (with fits) "
+        f"| {ratio:.2f} |"
     )
-    print(
-        f"{'part':<8}{'old s/unit':>12}{'new s/unit':>12}{'old total s':>13}{'new total s':>13}{'ratio':>8}"
-    )
-    totals = {"old": 0.0, "new": 0.0}
-    for part in ("vae", "flow", "grids"):
-        row = {}
-        for version in ("old", "new"):
-            unit = statistics.median(times[(version, part)])
-            row[version] = (unit, unit * PLAN[version][part])
-            totals[version] += row[version][1]
-        (ou, ot), (nu, nt) = row["old"], row["new"]
-        print(f"{part:<8}{ou:>12.4f}{nu:>12.4f}{ot:>13.0f}{nt:>13.0f}{nt / ot:>8.2f}")
-    old, new = totals["old"], totals["new"]
-    print(f"{'total':<8}{'':>12}{'':>12}{old:>13.0f}{new:>13.0f}{new / old:>8.2f}")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.write_text(
+            f"`python benchmarks/main_job_cost.py --rounds {args.rounds} --shapes {args.shapes}`\n\n{text}\n"
+        )
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ The decoded field. An untrained decoder gives a near-constant field with no surf
 a multiresolution decode looks far better than it is. With ``--ckpt`` the benchmark uses a
 trained flow checkpoint (``zoo fit recipes/cond_fm_contacts_warm.yaml``) and grasps of its own
 val split. Without one (the default), the paper-size decoder is fitted for ``--fit-steps`` Adam
-steps (bf16 autocast, 4096 points a step: seconds on an idle CPU) to the occupancy of one
+steps (4096 points a step, bf16 autocast where the CPU has bf16: seconds on an idle CPU) to the occupancy of one
 procedural shape per ``--families`` entry (``zoo.geometry.make_shape``, labels from
 ``OccupancyOracle``, the paper's uniform + near-surface query points), with the latent's weights
 (``decoder_latent``) held at zero. Why at zero: every latent, the untrained flow model's
@@ -48,7 +48,7 @@ torch's threads were promised; on a shared machine ``--threads 1`` gives steadie
 both decodes (the table of threads shows both counts on the first shape).
 
 Usage: ``python benchmarks/shape_estimate.py [--rounds 5] [--fit-steps 300] [--refine-steps 20]
-[--families revolution,box,superquadric,composite] [--ckpt PATH] [--threads N] [--no-bf16]``.
+[--families revolution,box,superquadric,composite] [--ckpt PATH] [--threads N] [--bf16 | --no-bf16]``.
 """
 
 from __future__ import annotations
@@ -90,7 +90,8 @@ def build_task():
 
 
 def fit_decoder(vae: OccupancyVAE, oracle: OccupancyOracle, mesh, steps: int, seed: int) -> float:
-    """Fit the decoder to one shape's occupancy (latent weights at zero); returns the seconds."""
+    """Fit the decoder to one shape's occupancy (every latent input's weights at zero: the first
+    layer's and, with ``latent_every_layer``, every later layer's); returns the seconds."""
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     pts, occ = sample_query_points(oracle, mesh, rng, n_uniform=100_000, n_surface=100_000)
@@ -101,6 +102,8 @@ def fit_decoder(vae: OccupancyVAE, oracle: OccupancyOracle, mesh, steps: int, se
         if isinstance(m, torch.nn.Linear):
             m.reset_parameters()
     torch.nn.init.zeros_(vae.decoder_latent.weight)
+    if vae.decoder_latent_layers is not None:  # latent_every_layer: each layer's latent input too
+        torch.nn.init.zeros_(vae.decoder_latent_layers.weight)
     params = [*vae.decoder_points.parameters(), *vae.decoder.parameters()]
     for p in params:
         p.requires_grad_(True)
@@ -109,7 +112,8 @@ def fit_decoder(vae: OccupancyVAE, oracle: OccupancyOracle, mesh, steps: int, se
     vae.train()
     for _ in range(steps):
         i = torch.randint(len(pts), (4096,))
-        with torch.autocast("cpu", dtype=torch.bfloat16):  # fitting only: a few times faster
+        # bf16 where the CPU has it (fitting only: a few times faster); emulated, 3x slower
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16_is_native()):
             logits = vae.decode(pts[i][None], z)[0]
         loss = torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occ[i])
         opt.zero_grad(set_to_none=True)
@@ -329,6 +333,39 @@ def bench_end_to_end(task, vae: OccupancyVAE, grasp, args, bf16: bool) -> dict[s
 # -- main ---------------------------------------------------------------------------------------
 
 
+def case_rows(case: Case, res: dict, args, use_bf16: bool) -> None:
+    """Print one shape's rows of the decode table (as soon as it is measured)."""
+    R = args.resolution
+    precisions = ("fp32", "bf16") if use_bf16 else ("fp32",)
+    t = res["times"]
+    for p in precisions:
+        dn, mr = f"{p}/dense", f"{p}/multires"
+        s = res["stats"][mr]
+        levels = " + ".join(f"{n} ({k})" for n, k in zip(s.points, s.passes, strict=True))
+        print(
+            f"| {case.name} | {p} | {both(t[dn + '/decode'])} | {both(t[mr + '/decode'], 1)} | "
+            f"{ratio(t[dn + '/decode'], t[mr + '/decode'])} | "
+            f"{both(t[dn + '/total'])} | {both(t[mr + '/total'], 1)} | "
+            f"{ratio(t[dn + '/total'], t[mr + '/total'])} | "
+            f"{res['grid_iou'][mr]:.4f} | {res['grid_diff'][mr]} | {res['mesh_iou'][mr]:.4f} | "
+            f"{s.total_points} ({s.total_points / R**3:.1%}) | {levels} |"
+        )
+    if use_bf16:
+        t = res["times"]
+        print(
+            f"| {case.name} | bf16 multires vs fp32 dense | {both(t['fp32/dense/decode'])} | "
+            f"{both(t['bf16/multires/decode'], 1)} | "
+            f"{ratio(t['fp32/dense/decode'], t['bf16/multires/decode'])} | | | | "
+            f"(bf16 dense: {res['grid_iou']['bf16/dense']:.4f}) | "
+            f"({res['grid_diff']['bf16/dense']}) | ({res['mesh_iou']['bf16/dense']:.4f}) | | |"
+        )
+
+
+def bf16_is_native() -> bool:
+    """Whether this CPU has bf16 instructions (torch's AVX-512 kernels and up)."""
+    return torch.backends.cpu.get_cpu_capability() not in ("DEFAULT", "AVX2", "NO AVX")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=int, default=64)
@@ -350,7 +387,13 @@ def main() -> None:
         "--ckpt", help="a flow checkpoint (zoo fit recipes/cond_fm_contacts_warm.yaml)"
     )
     parser.add_argument("--threads", type=int, help="torch.set_num_threads (default: torch's)")
-    parser.add_argument("--no-bf16", action="store_true", help="skip the bf16 autocast runs")
+    parser.add_argument(
+        "--bf16",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="time bf16 autocast beside fp32 (default: where the CPU computes bf16 natively, "
+        "AVX-512 and up; on AVX2 it is emulated and about 3x slower than fp32)",
+    )
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -374,6 +417,16 @@ def main() -> None:
             )
         )
 
+    use_bf16 = args.bf16 if args.bf16 is not None else bf16_is_native()
+    precisions = ("fp32", "bf16") if use_bf16 else ("fp32",)
+    print()
+    print(
+        "| shape | precision | dense decode ms | multires decode ms | ratio decode | "
+        "dense +mesh ms | multires +mesh ms | ratio +mesh | grid IoU vs fp32 dense | "
+        "voxels differing | mesh-voxel IoU | multires points (of R^3) | per level (passes) |"
+    )
+    print("|" + "---|" * 13)
+    results = []
     cases: list[tuple[Case, object, dict]] = []
     if args.ckpt:
         from pathlib import Path
@@ -386,6 +439,8 @@ def main() -> None:
             z = task.generate(grasp_batch(grasp, 1), args.steps)
             truth_r = truth if truth.shape[0] == R else None
             cases.append((Case(f"val {i}", task.vae, z, truth_r), task, grasp))
+            results.append(bench_case(cases[-1][0], args, use_bf16))
+            case_rows(cases[-1][0], results[-1], args, use_bf16)
         print(f"checkpoint {args.ckpt}: val grasps 0..{len(cases) - 1}")
     else:
         for k, family in enumerate(args.families.split(",")):
@@ -399,44 +454,11 @@ def main() -> None:
             cases.append((Case(family, task.vae, z, truth), task, grasp))
             print(
                 f"{family}: decoder fitted in {seconds:.0f} s ({args.fit_steps} steps), "
-                f"{len(grasp['contacts'])} contacts, area {mesh.area:.2f}"
+                f"{len(grasp['contacts'])} contacts, area {mesh.area:.2f}",
+                flush=True,
             )
-
-    use_bf16 = not args.no_bf16
-    precisions = ("fp32", "bf16") if use_bf16 else ("fp32",)
-    print()
-    print(
-        "| shape | precision | dense decode ms | multires decode ms | ratio decode | "
-        "dense +mesh ms | multires +mesh ms | ratio +mesh | grid IoU vs fp32 dense | "
-        "voxels differing | mesh-voxel IoU | multires points (of R^3) | per level (passes) |"
-    )
-    print("|" + "---|" * 13)
-    results = []
-    for case, _, _ in cases:
-        res = bench_case(case, args, use_bf16)
-        results.append(res)
-        t = res["times"]
-        for p in precisions:
-            dn, mr = f"{p}/dense", f"{p}/multires"
-            s = res["stats"][mr]
-            levels = " + ".join(f"{n} ({k})" for n, k in zip(s.points, s.passes, strict=True))
-            print(
-                f"| {case.name} | {p} | {both(t[dn + '/decode'])} | {both(t[mr + '/decode'], 1)} | "
-                f"{ratio(t[dn + '/decode'], t[mr + '/decode'])} | "
-                f"{both(t[dn + '/total'])} | {both(t[mr + '/total'], 1)} | "
-                f"{ratio(t[dn + '/total'], t[mr + '/total'])} | "
-                f"{res['grid_iou'][mr]:.4f} | {res['grid_diff'][mr]} | {res['mesh_iou'][mr]:.4f} | "
-                f"{s.total_points} ({s.total_points / R**3:.1%}) | {levels} |"
-            )
-        if use_bf16:
-            t = res["times"]
-            print(
-                f"| {case.name} | bf16 multires vs fp32 dense | {both(t['fp32/dense/decode'])} | "
-                f"{both(t['bf16/multires/decode'], 1)} | "
-                f"{ratio(t['fp32/dense/decode'], t['bf16/multires/decode'])} | | | | "
-                f"(bf16 dense: {res['grid_iou']['bf16/dense']:.4f}) | "
-                f"({res['grid_diff']['bf16/dense']}) | ({res['mesh_iou']['bf16/dense']:.4f}) | | |"
-            )
+            results.append(bench_case(cases[-1][0], args, use_bf16))
+            case_rows(cases[-1][0], results[-1], args, use_bf16)
 
     print()
     print(

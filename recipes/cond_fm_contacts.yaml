@@ -24,3 +24,4 @@ task:
   # family every interval holds 0 (docs/results/main_job.md)
   refine_steps: 20
   compare_with: [warm]
+  baselines: true            # the warm-init stage leaves them to this table

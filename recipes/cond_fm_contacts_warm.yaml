@@ -31,6 +31,11 @@ task:
   iou_shapes: 32
   pictures: 4
   eval_shapes: null          # every shape of val (200) and of the held-out family (100)
+  # its own table is its row alone: the baselines (VAE reconstruction, random latent,
+  # retrieval) are rows of the main job's table, which evaluates this model beside them on the
+  # same grasps (recipes/cond_fm_contacts.yaml); decoding them here too cost 2 of every 3
+  # minutes of this stage's evaluation
+  baselines: false
   batch_size: 256            # this stage's own; the data node is the VAE's
 trainer:
   max_steps: 2000

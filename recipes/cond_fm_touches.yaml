@@ -19,3 +19,4 @@ task:
   source: gaussian
   sample_temperature: 0.5
   touches: 5
+  baselines: true            # its own table (its base, the warm-init stage, leaves them out)

@@ -1,11 +1,12 @@
 """What zoo adds to every Lightning fit: per-step seeds, one training step a batch, a logging
-interval within an epoch, a guard against non-finite losses, atomic checkpoint files, and the
-one-line summary after each validation."""
+interval within an epoch, a guard against non-finite losses, atomic checkpoint files, the
+one-line summary after each validation, and a clock of the time left."""
 
 from __future__ import annotations
 
 import logging
 import os
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -209,3 +210,70 @@ class EpochSummary(Callback):
         metrics = trainer.callback_metrics
         parts = [f"{k} {float(metrics[k]):.4f}" for k in self.keys if k in metrics]
         self.echo(f"epoch {trainer.current_epoch} step {trainer.global_step}: " + "  ".join(parts))
+
+
+class StageClock(Callback):
+    """Says, every :attr:`every_s` seconds of training and of evaluation, how far the stage is
+    and how long its steps so far say it has left::
+
+        stage 1/3: vae_occupancy: step 480/2400 after 1 min 40 s, about 6 min 40 s of training left
+
+    The estimate is the mean time of the steps (evaluation batches) done so far times those
+    left; a resumed run counts from the step it resumed at. Only the first process speaks.
+
+    Args:
+        label: how each line begins (``stage i/n: name``, :meth:`zoo.progress.FitPlan.started`).
+        echo: where the lines go.
+        every_s: seconds between two lines (``None``: :data:`PROGRESS_EVERY_S`).
+    """
+
+    def __init__(
+        self, label: str, echo: Callable[[str], None], every_s: float | None = None
+    ) -> None:
+        self.label = label
+        self.echo = echo
+        self.every_s = every_s
+        self._start = self._last = 0.0
+        self._first_step = 0
+
+    def _interval(self) -> float:
+        return PROGRESS_EVERY_S if self.every_s is None else self.every_s
+
+    def _begin(self, trainer: L.Trainer, step: int) -> None:
+        self._start = self._last = time.perf_counter()
+        self._first_step = step
+
+    def _tell(self, trainer: L.Trainer, done: int, total: float, what: str, unit: str) -> None:
+        from zoo.progress import format_duration
+
+        now = time.perf_counter()
+        if trainer.global_rank != 0 or now - self._last < self._interval() or done <= 0:
+            return
+        self._last = now
+        spent = now - self._start
+        of = f"/{int(total)}" if total != float("inf") else ""
+        left = "" if of == "" else (
+            f", about {format_duration(spent / done * (total - done - self._first_step))} of "
+            f"{what} left")  # fmt: skip
+        self.echo(f"{self.label}: {unit} {done + self._first_step}{of} after "
+                  f"{format_duration(spent)}{left}")  # fmt: skip
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._begin(trainer, trainer.global_step)
+
+    def on_train_batch_end(self, trainer: L.Trainer, *args: Any) -> None:
+        total = trainer.max_steps if trainer.max_steps > 0 else trainer.estimated_stepping_batches
+        self._tell(trainer, trainer.global_step - self._first_step, total, "training", "step")
+
+    def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._begin(trainer, 0)
+        self._tested = 0
+
+    def on_test_batch_end(self, trainer: L.Trainer, *args: Any) -> None:
+        self._tested += 1
+        total = sum(trainer.num_test_batches)
+        self._tell(trainer, self._tested, total, "evaluation", "evaluation batch")
+
+
+#: seconds between two of :class:`StageClock`'s lines
+PROGRESS_EVERY_S = 60.0

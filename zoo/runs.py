@@ -27,13 +27,16 @@ from zoo.callbacks import (
     LogIntervalWithinEpoch,
     NonFiniteLoss,
     OneStepPerBatch,
+    StageClock,
     StepSeed,
 )
 from zoo.checkpoint import read_checkpoint
 from zoo.console import quiet_lightning
+from zoo.data.cache import CacheFolder
 from zoo.errors import RecipeError, UsageError, ZooError
 from zoo.launch import launcher_environment_restored, watch_children
 from zoo.paths import runs_root
+from zoo.progress import FitPlan, PlannedStage, recorded_time
 from zoo.recipe import Recipe
 from zoo.registry import DATAMODULES, TASKS, check_arguments
 from zoo.run_folder import (
@@ -252,60 +255,167 @@ def fit(
     included. ``group`` names the wandb group of every run fitted here (default: each
     recipe's name).
 
+    Before anything runs, a fit of several stages says which it fits and which it reuses; each
+    fitted stage starts with ``stage i/n: name`` and the time left (:mod:`zoo.progress`), and
+    the end lists each stage's time.
+
     Under several processes (Lightning's DDP, torchrun, SLURM) every process runs this; only
     the first (global rank 0) writes or deletes anything in the run folder.
     """
     with launcher_environment_restored():  # Lightning's launcher leaves its variables behind
-        return _fit(recipe, fresh, echo, composition, group, refit)
+        comp = composition or compose(recipe)  # every problem surfaces before any write
+        if not isinstance(refit, Refit):
+            refit = Refit.of(refit)
+            refit.check(recipe)
+        primary = is_primary_process()
+        plan = plan_fit(recipe, comp, refit, fresh, echo if primary else _silent)
+        if len(plan.stages) > 1:
+            plan.announce()
+        result = _fit(recipe, fresh, echo, comp, group, refit, plan)
+        if primary and plan.to_fit and len(plan.stages) > 1:
+            for line in plan.summary():
+                echo(line)
+        return result
+
+
+def _silent(line: str) -> None:
+    """The echo of a process that is not the first: it says nothing of the plan."""
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Whether a stage is reused or fitted, and the line that says which and why."""
+
+    reuse: RunFolder | None
+    line: str
+    fresh: bool = False
+
+
+def own_decision(recipe: Recipe, comp: Composition, refit: Refit, fresh: bool) -> Decision:
+    """For the recipe being fitted: reuse its finished run, unless ``fresh``, ``--refit`` names
+    it, or its data changed since (then fit it again, ``fresh``)."""
+    run = RunFolder.of(recipe)
+    fresh = fresh or refit.wants(recipe)
+    if run.finished and not fresh:
+        stale = stale_reason(run, comp)
+        if stale is None:
+            return Decision(run, f"{recipe.name}: already finished in {run.path} (use --fresh "
+                            "to train again)")  # fmt: skip
+        return Decision(None, f"{recipe.name}: the finished run in {run.path} is stale, "
+                        f"{stale}; fitting it again", fresh=True)  # fmt: skip
+    return Decision(None, "", fresh)
+
+
+def required_decision(stage: str, sub: Recipe, comp: Composition, refit: Refit) -> Decision:
+    """For a required stage: reuse a finished run of its hash (under any recipe name), unless
+    ``--refit`` wants it or its data changed since; else fit it (``fresh`` when refitted)."""
+    found = find_finished_run(sub.hash)
+    stale = None if found is None else stale_reason(found, comp)
+    again = refit.wants(sub, stage)
+    if found is not None and stale is None and not again:
+        return Decision(
+            found, f"requires.{stage}: reusing {sub.name} run {sub.hash} ({found.path})"
+        )
+    if again:
+        named = refit.names is None or {stage, sub.name} & refit.names
+        why = ("--refit names it" if refit.names else "--refit") if named else (
+            "it requires a stage --refit names")  # fmt: skip
+        return Decision(None, f"requires.{stage}: fitting {sub.name} again ({why})", fresh=True)
+    if stale is not None:
+        return Decision(None, f"requires.{stage}: the finished {sub.name} run {found.path} is "
+                        f"stale, {stale}; fitting it again", fresh=True)  # fmt: skip
+    return Decision(None, f"requires.{stage}: no finished {sub.name} run with hash {sub.hash}; "
+                    "fitting it first")  # fmt: skip
+
+
+def plan_fit(
+    recipe: Recipe,
+    comp: Composition,
+    refit: Refit,
+    fresh: bool = False,
+    echo: Callable[[str], None] = log.info,
+) -> FitPlan:
+    """The stages a fit of ``recipe`` will fit and reuse, in the order it runs them, by the same
+    decisions as the fit itself (:func:`own_decision`, :func:`required_decision`); a stage
+    required twice is fitted once. Each stage to fit carries its recorded time
+    (:func:`zoo.progress.recorded_time`) and whether it prepares its data. Writes nothing."""
+    refit = Refit(refit.names, set(refit.done))  # what the fit will have done, simulated
+    stages: list[PlannedStage] = []
+    fitted: set[str] = set()
+    prepared: set[Path] = set()
+
+    def add_fit(place: str, recipe: Recipe, comp: Composition) -> None:
+        entry = data_entry(comp.datamodule)
+        ready = entry is not None and (entry.folder in prepared or entry.complete)
+        if entry is not None:
+            prepared.add(entry.folder)
+        recorded = recorded_time(recipe.name, recipe.hash)
+        stages.append(PlannedStage(place, recipe.name, recipe.hash, True, "", recorded, not ready))
+        fitted.add(recipe.hash)
+        refit.done.add(recipe.hash)
+
+    def visit(place: str, recipe: Recipe, comp: Composition, fresh: bool) -> None:
+        own = own_decision(recipe, comp, refit, fresh)
+        if own.reuse is not None:
+            stages.append(PlannedStage(place, recipe.name, recipe.hash, False, str(own.reuse.path)))
+            return
+        for stage, sub in recipe.requires.items():
+            where = f"{place}.requires.{stage}".lstrip(".")
+            if sub.hash in fitted:
+                continue  # fitted earlier in this plan: reused then, listed once
+            decision = required_decision(stage, sub, comp.requires[stage], refit)
+            if decision.reuse is not None:
+                stages.append(
+                    PlannedStage(where, sub.name, sub.hash, False, str(decision.reuse.path))
+                )
+            else:
+                visit(where, sub, comp.requires[stage], decision.fresh)
+        add_fit(place, recipe, comp)
+
+    visit("", recipe, comp, fresh)
+    return FitPlan(stages, echo)
+
+
+def data_entry(datamodule: Any) -> CacheFolder | None:
+    """The cache entry a datamodule prepares its data into (``None``: it has none)."""
+    if not isinstance(getattr(type(datamodule), "cache", None), property):
+        return None
+    try:
+        cache = datamodule.cache
+    except (AttributeError, NotImplementedError, ZooError):
+        return None
+    return cache if isinstance(cache, CacheFolder) else None
 
 
 def _fit(
     recipe: Recipe,
     fresh: bool,
     echo: Callable[[str], None],
-    composition: Composition | None,
+    comp: Composition,
     group: str | None,
-    refit: Collection[str] | bool | Refit,
+    refit: Refit,
+    plan: FitPlan,
 ) -> FitResult:
-    comp = composition or compose(recipe)  # every problem of every stage surfaces before any write
-    if not isinstance(refit, Refit):
-        refit = Refit.of(refit)
-        refit.check(recipe)
     run = RunFolder.of(recipe)
-    if refit.wants(recipe):
-        fresh = True
-    if run.finished and not fresh:
-        stale = stale_reason(run, comp)
-        if stale is None:
-            echo(f"{recipe.name}: already finished in {run.path} (use --fresh to train again)")
-            return FitResult(run, run.metrics(), trained=False)
-        echo(f"{recipe.name}: the finished run in {run.path} is stale, {stale}; fitting it again")
-        fresh = True
+    own = own_decision(recipe, comp, refit, fresh)
+    if own.reuse is not None:
+        echo(own.line)
+        return FitResult(run, run.metrics(), trained=False)
+    if own.line:
+        echo(own.line)
+    fresh = own.fresh
     checkpoints = {}
     for stage, sub in recipe.requires.items():
-        found = find_finished_run(sub.hash)
-        stale = None if found is None else stale_reason(found, comp.requires[stage])
-        again = refit.wants(sub, stage)
-        if found is not None and stale is None and not again:
-            echo(f"requires.{stage}: reusing {sub.name} run {sub.hash} ({found.path})")
-        else:
-            if again:
-                named = refit.names is None or {stage, sub.name} & refit.names
-                why = ("--refit names it" if refit.names else "--refit") if named else (
-                    "it requires a stage --refit names")  # fmt: skip
-                echo(f"requires.{stage}: fitting {sub.name} again ({why})")
-            elif stale is not None:
-                echo(f"requires.{stage}: the finished {sub.name} run {found.path} is stale, "
-                     f"{stale}; fitting it again")  # fmt: skip
-            else:
-                echo(f"requires.{stage}: no finished {sub.name} run with hash {sub.hash}; "
-                     "fitting it first")  # fmt: skip
-            found = _fit(sub, again or stale is not None, echo, comp.requires[stage], group,
-                         refit).run  # fmt: skip
+        decision = required_decision(stage, sub, comp.requires[stage], refit)
+        echo(decision.line)
+        found = decision.reuse
+        if found is None:
+            found = _fit(sub, decision.fresh, echo, comp.requires[stage], group, refit, plan).run
         checkpoints[stage] = found.best_checkpoint
     refit.done.add(recipe.hash)
     if not is_primary_process():  # rank 0 decided for this run before these processes began
-        return _train(comp, run, checkpoints, echo, group, None if fresh else run.resume_point())
+        resume = None if fresh else run.resume_point()
+        return _train(comp, run, checkpoints, echo, group, resume, plan)
     make_writable_folder(run.path.parent)
     with RunLock(run.lock_file):
         if run.finished and not fresh:  # another process finished it since the check above
@@ -322,7 +432,7 @@ def _fit(
             reason = "--fresh" if fresh else "an unfinished run without a checkpoint"
             echo(f"{recipe.name}: starting {run.path} over ({reason})")
             shutil.rmtree(run.path)
-        return _train(comp, run, checkpoints, echo, group, resume)
+        return _train(comp, run, checkpoints, echo, group, resume, plan)
 
 
 def is_primary_process() -> bool:
@@ -383,13 +493,14 @@ def _train(
     echo: Callable[[str], None],
     group: str | None = None,
     resume: ResumePoint | None = None,
+    plan: FitPlan | None = None,
 ) -> FitResult:
     primary = is_primary_process()
     try:
         if primary:
             check_room(run.path, comp.task, comp.recipe)
         with quiet_lightning(comp.task):
-            return _fit_and_test(comp, run, checkpoints, echo, group, resume)
+            return _fit_and_test(comp, run, checkpoints, echo, group, resume, plan)
     except BaseException:
         if primary and run.path.exists() and not any(run.checkpoint_dir.glob("*.ckpt")):
             shutil.rmtree(run.path, ignore_errors=True)  # nothing to resume: leave no half run
@@ -403,8 +514,10 @@ def _fit_and_test(
     echo: Callable[[str], None],
     group: str | None,
     resume: ResumePoint | None,
+    plan: FitPlan | None = None,
 ) -> FitResult:
     recipe, task, datamodule = comp.recipe, comp.task, comp.datamodule
+    label = plan.started(recipe.hash) if plan is not None else ""
     echo(f"{recipe.name}: training stage {task.stage} in {run.path}")
     started = time.perf_counter()
     datamodule.prepare_data()
@@ -415,7 +528,7 @@ def _fit_and_test(
     task.use_requirements(checkpoints)
     # training draws its own random numbers from the recipe's seed, whatever ran before it
     L.seed_everything(recipe.seed, workers=True, verbose=False)
-    callbacks = FitCallbacks.of(recipe, task, run, echo)
+    callbacks = FitCallbacks.of(recipe, task, run, echo, label or recipe.name)
     logger = make_logger(recipe, task.stage, run.path, group, resume=resume is not None)
     trainer = _make_trainer(comp, run, callbacks, logger)
     with watch_children(trainer):
@@ -456,6 +569,8 @@ def _fit_and_test(
         "metrics": values,
     }
     _finish_logging(trainer, recipe, values)
+    if plan is not None:
+        plan.finished(recipe.hash, metrics["wall_time_s"])
     if trainer.is_global_zero:
         write_json_atomic(run.metrics_file, metrics)
         echo(f"{recipe.name}: finished in {run.path}")
@@ -471,15 +586,21 @@ class FitCallbacks:
     guard: NonFiniteLoss
     summary: EpochSummary
     seed: int
+    clock: StageClock
 
     @classmethod
     def of(
-        cls, recipe: Recipe, task: Task, run: RunFolder, echo: Callable[[str], None]
+        cls,
+        recipe: Recipe,
+        task: Task,
+        run: RunFolder,
+        echo: Callable[[str], None],
+        label: str = "",
     ) -> FitCallbacks:
         """``best.ckpt`` by the task's monitor and mode, ``last.ckpt`` every
         ``checkpoint_every`` steps, the step seeds, one step a batch, a logging interval no
-        longer than an epoch, the non-finite loss guard, the summary line and the evaluation's
-        pictures."""
+        longer than an epoch, the non-finite loss guard, the summary line, the stage's clock
+        (``label``: how its lines begin) and the evaluation's pictures."""
         best = ModelCheckpoint(
             dirpath=run.checkpoint_dir,
             filename="best",
@@ -499,7 +620,8 @@ class FitCallbacks:
             str(recipe.cfg.get("nonfinite_loss", "stop")),
             last_checkpoint=lambda: run.last_checkpoint if run.last_checkpoint.is_file() else None,
         )
-        return cls(best, last, guard, EpochSummary(task.summary_keys, echo), recipe.seed)
+        summary = EpochSummary(task.summary_keys, echo)
+        return cls(best, last, guard, summary, recipe.seed, StageClock(label or recipe.name, echo))
 
     def all(self) -> list[L.Callback]:
         return [
@@ -510,6 +632,7 @@ class FitCallbacks:
             LogIntervalWithinEpoch(),
             self.guard,
             self.summary,
+            self.clock,
             Pictures(),
         ]
 

@@ -31,6 +31,7 @@ import difflib
 import itertools
 import json
 import logging
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -40,6 +41,7 @@ from omegaconf import OmegaConf
 
 from zoo.errors import RecipeError
 from zoo.paths import zoo_home
+from zoo.progress import format_duration, recorded_time, sweep_time_left
 from zoo.recipe import SECTIONS, Recipe, accepts_key, find_recipe_file, load_recipe, read_yaml
 from zoo.run_folder import RunFolder, write_json_atomic
 from zoo.runs import evaluate_checkpoint, fit
@@ -293,6 +295,8 @@ def run_sweep(
         )
     sweep.write_state()
     total = len(sweep.points)
+    mine = [i for i in range(total) if only is None or i in only]
+    took: list[float] = []  # the wall time of each point fitted in this call
     for i, (point, recipe) in enumerate(zip(sweep.points, sweep.recipes, strict=True)):
         head = f"sweep {sweep.name} [{i + 1}/{total}] {point.label}"
         run = RunFolder.of(recipe)
@@ -302,9 +306,13 @@ def run_sweep(
         if run.finished and not fresh:
             echo(f"{head}: finished before ({run.path})")
         else:
-            echo(f"{head}: fitting {recipe.name} {recipe.hash}")
+            later = [j for j in mine if j >= i]
+            echo(f"{head}: fitting {recipe.name} {recipe.hash}; {mine.index(i)} done, "
+                 f"{len(later)} left, {_sweep_left(sweep, later, fresh, took)}")  # fmt: skip
+            started = time.perf_counter()
             try:
                 fit(recipe, fresh=fresh, echo=echo, group=sweep.name)
+                took.append(time.perf_counter() - started)
             except Exception as exc:  # noqa: BLE001 -- recorded, the sweep goes on
                 point.status, point.error = "failed", _one_line(exc)
                 echo(f"{head}: FAILED: {point.error}")
@@ -320,6 +328,49 @@ def run_sweep(
         + (f", {len(failed)} failed (see {sweep.state_file})" if failed else "")
     )
     return sweep
+
+
+def _sweep_left(sweep: Sweep, points: Sequence[int], fresh: bool, took: list[float]) -> str:
+    """The time the ``points`` left of a sweep will take, in words: each point's recorded time
+    (:func:`point_time`), the points fitted so far in this call standing in for those without
+    one (:func:`zoo.progress.sweep_time_left`)."""
+    finished = [not fresh and RunFolder.of(sweep.recipes[j]).finished for j in points]
+    times = [
+        0.0 if done else point_time(sweep.recipes[j], fresh)
+        for j, done in zip(points, finished, strict=True)
+    ]
+    left, unknown = sweep_time_left(times, took)
+    if unknown == len(times):
+        return "time left unknown until a point finishes (no earlier run of its recipe)"
+    about = f"about {format_duration(left)} left"
+    if unknown:
+        return f"{about} for the points with an estimate ({unknown} without one)"
+    if any(t is None for t in times):
+        return f"{about} (recorded times; the others at the mean of the {len(took)} fitted so far)"
+    return f"{about} (recorded times)"
+
+
+def point_time(recipe: Recipe, fresh: bool = False) -> float | None:
+    """The recorded time (:func:`zoo.progress.recorded_time`) of the stages a fit of ``recipe``
+    will run: itself and each required stage without a finished run, counted once; ``None``
+    when one of them has no recorded time."""
+    from zoo.run_folder import find_finished_run
+
+    total, seen = 0.0, set()
+    stages = [recipe] if fresh else []
+    pending = [recipe]
+    while pending:
+        stage = pending.pop()
+        if stage.hash in seen:
+            continue
+        seen.add(stage.hash)
+        if stage in stages or find_finished_run(stage.hash) is None:
+            recorded = recorded_time(stage.name, stage.hash)
+            if recorded is None:
+                return None
+            total += recorded.total()
+            pending += list(stage.requires.values())
+    return total
 
 
 def wandb_sweep_config(sweep: Sweep) -> dict[str, Any]:

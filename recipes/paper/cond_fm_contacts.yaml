@@ -10,3 +10,4 @@ task:
   conditioner: {name: pointnet, points: contacts, normals: true, cond_dim: 128}
   source: gaussian
   compare_with: [warm]
+  baselines: true            # the warm-init stage leaves them to this table

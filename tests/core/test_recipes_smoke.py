@@ -70,7 +70,20 @@ def shared_home(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("smoke-home")
 
 
-@pytest.mark.parametrize("path", RECIPES, ids=str)
+#: variants whose components a fast recipe already runs (the cascade's stages, its encoders):
+#: in the slow suite (issue 37, the fast suite's budget)
+SLOW_RECIPES = {
+    Path("recipes/world_model_cascade_pretrained.yaml"),
+    Path("recipes/world_model_cascade_resnet.yaml"),
+    Path("recipes/paper/world_model_cascade.yaml"),
+}
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=pytest.mark.slow) if p in SLOW_RECIPES else p for p in RECIPES],
+    ids=str,
+)
 def test_recipe_runs_at_tiny_size(path, shared_home, monkeypatch, tmp_path):
     # every component the recipes name (each encoding, denoiser, objective and conditioner of
     # the tactile-exploration paper's tables) trains a few steps and is evaluated

@@ -90,3 +90,24 @@ def test_latent_every_layer_adds_a_projection_of_z_to_each_hidden_layer():
     assert torch.allclose(gathered, expected.flatten(), atol=1e-6)
     # the default decoder (the paper's) feeds z to its first layer only
     assert OccupancyVAE(4, 8, 3).decoder_latent_layers is None
+
+
+def test_decoding_without_autograd_gives_the_training_paths_logits():
+    """Evaluation decodes in place (one addmm a layer, ReLU in place): the same logits as the
+    autograd path that training uses, for dense, gathered and grid decoding, and the shared
+    point features are left as they were."""
+    torch.manual_seed(0)
+    vae = OccupancyVAE(8, 32, 4, SinusoidalEncoding(n_freqs=2), latent_every_layer=True).eval()
+    z, points = torch.randn(3, 8), torch.rand(3, 50, 3) - 0.5
+    features = vae.point_features(points).detach()
+    kept = features.clone()
+    trained = vae.decode_features(features, z)  # grad enabled: the training path
+    with torch.no_grad():
+        fast = vae.decode_features(features, z)
+        index = torch.tensor([0, 2, 1, 1])
+        gathered = vae.decode_gathered(features[0, :4], z, index)
+    assert torch.equal(features, kept)
+    torch.testing.assert_close(fast, trained.detach(), atol=1e-6, rtol=1e-5)
+    expected = torch.stack([vae.decode(points[0, :4], z[i : i + 1])[0, j]
+                            for j, i in enumerate(index.tolist())])  # fmt: skip
+    torch.testing.assert_close(gathered, expected.detach(), atol=1e-6, rtol=1e-5)

@@ -23,6 +23,11 @@ def mlp(in_features: int, hidden: int, layers: int) -> nn.Sequential:
     return nn.Sequential(*modules)
 
 
+#: decode without autograd in place (:meth:`OccupancyVAE._decode_in_place`); ``False`` only
+#: to time the plain path beside it (``benchmarks/main_job_cost.py``)
+IN_PLACE_DECODING = True
+
+
 @VAES.register("occupancy")
 class OccupancyVAE(nn.Module):
     """Occupancy VAE: labelled points -> ``q(z | points)`` and ``(query points, z) -> logits``.
@@ -131,12 +136,39 @@ class OccupancyVAE(nn.Module):
         if self.decoder_latent_layers is None:
             return self.decoder(first).squeeze(-1)
         biases = self.decoder_latent_layers(z)
-        biases = biases[:, None, :] if index is None else biases[index]
         linears = [m for m in self.decoder[1] if isinstance(m, nn.Linear)]
+        if IN_PLACE_DECODING and not torch.is_grad_enabled():
+            return self._decode_in_place(first, biases, index, linears)
+        biases = biases[:, None, :] if index is None else biases[index]
         h = torch.relu(first)
         for linear, bias in zip(linears, biases.chunk(len(linears), dim=-1), strict=True):
             h = torch.relu(linear(h) + bias)
         return self.decoder[2](h).squeeze(-1)
+
+    def _decode_in_place(
+        self,
+        first: torch.Tensor,
+        biases: torch.Tensor,
+        index: torch.Tensor | None,
+        linears: list[nn.Linear],
+    ) -> torch.Tensor:
+        """:meth:`_decode` without autograd (decoding grids, evaluation): each layer one
+        ``addmm`` with the shape's latent bias folded into the layer's bias, then ReLU in
+        place; the same logits to float rounding (within 1e-6) at about half the time on a
+        CPU, where the separate additions and activations of ``(M, hidden)`` tensors cost as
+        much as the matrix products. ``first`` (a temporary) is overwritten."""
+        parts = biases.chunk(len(linears), dim=-1)
+        h = first.relu_()
+        if index is not None:  # gathered points: a bias per row
+            for linear, bias in zip(linears, parts, strict=True):
+                h = linear(h).add_(bias[index]).relu_()
+            return self.decoder[2](h).squeeze(-1)
+        out = []
+        for b, x in enumerate(h):  # (M, hidden) per shape: one fused product a layer
+            for linear, bias in zip(linears, parts, strict=True):
+                x = torch.addmm(linear.bias + bias[b], x, linear.weight.t()).relu_()
+            out.append(self.decoder[2](x).squeeze(-1))
+        return torch.stack(out)
 
     def decode_gathered(
         self, features: torch.Tensor, z: torch.Tensor, index: torch.Tensor

@@ -7,3 +7,4 @@ base: [../../cond_fm_contacts_warm.yaml]
 description: "Table III: FM FiLM, cond: contacts+normals (VAE)"
 task:
   source: gaussian
+  baselines: true   # every row reports them (its base, the warm-init stage, does not)

@@ -36,7 +36,8 @@ def metric_states(module: torch.nn.Module) -> list[tuple[str, torch.Tensor]]:
 
 
 def test_every_metric_state_moves_with_the_task():
-    task = compose(load_recipe(RECIPE, tiny(RECIPE, pictures=False))).task
+    recipe = load_recipe(RECIPE, [*tiny(RECIPE, pictures=False), "task.baselines=true"])
+    task = compose(recipe).task
     task.build_metric_rows(["val", "heldout"])
     rows = task.eval_rows()
     assert rows == ["flow_warm", "vae_recon", "random_latent", "nearest_shape"]
@@ -102,6 +103,7 @@ def test_two_processes_evaluate_a_flow_checkpoint_as_one_does(zoo_home, tmp_path
         *(f"requires.vae.{o}" for o in ("trainer.max_steps=30", "task.lr=0.01")),
         "trainer.max_steps=20",
         "task.iou_shapes=2",  # validation decodes val shapes 0 and 1, whichever process has them
+        "task.baselines=true",  # the retrieval row, on both splits
     ]
     checkpoint = fit(load_recipe(RECIPE, overrides)).run.best_checkpoint
     results = {}
@@ -135,6 +137,7 @@ def test_two_processes_evaluate_a_flow_checkpoint_as_one_does(zoo_home, tmp_path
 # -- resume ---------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_a_killed_flow_stage_with_a_vae_conditioner_resumes_to_the_uninterrupted_metrics(
     zoo_home, tmp_path, monkeypatch
 ):

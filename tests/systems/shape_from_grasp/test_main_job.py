@@ -121,6 +121,7 @@ def test_sample_from_a_val_grasp_writes_mesh_grid_and_picture(main_run, tmp_path
     assert (tmp_path / "val_0000.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_sample_refuses_bad_grasps_and_other_checkpoints_writing_nothing(main_run, tmp_path):
     home, result, _ = main_run
     bad = tmp_path / "bad.json"
@@ -186,6 +187,7 @@ def test_eval_of_the_flow_checkpoint_prints_the_table_with_the_compared_rows(mai
             assert evaluated[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
 
 
+@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_eval_names_the_compared_stage_it_cannot_find(main_run, tmp_path):
     _, result, _ = main_run
     out = subprocess.run(

@@ -35,6 +35,7 @@ def test_unconditional_run_reports_generative_metrics_only(uncond_run):
     assert metrics["val/vae_recon/coverage"] == 1.0  # the val latents against themselves
 
 
+@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_eval_takes_task_settings_and_records_them(uncond_run):
     home, result = uncond_run
     done = subprocess.run(

@@ -205,6 +205,7 @@ def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
     assert media, "the GIFs did not reach wandb"
 
 
+@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_zoo_sample_rolls_out_a_val_episode_and_a_lerobot_one(fitted, tmp_path):
     home, result = fitted
     ckpt = result.run.best_checkpoint
