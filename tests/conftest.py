@@ -175,13 +175,19 @@ def zoo_in_process(*args: str) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(["zoo", *args], code, out.getvalue(), err.getvalue())
 
 
-def zoo_at(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """``zoo *args`` with ZOO_HOME ``home``: in this process (:func:`zoo_in_process`) when
-    ``home`` is the test's own (the ``zoo_home`` fixture's), else in a subprocess
-    (:func:`run_zoo`). For tests of what a command prints and returns, not of a process."""
-    if os.environ.get("ZOO_HOME") == str(home):
+def zoo_at(home: Path, *args: str) -> subprocess.CompletedProcess:
+    """``zoo *args`` in this process (:func:`zoo_in_process`) with ZOO_HOME ``home`` for the
+    call (a module's shared home, say): for tests of what a command prints, writes and returns,
+    not of a process."""
+    before = os.environ.get("ZOO_HOME")
+    os.environ["ZOO_HOME"] = str(home)
+    try:
         return zoo_in_process(*args)
-    return run_zoo(home, *args, timeout=timeout)
+    finally:
+        if before is None:
+            os.environ.pop("ZOO_HOME", None)
+        else:
+            os.environ["ZOO_HOME"] = before
 
 
 def run_zoo(home: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -11,7 +11,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import TINY, ZOO, zoo_env, zoo_in_process
+from conftest import TINY, zoo_env, zoo_in_process
+
+from zoo.cli import main
+from zoo.errors import RecipeError
 
 
 def zoo_cli(home: Path, *args: str) -> subprocess.CompletedProcess:
@@ -72,13 +75,9 @@ def test_missing_recipe_exits_2(zoo_home):
 
 
 def test_debug_shows_the_traceback(zoo_home):
-    out = subprocess.run(
-        [ZOO, "--debug", "show", "recipes/nope.yaml"],
-        capture_output=True,
-        text=True,
-        env=zoo_env(zoo_home),
-    )
-    assert out.returncode != 0 and "Traceback" in out.stderr
+    # with --debug the error is not caught: the interpreter prints its traceback
+    with pytest.raises(RecipeError, match="nope.yaml"):
+        main(["--debug", "show", "recipes/nope.yaml"])
 
 
 def test_show_prints_resolved_recipe_and_hashes(zoo_home):

@@ -5,11 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import ZOO, zoo_env
+from conftest import zoo_in_process
 
 from zoo.compare import compare
 from zoo.errors import UsageError
@@ -88,12 +87,7 @@ def test_group_finds_the_runs_of_a_wandb_group(tmp_path, zoo_home):
 def test_runs_without_common_metrics_are_a_one_line_error(tmp_path, zoo_home):
     a = fake_run(zoo_home, "fm", 32, 0, {"val/flow_gaussian/iou": 0.3})
     b = fake_run(zoo_home, "fm", 64, 0, {"val/flow_gaussian/chamfer": 0.1})
-    done = subprocess.run(
-        [ZOO, "compare", str(a), str(b), "--out", str(tmp_path / "t")],
-        capture_output=True,
-        text=True,
-        env=zoo_env(zoo_home),
-    )
+    done = zoo_in_process("compare", str(a), str(b), "--out", str(tmp_path / "t"))
     assert done.returncode == 2
     assert "no metric in common" in done.stderr and done.stderr.count("\n") == 1
     assert not (tmp_path / "t.md").exists()

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import TINY, ZOO, zoo_env
+from conftest import TINY, zoo_in_process
 
 from zoo.errors import RecipeError
 from zoo.recipe import load_recipe
@@ -74,9 +73,7 @@ def test_bad_sweeps_fail_before_anything_runs(tmp_path, zoo_home, body, message)
 
 def test_bad_sweep_is_a_one_line_error_on_the_command_line(tmp_path, zoo_home):
     path = write_sweep(tmp_path, "grid: {task.vae.hiden: [8]}\n")
-    done = subprocess.run(
-        [ZOO, "sweep", str(path)], capture_output=True, text=True, env=zoo_env(zoo_home)
-    )
+    done = zoo_in_process("sweep", str(path))
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "did you mean 'task.vae.hidden'" in done.stderr
 

@@ -12,11 +12,11 @@ distributed strategy instead of putting its own (padding) sampler in their place
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
-from torch.utils.data import DataLoader, Dataset, DistributedSampler
+from torch.utils.data import DataLoader, Dataset, DistributedSampler, default_collate
 
 
 class EpochShuffleSampler(DistributedSampler):
@@ -65,6 +65,13 @@ class ShardSampler(DistributedSampler):
 
     def __iter__(self) -> Iterator[int]:
         return iter(self.indices)
+
+
+def collate_items(data: Any) -> Any:
+    """The DataLoader's collation: ``default_collate`` of a list of items, or, as it is, a batch
+    that the dataset's ``__getitems__`` assembled itself (a dict of batched tensors: one
+    fancy index a key instead of an item dict each and a stack a key)."""
+    return data if isinstance(data, Mapping) else default_collate(data)
 
 
 class ResumableLoader(DataLoader):

@@ -26,7 +26,7 @@ from zoo.data.cache import (
     entry_identity,
     parallel_map,
 )
-from zoo.data.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler
+from zoo.data.samplers import EpochShuffleSampler, ResumableLoader, ShardSampler, collate_items
 from zoo.errors import RecipeError
 from zoo.paths import cache_root
 from zoo.recipe import data_hash
@@ -107,6 +107,7 @@ class SplitDataModule(L.LightningDataModule):
             "batch_size": self.batch_size,
             "num_workers": self.num_workers,
             "persistent_workers": self.num_workers > 0,
+            "collate_fn": collate_items,  # a dataset's own __getitems__ batch passes as it is
         }
 
     def train_dataloader(self) -> DataLoader:

@@ -55,6 +55,35 @@ def test_batches_have_the_documented_keys_shapes_and_frames():
     assert agree.mean() > 0.8
 
 
+def test_a_batch_is_assembled_at_once_as_its_items_one_by_one():
+    """``__getitems__`` (one index a key) gives the batch the items give one by one: the same
+    grasp drawn for each (epoch, shape), the same values and dtypes; the DataLoader passes it
+    through as it is."""
+    dm = tiny_datamodule("data.n_shapes=12")
+    dm.setup()
+    train = dm.dataset("train")
+    keys = [(3, 5), (3, 0), (4, 5), (3, 7)]
+    batch = train.__getitems__(keys)
+    a = train.split.arrays
+    for row, (epoch, i) in enumerate(keys):
+        valid = np.flatnonzero(a["grasp_mask"][i])
+        g = valid[np.random.default_rng((train.seed, epoch, i)).integers(len(valid))]
+        assert batch["index"][row] == i and batch["grasp"][row] == g
+        np.testing.assert_array_equal(batch["points"][row].numpy(), a["points"][i])
+        np.testing.assert_array_equal(batch["contacts"][row].numpy(), a["contacts"][i, g])
+        assert batch["family"][row] == int(a["family"][i])
+        item = train[(epoch, i)]
+        assert set(item) == set(batch)
+        for key, value in item.items():
+            assert value.dtype == batch[key].dtype and torch.equal(value, batch[key][row]), key
+    assert batch["index"].dtype == torch.int64 and batch["occ"].dtype == torch.bool
+    val = dm.dataset("val")
+    loaded = next(iter(dm.val_dataloader()))
+    expected = val.__getitems__(list(range(len(loaded["index"]))))
+    assert set(loaded) == set(expected) and "grid" in loaded
+    assert all(torch.equal(loaded[k], expected[k]) for k in loaded)
+
+
 def test_prepared_cache_is_reused_and_leaves_no_temporary_folder(shared_cache):
     dm = tiny_datamodule("data.seed=3")
     folder = dm.prepare_data(progress=False)

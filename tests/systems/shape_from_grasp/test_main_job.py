@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import REPO, ZOO, tiny, zoo_in_process
+from conftest import REPO, ZOO, tiny, zoo_at, zoo_in_process
 
 from zoo.recipe import load_recipe
 from zoo.run_folder import RunFolder
@@ -90,12 +90,7 @@ def test_pictures_are_written(main_run):
 
 
 def sample(home: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [ZOO, "sample", *args],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "ZOO_HOME": str(home)},
-    )
+    return zoo_at(home, "sample", *args)
 
 
 def test_sample_from_a_val_grasp_writes_mesh_grid_and_picture(main_run, tmp_path):
@@ -166,11 +161,8 @@ def test_the_console_of_a_fit_carries_no_message_a_user_cannot_act_on(main_run):
 
 def test_eval_of_the_flow_checkpoint_prints_the_table_with_the_compared_rows(main_run, tmp_path):
     home, result, _ = main_run
-    out = subprocess.run(
-        [ZOO, "eval", str(result.run.best_checkpoint), "--json", str(tmp_path / "eval.json")],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "ZOO_HOME": str(home)},
+    out = zoo_at(
+        home, "eval", str(result.run.best_checkpoint), "--json", str(tmp_path / "eval.json")
     )
     assert out.returncode == 0, out.stderr
     assert "heldout:" in out.stdout and "iou ↑" in out.stdout and "chamfer ↓" in out.stdout
@@ -251,11 +243,8 @@ def test_sample_unites_several_grasp_files_and_names_the_next_touch(main_run, tm
 def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     home, result, _ = main_run
     out_dir = tmp_path / "touches"
-    done = subprocess.run(
-        [ZOO, "touches", str(result.run.best_checkpoint), "task.refine_steps=2", "--touches", "2",
-         "--samples", "2", "--shapes", "1", "--out", str(out_dir)],
-        capture_output=True, text=True, env={**os.environ, "ZOO_HOME": str(home)}, timeout=300,
-    )  # fmt: skip
+    done = zoo_at(home, "touches", str(result.run.best_checkpoint), "task.refine_steps=2",
+                  "--touches", "2", "--samples", "2", "--shapes", "1", "--out", str(out_dir))  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     record = json.loads((out_dir / "touches.json").read_text())
     assert record["shapes"] == {"val": 1, "heldout": 1} and record["refine_steps"] == 2
@@ -274,11 +263,8 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
 
 def test_eval_with_refinement_adds_the_refined_row_and_its_paired_difference(main_run, tmp_path):
     home, result, _ = main_run
-    out = subprocess.run(
-        [ZOO, "eval", str(result.run.best_checkpoint), "task.refine_steps=3",
-         "--json", str(tmp_path / "eval.json")],
-        capture_output=True, text=True, env={**os.environ, "ZOO_HOME": str(home)},
-    )  # fmt: skip
+    out = zoo_at(home, "eval", str(result.run.best_checkpoint), "task.refine_steps=3",
+                 "--json", str(tmp_path / "eval.json"))  # fmt: skip
     assert out.returncode == 0, out.stderr
     refined = json.loads((tmp_path / "eval.json").read_text())["metrics"]
     fitted = json.loads(result.run.metrics_file.read_text())["metrics"]

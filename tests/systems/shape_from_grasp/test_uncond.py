@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
-import subprocess
 
 import pytest
-from conftest import ZOO, tiny, zoo_env
+from conftest import tiny, zoo_at
 
 from zoo.recipe import load_recipe
 from zoo.runs import fit
@@ -35,29 +34,13 @@ def test_unconditional_run_reports_generative_metrics_only(uncond_run):
     assert metrics["val/vae_recon/coverage"] == 1.0  # the val latents against themselves
 
 
-@pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
 def test_eval_takes_task_settings_and_records_them(uncond_run):
     home, result = uncond_run
-    done = subprocess.run(
-        [
-            ZOO,
-            "eval",
-            str(result.run.best_checkpoint),
-            "task.sample_steps=3",
-            "task.baselines=false",
-        ],
-        capture_output=True,
-        text=True,
-        env=zoo_env(home),
-    )
+    checkpoint = str(result.run.best_checkpoint)
+    done = zoo_at(home, "eval", checkpoint, "task.sample_steps=3", "task.baselines=false")
     assert done.returncode == 0, done.stderr
     assert "flow_gaussian" in done.stdout and "random_latent" not in done.stdout
-    bad = subprocess.run(
-        [ZOO, "eval", str(result.run.best_checkpoint), "task.sample_stesp=3"],
-        capture_output=True,
-        text=True,
-        env=zoo_env(home),
-    )
+    bad = zoo_at(home, "eval", checkpoint, "task.sample_stesp=3")
     assert bad.returncode == 2 and "did you mean 'sample_steps'" in bad.stderr
     assert bad.stderr.count("\n") == 1
 

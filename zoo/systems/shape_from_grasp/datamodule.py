@@ -83,32 +83,44 @@ class ShapeGraspDataset(Dataset):
     def __len__(self) -> int:
         return len(self.split)
 
-    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
-        epoch, i = key if isinstance(key, tuple) else (0, key)
-        a = self.split.arrays
+    def _grasp_of(self, epoch: int, i: int) -> int:
+        """The grasp item ``i`` takes in ``epoch``: drawn from its own key under
+        ``random_grasp``, else the shape's first valid one (0 for a shape without any: a padded,
+        all-masked slot)."""
         valid = self._valid[i]
         if len(valid) == 0:
-            g = 0  # no grasp found for this shape: padded, all-masked grasp slot
-        elif self.random_grasp:
-            g = int(valid[np.random.default_rng((self.seed, epoch, i)).integers(len(valid))])
-        else:
-            g = int(valid[0])
-        item = {
+            return 0
+        if self.random_grasp:
+            return int(valid[np.random.default_rng((self.seed, epoch, i)).integers(len(valid))])
+        return int(valid[0])
+
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        return {k: v[0] for k, v in self.__getitems__([key]).items()}
+
+    def __getitems__(self, keys: Sequence[int | tuple[int, int]]) -> dict[str, torch.Tensor]:
+        """A batch of items, ``(B, ...)`` each key, assembled at once: one index a key, what
+        ``default_collate`` of the items one by one gives at a tenth of the time (the
+        DataLoader calls it with a batch's keys; :func:`zoo.data.samplers.collate_items`)."""
+        pairs = [key if isinstance(key, tuple) else (0, key) for key in keys]
+        a = self.split.arrays
+        i = np.array([item for _, item in pairs], dtype=np.int64)
+        g = np.array([self._grasp_of(epoch, item) for epoch, item in pairs], dtype=np.int64)
+        batch = {
             "points": torch.from_numpy(a["points"][i]),
             "occ": torch.from_numpy(a["occ"][i]),
-            "index": torch.tensor(i),
-            "grasp": torch.tensor(g),
-            "family": torch.tensor(int(a["family"][i])),
+            "index": torch.from_numpy(i),
+            "grasp": torch.from_numpy(g),
+            "family": torch.from_numpy(a["family"][i].astype(np.int64)),
             **{
-                k: torch.from_numpy(np.ascontiguousarray(a[k][i, g]))
+                k: torch.from_numpy(a[k][i, g])
                 for k in (*_PER_GRASP, *_OPTIONAL_PER_GRASP)
                 if k in a
             },
         }
         if self.with_grid:
-            item["grid"] = torch.from_numpy(self.split.grid(i))
-            item["surface"] = torch.from_numpy(a["surface"][i])
-        return item
+            batch["grid"] = torch.from_numpy(np.stack([self.split.grid(j) for j in i]))
+            batch["surface"] = torch.from_numpy(a["surface"][i])
+        return batch
 
 
 @DATAMODULES.register("grasps")
