@@ -5,8 +5,10 @@ script times what each stage is made of, the old and the new settings alternatin
 round so that neither gets a quieter machine, on the finished runs of the main job in
 ``--home`` (``zoo fit recipes/cond_fm_contacts.yaml`` there first):
 
-- **fit**: the time each finished run recorded (its training is the same code and settings
-  before and after, so it is not timed again);
+- **fit**: after, the time each finished run recorded; before, that plus its steps times the
+  extra time a training batch took to fetch when the grasp dataset built it item by item and
+  stacked them (its old ``__getitem__``, :func:`item_by_item`), the two fetches timed side by side
+  (the steps' computation is the same code before and after);
 - **evaluation**: ``zoo eval`` of each stage's checkpoint: the VAE's on every shape, the flow
   stages' on the first ``n`` and ``2 n`` shapes of each split (``--shapes``), extrapolated
   to every shape (200 val, 100 held-out) from the time a shape between the two. Before: grids decoded through the
@@ -31,9 +33,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 import zoo.models.vae as vae_module
+from zoo.checkpoint import read_checkpoint
+from zoo.systems.shape_from_grasp.datamodule import _OPTIONAL_PER_GRASP as OPTIONAL_PER_GRASP
+from zoo.systems.shape_from_grasp.datamodule import _PER_GRASP as PER_GRASP
 
 #: the main job's stages: (their name in the table, recipe name, the evaluation setting that
 #: differs before and after)
@@ -79,6 +85,59 @@ def extrapolated(checkpoint: Path, settings: dict, in_place: bool, n: int) -> fl
     return t1 + per_shape * (sum(SHAPES.values()) - counts[0])
 
 
+def item_by_item(dataset, key):
+    """The grasp dataset's item before issue 37 (its ``__getitem__``, batches then stacked by
+    ``default_collate``): the baseline of the fetch."""
+    epoch, i = key if isinstance(key, tuple) else (0, key)
+    a = dataset.split.arrays
+    g = dataset._grasp_of(epoch, i)
+    item = {
+        "points": torch.from_numpy(a["points"][i]),
+        "occ": torch.from_numpy(a["occ"][i]),
+        "index": torch.tensor(i),
+        "grasp": torch.tensor(g),
+        "family": torch.tensor(int(a["family"][i])),
+        **{
+            k: torch.from_numpy(np.ascontiguousarray(a[k][i, g]))
+            for k in (*PER_GRASP, *OPTIONAL_PER_GRASP)
+            if k in a
+        },
+    }
+    if dataset.with_grid:
+        item["grid"] = torch.from_numpy(dataset.split.grid(i))
+        item["surface"] = torch.from_numpy(a["surface"][i])
+    return item
+
+
+def batch_seconds(checkpoint: Path, batched: bool, batches: int) -> float:
+    """Seconds to fetch a training batch of the stage (its recipe's data and batch size):
+    assembled at once (``__getitems__``, after) or item by item and stacked (before)."""
+    from zoo.recipe import Recipe
+    from zoo.runs import stage_datamodule
+    from zoo.systems.shape_from_grasp.datamodule import ShapeGraspDataset
+
+    recipe = Recipe.from_yaml(read_checkpoint(checkpoint)["zoo"]["recipe"])
+
+    class Task:  # what stage_datamodule reads of a task
+        batch_size = recipe.cfg["task"].get("batch_size")
+
+    datamodule = stage_datamodule(recipe, Task())
+    datamodule.setup("fit")
+    saved = ShapeGraspDataset.__getitems__, ShapeGraspDataset.__getitem__
+    if not batched:  # the DataLoader then fetches item by item, as before, and collates
+        ShapeGraspDataset.__getitems__ = None
+        ShapeGraspDataset.__getitem__ = item_by_item
+    try:
+        loader = iter(datamodule.train_dataloader())
+        next(loader)
+        start = time.perf_counter()
+        for _ in range(batches):
+            next(loader)
+        return (time.perf_counter() - start) / batches
+    finally:
+        ShapeGraspDataset.__getitems__, ShapeGraspDataset.__getitem__ = saved
+
+
 def recorded_fit(checkpoint: Path) -> float:
     """The fit's wall time that the finished run recorded (``metrics.json``)."""
     return float(
@@ -111,31 +170,42 @@ def main() -> None:
                 else:
                     seconds = extrapolated(checkpoints[stage], settings, in_place, args.shapes)
                 evals.setdefault((stage, version), []).append(seconds)
-    fits = {stage: recorded_fit(checkpoints[stage]) for stage, _name, _ in STAGES}
+    fits = {}  # (before, after): the recorded fit, plus the steps' slower batches before
+    for stage, _name, _ in STAGES:
+        ckpt = checkpoints[stage]
+        steps = json.loads((ckpt.parents[1] / "metrics.json").read_text())["steps"]
+        item, batch = (
+            statistics.median(batch_seconds(ckpt, batched, 5) for _ in range(args.rounds))
+            for batched in (False, True)
+        )
+        after = recorded_fit(ckpt)
+        fits[stage] = (after + steps * (item - batch), after)
     lines = [
         f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
         f"{os.getloadavg()[0]:.2f}; evaluation: median of {args.rounds} rounds, the flow "
         f"stages' timed on {args.shapes} and {2 * args.shapes} shapes a split and extrapolated "
-        f"to all {sum(SHAPES.values())}; fit: the time the "
-        "finished run recorded (the same code and settings before and after)",
+        f"to all {sum(SHAPES.values())}; fit after: the time the finished run recorded; fit "
+        "before: that plus its steps times the extra seconds a batch took to fetch item by item "
+        "(timed side by side; the steps themselves are the same code)",
         "",
-        "| stage | fit before s | fit after s | evaluation before s | evaluation after s | "
-        "evaluation ratio |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| stage | fit before s | fit after s | fit ratio | evaluation before s | "
+        "evaluation after s | evaluation ratio |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     totals = {"before": 0.0, "after": 0.0}
     for stage, _name, _ in STAGES:
         before = statistics.median(evals[(stage, "before")])
         after = statistics.median(evals[(stage, "after")])
-        totals["before"] += fits[stage] + before
-        totals["after"] += fits[stage] + after
+        fit_before, fit_after = fits[stage]
+        totals["before"] += fit_before + before
+        totals["after"] += fit_after + after
         lines.append(
-            f"| {stage} | {fits[stage]:.0f} | {fits[stage]:.0f} | {before:.0f} | {after:.0f} | "
-            f"{after / before:.2f} |"
+            f"| {stage} | {fit_before:.0f} | {fit_after:.0f} | {fit_after / fit_before:.2f} | "
+            f"{before:.0f} | {after:.0f} | {after / before:.2f} |"
         )
     ratio = totals["after"] / totals["before"]
     lines.append(
-        f"| total | | | {totals['before']:.0f} (with fits) | {totals['after']:.0f} (with fits) "
+        f"| total, fit and evaluation | | | | {totals['before']:.0f} | {totals['after']:.0f} "
         f"| {ratio:.2f} |"
     )
     text = "\n".join(lines)

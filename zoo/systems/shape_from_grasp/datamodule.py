@@ -95,12 +95,16 @@ class ShapeGraspDataset(Dataset):
         return int(valid[0])
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
-        return {k: v[0] for k, v in self.__getitems__([key]).items()}
+        return {k: v[0] for k, v in self.assemble([key]).items()}
 
     def __getitems__(self, keys: Sequence[int | tuple[int, int]]) -> dict[str, torch.Tensor]:
+        """What the DataLoader calls with a batch's keys: the batch assembled at once
+        (:meth:`assemble`; :func:`zoo.data.samplers.collate_items` passes it through)."""
+        return self.assemble(keys)
+
+    def assemble(self, keys: Sequence[int | tuple[int, int]]) -> dict[str, torch.Tensor]:
         """A batch of items, ``(B, ...)`` each key, assembled at once: one index a key, what
-        ``default_collate`` of the items one by one gives at a tenth of the time (the
-        DataLoader calls it with a batch's keys; :func:`zoo.data.samplers.collate_items`)."""
+        ``default_collate`` of the items one by one gives at a quarter of the time."""
         pairs = [key if isinstance(key, tuple) else (0, key) for key in keys]
         a = self.split.arrays
         i = np.array([item for _, item in pairs], dtype=np.int64)
