@@ -357,14 +357,13 @@ def point_time(recipe: Recipe, fresh: bool = False) -> float | None:
     from zoo.run_folder import find_finished_run
 
     total, seen = 0.0, set()
-    stages = [recipe] if fresh else []
     pending = [recipe]
     while pending:
         stage = pending.pop()
         if stage.hash in seen:
             continue
         seen.add(stage.hash)
-        if stage in stages or find_finished_run(stage.hash) is None:
+        if (fresh and stage is recipe) or find_finished_run(stage.hash) is None:
             recorded = recorded_time(stage.name, stage.hash)
             if recorded is None:
                 return None
