@@ -48,7 +48,7 @@ torch's threads were promised; on a shared machine ``--threads 1`` gives steadie
 both decodes (the table of threads shows both counts on the first shape).
 
 Usage: ``python benchmarks/shape_estimate.py [--rounds 5] [--fit-steps 300] [--refine-steps 20]
-[--families revolution,box,superquadric,composite] [--ckpt PATH] [--threads N] [--bf16 | --no-bf16]``.
+[--families revolution,box,superquadric,composite] [--ckpt PATH] [--threads N] [--bf16 | --no-bf16] [--allocator kept|default]``.
 """
 
 from __future__ import annotations
@@ -62,6 +62,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from zoo.allocator import keep_freed_memory
 from zoo.geometry.meshing import grid_to_mesh
 from zoo.geometry.occupancy import OccupancyOracle, grid_points, sample_query_points
 from zoo.geometry.shapes import make_shape
@@ -394,7 +395,16 @@ def main() -> None:
         help="time bf16 autocast beside fp32 (default: where the CPU computes bf16 natively, "
         "AVX-512 and up; on AVX2 it is emulated and about 3x slower than fp32)",
     )
+    parser.add_argument(
+        "--allocator",
+        choices=("kept", "default"),
+        default="kept",
+        help="kept: freed memory stays in the process, as zoo's command line sets it "
+        "(zoo.allocator); default: glibc's own",
+    )
     args = parser.parse_args()
+    if args.allocator == "kept":
+        keep_freed_memory()
     if args.threads:
         torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -402,7 +412,7 @@ def main() -> None:
     print(
         f"torch {torch.__version__}, {torch.get_num_threads()} threads, {R}^3 grid, "
         f"multires base {args.base}^3, {args.steps} Euler steps, {args.rounds} rounds; times are "
-        f"median (best) ms; load average {os.getloadavg()[0]:.1f}"
+        f"median (best) ms; load average {os.getloadavg()[0]:.1f}; allocator {args.allocator}"
     )
     busy = os.getloadavg()[0] + torch.get_num_threads() - (os.cpu_count() or 1)
     if busy > 0.5:

@@ -1,4 +1,5 @@
-# Occupancy VAE (the tactile-exploration paper, Sec. III-B) at a size that learns on a 2-core CPU in about 10 minutes.
+# Occupancy VAE (the tactile-exploration paper, Sec. III-B) at a size that learns on a 2-core CPU in
+# about 6.5 minutes, its data's preparation (2 minutes) aside.
 # The paper's own sizes are in recipes/paper/vae_occupancy.yaml (for a GPU).
 description: occupancy VAE on the built-in grasp dataset, CPU size
 seed: 0

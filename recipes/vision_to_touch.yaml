@@ -4,7 +4,7 @@
 # the paper's Table 1: per-property R² and MAE, their means and FID of the GAN, the CNN regressor
 # (tactile_regression.yaml, required) and the training mean, on val and on the held-out types.
 # Stages: surfaces, FID features, clusters, CNN regressor, GAN; from an empty cache in about
-# 20 minutes here (the CPU size; recipes/paper/vision_to_touch.yaml is the paper's).
+# 22 minutes here (the CPU size; recipes/paper/vision_to_touch.yaml is the paper's).
 # Table 2: recipes/sweeps/seed002_ablation.yaml (README, "Vision to touch").
 description: Vision to touch, conditional GAN of GASF codes with cluster fusion, CPU size
 seed: 0

@@ -5,8 +5,9 @@
 # context; the target is the next true frame. The last stage samples. N = cascade.stages
 # (`zoo fit recipes/world_model_cascade.yaml cascade.stages=5` reuses the first 3 stages).
 # CPU size, smaller than world_model_diff.yaml so that a stage, its predictions included, trains
-# in under 5 minutes here: 32x32 wrist frames, 1,000 steps, 2,048 predicted training windows a
-# stage. About 10 minutes for 3 stages from an empty cache. recipes/paper/ has the paper's size.
+# in 5 to 6 minutes here: 32x32 wrist frames, 1,000 steps, 2,048 predicted training windows a
+# stage. About 17 minutes for 3 stages from an empty cache on a 2-core CPU. recipes/paper/ has
+# the paper's size.
 base: [world_model_diff.yaml]
 description: cascaded flow-matching UNets (difference target), each stage trained on the previous one's predictions, CPU size
 cascade:

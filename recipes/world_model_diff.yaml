@@ -7,7 +7,7 @@
 # Evaluated by autoregressive rollouts of 10 frames (10 Euler steps a frame) on val and on the
 # held-out episodes (block colours never seen in training): PSNR and SSIM per step, beside the
 # same rollouts with zeroed and with shuffled actions and the copy-last-frame baseline.
-# CPU size: about 13 minutes here from an empty cache. recipes/paper/ has the paper's size.
+# CPU size: about 20 minutes here from an empty cache. recipes/paper/ has the paper's size.
 # On DROID-100 (a LeRobot dataset on your disk), see the README's "World model" section.
 description: action-conditioned next-frame prediction (flow matching, 2D UNet, FiLM), difference target, CPU size
 seed: 0

@@ -24,6 +24,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from zoo.processes import environment_restored
+
 #: what Lightning's launcher writes into ``os.environ`` (even for one process)
 LAUNCHER_VARIABLES = ("MASTER_ADDR", "MASTER_PORT", "NODE_RANK", "LOCAL_RANK", "WORLD_SIZE", "RANK")
 #: the exit status of a run stopped because one of its processes died
@@ -34,15 +36,8 @@ POLL_SECONDS = 0.5
 @contextmanager
 def launcher_environment_restored() -> Iterator[None]:
     """Restore :data:`LAUNCHER_VARIABLES` to what they were before the block."""
-    before = {k: os.environ.get(k) for k in LAUNCHER_VARIABLES}
-    try:
+    with environment_restored(LAUNCHER_VARIABLES):
         yield
-    finally:
-        for key, value in before.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
 
 
 @contextmanager

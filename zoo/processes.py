@@ -1,10 +1,29 @@
-"""Whether a process named by host and pid still runs: for lock files and temporary folders
-that a killed process leaves behind on a disk that several hosts may share."""
+"""What zoo asks of processes: whether one named by host and pid still runs (for lock files and
+temporary folders that a killed process leaves behind on a disk that several hosts may share),
+and environment variables set for a block and restored after it."""
 
 from __future__ import annotations
 
 import os
 import socket
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+
+@contextmanager
+def environment_restored(names: Sequence[str], **values: str) -> Iterator[None]:
+    """Inside the block ``os.environ`` holds ``values``; after it, each of ``names`` (and of
+    ``values``) is what it was before, unset where it was unset, whatever the block changed."""
+    before = {name: os.environ.get(name) for name in (*names, *values)}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def this_host() -> str:

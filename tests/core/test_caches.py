@@ -221,3 +221,17 @@ def test_the_cache_module_serves_any_datamodule(tmp_path):
     assert len(calls) == 2 and sorted(p.name for p in tmp_path.iterdir()) == ["abc"]
     with pytest.raises(BrokenCacheError, match="has format 1, this zoo reads format 2"):
         CacheFolder(cache.folder, format_version=2).read_meta()
+
+
+def _thread_settings(_: int) -> tuple[str | None, str | None]:
+    return os.environ.get("OMP_NUM_THREADS"), os.environ.get("OPENBLAS_NUM_THREADS")
+
+
+def test_parallel_workers_run_one_thread_each_and_the_parent_keeps_its_settings(monkeypatch):
+    from zoo.data.cache import parallel_map
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    seen = set(parallel_map(_thread_settings, list(range(4)), workers=2, min_jobs=2))
+    assert seen == {("1", "1")}
+    assert os.environ["OMP_NUM_THREADS"] == "2" and "OPENBLAS_NUM_THREADS" not in os.environ

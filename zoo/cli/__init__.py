@@ -17,6 +17,7 @@ import logging
 import sys
 from collections.abc import Sequence
 
+from zoo.allocator import keep_freed_memory
 from zoo.errors import ZooError
 
 log = logging.getLogger("zoo")
@@ -74,6 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         log.addHandler(handler)
         log.setLevel(logging.INFO)
         log.propagate = False
+    keep_freed_memory()  # the process's tensors reuse freed memory (zoo.allocator)
     try:
         return importlib.import_module(f"zoo.cli.{COMMANDS[args.command]}").run(args) or 0
     except SystemExit as exc:  # a command's own parser: --help, or argparse's usage error

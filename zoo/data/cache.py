@@ -31,14 +31,14 @@ import warnings
 import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 
 from zoo.errors import ZooError
-from zoo.processes import process_alive, this_host
+from zoo.processes import environment_restored, process_alive, this_host
 
 META = "meta.json"
 _CHUNK = 1 << 20  # bytes hashed at a time
@@ -290,7 +290,20 @@ def parallel_map(
         return
     context = multiprocessing.get_context("spawn")  # open3d and torch threads do not survive fork
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        yield from pool.map(fn, jobs, chunksize=max(1, min(16, len(jobs) // (8 * workers))))
+        with _single_threaded_children():  # map() starts the workers as it submits the jobs
+            results = pool.map(fn, jobs, chunksize=max(1, min(16, len(jobs) // (8 * workers))))
+        yield from results
+
+
+#: what sets the thread pools of OpenMP (torch, open3d) and of numpy's BLAS in a new process
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _single_threaded_children() -> AbstractContextManager[None]:
+    """Processes started inside run one thread each: the workers already share the cores, and
+    threads of several workers contending for one core wait on each other (10% of a data
+    preparation's time on two cores). The variables of this process are restored after."""
+    return environment_restored((), **dict.fromkeys(_THREAD_VARIABLES, "1"))
 
 
 def entry_identity(entry: CacheFolder, generator_version: int) -> dict[str, Any]:

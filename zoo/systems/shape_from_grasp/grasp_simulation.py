@@ -230,6 +230,7 @@ class _Simulator:
         self.roll_slack = 0.1
         verts = np.asarray(mesh.vertices)
         self.all_vertices = verts
+        self.low, self.high = verts.min(axis=0), verts.max(axis=0)
         self.vertices = verts[:: max(1, len(verts) // 400)]
 
     # ---------------------------------------------------------------- geometry helpers
@@ -273,8 +274,15 @@ class _Simulator:
         no random numbers) of those in the cube [-0.5, 0.5]^3 (outside it all is empty anyway),
         outside the object and ``FREE_CLEARANCE`` from it."""
         flat = swept.reshape(-1, 3)
-        free = (self.oracle.distance(flat) > FREE_CLEARANCE) & ~self.oracle.contains(flat)
-        free &= np.all(np.abs(flat) <= 0.5, axis=1)
+        free = np.all(np.abs(flat) <= 0.5, axis=1)
+        # a point beyond the mesh's bounds by twice the clearance is farther than the clearance
+        # from it: the distance query, the costly one, runs on the points near the bounds only
+        near = free & np.all((flat >= self.low - 2 * FREE_CLEARANCE)
+                             & (flat <= self.high + 2 * FREE_CLEARANCE), axis=1)  # fmt: skip
+        near_idx = np.flatnonzero(near)
+        free[near_idx] = self.oracle.distance(flat[near_idx]) > FREE_CLEARANCE
+        free_idx = np.flatnonzero(free)
+        free[free_idx] = ~self.oracle.contains(flat[free_idx])
         free = free.reshape(swept.shape[:2])
         return [farthest_points(swept[b][free[b]], n_free) for b in range(len(swept))]
 
@@ -441,9 +449,11 @@ class _Simulator:
         all_points = np.array([f[1] for f in found]).reshape(-1, 3)
         all_normals = np.array([f[2] for f in found]).reshape(-1, 3)
         free_points = [np.zeros((0, 3))] * len(rot)
-        if n_free > 0:
+        if n_free > 0:  # of the hands kept (those that do not reach into the object)
             swept = self.sweep(frames, origins, q_open, qc).reshape(len(rot), -1, 3)
-            free_points = self.free_space(swept, n_free)
+            outside = np.flatnonzero(~inside)
+            for b, points in zip(outside, self.free_space(swept[outside], n_free), strict=True):
+                free_points[b] = points
         for b in range(len(rot)):
             if inside[b]:
                 continue
