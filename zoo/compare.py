@@ -4,9 +4,12 @@ Sources are run folders, sweeps (their state under ``$ZOO_HOME/sweeps``) or a wa
 runs whose ``metrics.json`` names it: offline runs live in their run folders). Each run gives
 one row: its own row of metrics (``split/<row>/metric`` keys, ``row`` in ``metrics.json``) or
 its ``split/metric`` keys. Rows with the same label (a sweep point over several seeds) are
-averaged, shown as mean ± std. The other rows a run reports (a flow model's baselines: the VAE
-reconstruction, a random training latent, the nearest training shape) are listed once, below
-the models, from the first run that has them.
+pooled: mean ± standard deviation over the seeds, with ``n`` in every cell. The other rows a run
+reports (a flow model's baselines: the VAE reconstruction, a random training latent, the
+nearest training shape) are listed once, below the models, pooled over the seeds of the first
+label that has them. A ``<split>_difference`` row (the model minus a baseline, paired by item)
+pools its seeds too: the mean of the seeds' differences, with an interval that combines each
+seed's paired bootstrap interval (:func:`pooled_interval`).
 
 One table per split, written as Markdown and CSV, ↑/↓ per metric (from the run's
 ``higher_is_better``), the best model of each column in bold, and a picture: one bar chart per
@@ -58,6 +61,12 @@ class _Result:
     recipe: Recipe | None
     label: str | None = None
     axis: tuple[str, float] | None = None
+    folder: Path | None = None  # the run folder it came from
+
+    @property
+    def run_id(self) -> str:
+        """``<recipe>/<hash>``: the run folder it came from, under ``$ZOO_HOME/runs``."""
+        return f"{self.folder.parent.name}/{self.folder.name}" if self.folder else "?"
 
 
 def split_metrics(result: Mapping[str, Any]) -> tuple[dict, dict[str, dict]]:
@@ -90,7 +99,7 @@ def _run_result(folder: Path) -> _Result:
         )
     recipe_file = folder / "recipe.yaml"
     recipe = Recipe.from_yaml(recipe_file.read_text()) if recipe_file.is_file() else None
-    return _Result(json.loads(metrics_file.read_text()), recipe)
+    return _Result(json.loads(metrics_file.read_text()), recipe, folder=folder)
 
 
 def _sweep_results(state: Mapping[str, Any]) -> list[_Result]:
@@ -110,7 +119,7 @@ def _sweep_results(state: Mapping[str, Any]) -> list[_Result]:
             varied = {k: v for k, v in ev["settings"].items() if k in _varied(state)}
             rest = {k: v for k, v in varied.items() if k != axis_key}
             label = ", ".join([point["label"], *(f"{k}={v}" for k, v in varied.items())])
-            result = _Result(metrics, run.recipe, label)
+            result = _Result(metrics, run.recipe, label, folder=run.folder)
             if axis_key is not None:
                 series = ", ".join([point["label"], *(f"{k}={v}" for k, v in rest.items())])
                 result.axis = (series, float(ev["settings"][axis_key]))
@@ -213,6 +222,7 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
     rows: dict[str, Row] = {}
     own_rows = {r.metrics.get("row") for r in results}
     baselines: dict[str, Row] = {}
+    baseline_label: dict[str, str] = {}  # the model label whose seeds a baseline pools
     for result, fallback in zip(results, auto, strict=True):
         directions.update(result.metrics.get("higher_is_better") or {})
         own, others = split_metrics(result.metrics)
@@ -222,9 +232,9 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
         if result.axis is not None:
             row.series, row.axis = result.axis
         for name, metrics in others.items():
-            if name not in own_rows and name not in baselines:
-                baselines[name] = Row(f"baseline: {name}", baseline=True)
-                baselines[name].add(metrics)
+            if name in own_rows or baseline_label.setdefault(name, label) != label:
+                continue
+            baselines.setdefault(name, Row(f"baseline: {name}", baseline=True)).add(metrics)
     return [*rows.values(), *baselines.values()], directions
 
 
@@ -240,6 +250,30 @@ def _mean_std(values: list[float]) -> tuple[float, float | None]:
         return mean, None
     var = sum((v - mean) ** 2 for v in finite) / (len(finite) - 1)
     return mean, math.sqrt(var)
+
+
+#: the normal quantile of a two-sided 95% interval, as the tasks' paired bootstrap reports
+_Z95 = 1.959964
+
+
+def pooled_interval(
+    means: Sequence[float], lows: Sequence[float], highs: Sequence[float]
+) -> tuple[float, float, float]:
+    """``(mean, low, high)`` of a paired difference pooled over seeds.
+
+    Each seed ``s`` gives its mean difference ``d_s`` and its 95% paired bootstrap interval
+    ``[l_s, h_s]`` over the items. Resampling the items within every seed and averaging the
+    seeds' means has the standard error ``sqrt(sum se_s^2) / S`` with ``se_s = (h_s - l_s) /
+    (2 * 1.96)``; the pooled interval is ``mean(d_s) -/+ 1.96`` of it. One seed keeps its own
+    interval. It measures the items' sampling, as each seed's interval does; the seeds' own
+    spread is the ``±`` beside it.
+    """
+    if len(means) == 1:
+        return float(means[0]), float(lows[0]), float(highs[0])
+    mean = sum(means) / len(means)
+    se = math.sqrt(sum(((h - lo) / (2 * _Z95)) ** 2 for lo, h in zip(lows, highs, strict=True)))
+    se /= len(means)
+    return mean, mean - _Z95 * se, mean + _Z95 * se
 
 
 def _number(value: float) -> str:
@@ -258,6 +292,8 @@ def common_metrics(rows: Sequence[Row], split: str) -> list[str]:
     if not models:
         return []
     names = list(models[0].values[split])
+    if split.endswith("_difference"):  # an interval's bounds are shown in its mean's cell
+        names = [n for n in names if not n.endswith(("_low", "_high"))]
     return [n for n in names if all(n in r.values[split] for r in models)]
 
 
@@ -271,7 +307,35 @@ class Table:
     directions: dict[str, bool | None]
 
     def cell(self, row: Row, metric: str) -> tuple[float, float | None]:
+        """Mean and standard deviation over the row's seeds (``None`` with one)."""
         return _mean_std(row.values.get(self.split, {}).get(metric, [float("nan")]))
+
+    def n(self, row: Row, metric: str) -> int:
+        """The seeds (runs) that the cell pools."""
+        return len([v for v in row.values.get(self.split, {}).get(metric, []) if not math.isnan(v)])
+
+    def interval(self, row: Row, metric: str) -> tuple[float, float] | None:
+        """The pooled 95% interval of a paired difference (:func:`pooled_interval`), or
+        ``None`` where the cell is no difference with bounds."""
+        values = row.values.get(self.split, {})
+        means, lows, highs = (values.get(metric + k, []) for k in ("", "_low", "_high"))
+        if (
+            not self.split.endswith("_difference")
+            or not lows
+            or not (len(means) == len(lows) == len(highs))
+        ):
+            return None
+        _, low, high = pooled_interval(means, lows, highs)
+        return low, high
+
+    def text(self, row: Row, metric: str) -> str:
+        """A cell as the Markdown shows it: ``mean ± sd [low, high] (n=k)``."""
+        mean, std = self.cell(row, metric)
+        text = _number(mean) + (f" ± {_number(std)}" if std is not None else "")
+        bounds = self.interval(row, metric)
+        if bounds is not None:
+            text += f" [{_number(bounds[0])}, {_number(bounds[1])}]"
+        return f"{text} (n={self.n(row, metric)})"
 
     def best(self, metric: str) -> str | None:
         if self.directions.get(metric) is None:  # unknown, or neither way (a measure)
@@ -299,8 +363,7 @@ class Table:
         for row in self.rows:
             cells = []
             for m in self.metrics:
-                mean, std = self.cell(row, m)
-                text = _number(mean) + (f" ± {_number(std)}" if std is not None else "")
+                text = self.text(row, m)
                 cells.append(f"**{text}**" if best[m] == row.label else text)
             label = row.label.replace("|", "\\|")
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
@@ -350,26 +413,37 @@ def make_tables(
 
 
 def write_outputs(
-    tables: Sequence[Table], out: Path, command: str = "", axis: str = ""
+    tables: Sequence[Table],
+    out: Path,
+    command: str = "",
+    axis: str = "",
+    runs: Sequence[str] = (),
 ) -> list[Path]:
-    """``<out>.md``, ``<out>.csv`` and ``<out>.png``; returns the paths."""
+    """``<out>.md`` (the command and the ``runs`` it read, ``<recipe>/<hash>``, above the
+    tables), ``<out>.csv`` and ``<out>.png``; returns the paths."""
     out.parent.mkdir(parents=True, exist_ok=True)
     md = out.with_suffix(".md")
     parts = [f"Made by `{command}`\n" if command else ""]
+    if runs:
+        parts.append("Runs read: " + ", ".join(f"`{r}`" for r in dict.fromkeys(runs)) + "\n")
     parts += [t.markdown() + "\n" for t in tables]
     md.write_text("\n".join(p for p in parts if p))
     csv_path = out.with_suffix(".csv")
     with csv_path.open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["split", "row", "baseline", "metric", "mean", "std", "n"])
+        header = ["split", "row", "baseline", "metric", "mean", "std", "n", "low", "high"]
+        writer.writerow(header)
         for t in tables:
             for row in t.rows:
                 for m in t.metrics:
                     mean, std = t.cell(row, m)
-                    n = len(row.values.get(t.split, {}).get(m, []))
+                    low, high = t.interval(row, m) or ("", "")
                     writer.writerow(
-                        [t.split, row.label, row.baseline, m, mean, "" if std is None else std, n]
-                    )
+                        [
+                            t.split, row.label, row.baseline, m, mean,
+                            "" if std is None else std, t.n(row, m), low, high,
+                        ]
+                    )  # fmt: skip
     png = _plot(tables, out.with_suffix(".png"), axis)
     return [md, csv_path, png]
 
@@ -432,4 +506,5 @@ def compare(
     results, axis = collect(sources, group)
     rows, directions = build_rows(results)
     tables = make_tables(rows, directions, splits, metrics)
-    return tables, write_outputs(tables, out, command, axis)
+    runs = [r.run_id for r in results]
+    return tables, write_outputs(tables, out, command, axis, runs)

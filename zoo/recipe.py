@@ -15,7 +15,10 @@ A recipe is read by OmegaConf. Its top-level sections are::
     nonfinite_loss: stop         # stop | skip: what a NaN or infinite training loss does
 
 Dotted overrides from the command line (``task.vae.hidden=64``, ``requires.vae.seed=1``) are
-applied after ``base`` and ``requires`` are expanded, so they reach required stages too. Values
+applied after ``base`` and ``requires`` are expanded, so they reach required stages too. A
+``seed=N`` override reaches every required stage that is not given a seed of its own, so a
+seed varies the whole pipeline (initialisation, training order, sampling noise; the data have
+``data.seed``). Values
 that must agree are linked by interpolation (``vae: ${requires.vae.task.vae}``)
 and resolved before anything is built. Nothing in a recipe runs code: components are registered
 names, and interpolations are links (``${path}``) or one of :data:`ALLOWED_RESOLVERS`; any other
@@ -261,7 +264,7 @@ def _load_stage(
         sub_shared = {**(shared or {}), **requires}
         requires[stage] = load_recipe(
             find_recipe_file(Path(ref), file.parent),
-            per_stage.get(stage, []),
+            _with_seed(per_stage.get(stage, []), own),
             sub_shared,
             (*_chain, file),
         )
@@ -293,6 +296,16 @@ def _load_stage(
     assert isinstance(cfg, dict)
     _check_sections(cfg, file)
     return Recipe(cfg, path, requires)
+
+
+def _with_seed(stage_overrides: Sequence[str], own: Sequence[str]) -> list[str]:
+    """A required stage's overrides with this recipe's ``seed=`` override added, unless the
+    stage has its own (``requires.vae.seed=3``): a seed varies every stage it needs, each
+    fitted (or reused, by hash) once per seed, the data staying fixed."""
+    seeds = [item for item in own if item.partition("=")[0] == "seed"]
+    if not seeds or any(item.partition("=")[0] == "seed" for item in stage_overrides):
+        return list(stage_overrides)
+    return [*stage_overrides, seeds[-1]]
 
 
 _LINK = re.compile(r"\$\{([A-Za-z_][\w.]*)\}")

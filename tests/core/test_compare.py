@@ -65,9 +65,11 @@ def test_table_averages_seeds_bolds_the_best_and_lists_baselines_once(tmp_path, 
     md = paths[0].read_text()
     assert "| val | iou ↑ | chamfer ↓ |" in md
     std = math.sqrt(((0.30 - 0.35) ** 2 + (0.40 - 0.35) ** 2) / 1)
-    assert f"**0.3500 ± {std:.4f}**" in md  # best IoU: the 32-d pair of seeds
-    assert "| task.vae.latent_dim=64 | 0.2000 | **0.0500** |" in md
-    assert "| baseline: nearest_shape | 0.5000 | 0.0500 |" in md  # baselines are never bold
+    assert f"**0.3500 ± {std:.4f} (n=2)**" in md  # best IoU: the 32-d pair of seeds
+    assert "| task.vae.latent_dim=64 | 0.2000 (n=1) | **0.0500 (n=1)** |" in md
+    # baselines pool the seeds of the first label that has them, and are never bold
+    assert "| baseline: nearest_shape | 0.5000 ± 0.0000 (n=2) | 0.0500 ± 0.0000 (n=2) |" in md
+    assert "Runs read: `fm/fm32s0`, `fm/fm32s1`, `fm/fm64s0`" in md
     with paths[1].open() as f:
         rows = list(csv.DictReader(f))
     first = next(r for r in rows if r["row"] == "task.vae.latent_dim=32" and r["metric"] == "iou")
@@ -121,5 +123,38 @@ def test_paired_differences_get_a_table_of_their_own_and_no_empty_rows(tmp_path,
     val, difference = tables
     assert "baseline: model_vs_nearest_shape" not in [r.label for r in val.rows]
     assert [r.label for r in difference.rows] == ["baseline: model_vs_nearest_shape"]
-    assert difference.metrics == ["iou", "iou_low", "iou_high"]
-    assert "| baseline: model_vs_nearest_shape | 0.0500 | 0.0100 | 0.0900 |" in paths[0].read_text()
+    assert difference.metrics == ["iou"]  # the bounds are in the mean's cell
+    row = "| baseline: model_vs_nearest_shape | 0.0500 [0.0100, 0.0900] (n=1) |"
+    assert row in paths[0].read_text()
+
+
+def difference_metrics(d: float, low: float, high: float) -> dict:
+    return {
+        **flow_metrics(0.5 + d, 0.04),
+        "val_difference/model_vs_nearest_shape/iou": d,
+        "val_difference/model_vs_nearest_shape/iou_low": low,
+        "val_difference/model_vs_nearest_shape/iou_high": high,
+    }
+
+
+def test_paired_differences_pool_the_seeds_bootstrap_intervals(tmp_path, zoo_home):
+    # two seeds whose paired bootstrap intervals have half-widths 0.04 and 0.02
+    runs = [
+        fake_run(zoo_home, "fm", 32, 0, difference_metrics(0.05, 0.01, 0.09)),
+        fake_run(zoo_home, "fm", 32, 1, difference_metrics(0.03, 0.01, 0.05)),
+        fake_run(zoo_home, "fm", 64, 0, difference_metrics(0.50, 0.40, 0.60)),  # another label
+    ]
+    tables, paths = compare(runs, tmp_path / "t")
+    difference = tables[1]
+    (row,) = difference.rows
+    mean, std = difference.cell(row, "iou")
+    assert mean == pytest.approx(0.04) and std == pytest.approx(math.sqrt(2 * 0.01**2))
+    # the mean of two seeds' means: its standard error is sqrt(se0^2 + se1^2) / 2
+    se = math.sqrt((0.04 / 1.959964) ** 2 + (0.02 / 1.959964) ** 2) / 2
+    low, high = difference.interval(row, "iou")
+    assert low == pytest.approx(0.04 - 1.959964 * se) and high == pytest.approx(
+        0.04 + 1.959964 * se
+    )
+    with paths[1].open() as f:
+        pooled = next(r for r in csv.DictReader(f) if r["split"] == "val_difference")
+    assert pooled["n"] == "2" and float(pooled["low"]) == pytest.approx(low)

@@ -189,3 +189,15 @@ def test_an_override_under_a_replaced_link_changes_the_new_node_only():
     r = load_recipe("recipes/cond_fm_contacts.yaml", ["data={name: grasps}", "data.n_shapes=40"])
     assert r.cfg["data"] == {"name": "grasps", "n_shapes": 40}
     assert r.requires["vae"].cfg["data"]["n_shapes"] == vae != 40
+
+
+def test_a_seed_reaches_every_required_stage_once_and_the_data_stays_fixed():
+    base = load_recipe("recipes/cond_fm_contacts.yaml")
+    seeded = load_recipe("recipes/cond_fm_contacts.yaml", ["seed=2"])
+    vae, warm = seeded.requires["vae"], seeded.requires["warm"]
+    assert seeded.seed == vae.seed == warm.seed == 2
+    assert warm.requires["vae"] is vae  # one VAE for the pipeline, reseeded once
+    assert vae.hash != base.requires["vae"].hash and seeded.hash != base.hash
+    assert vae.cfg["data"] == base.requires["vae"].cfg["data"]  # data.seed is not the seed
+    own = load_recipe("recipes/cond_fm_contacts.yaml", ["seed=2", "requires.vae.seed=5"])
+    assert own.requires["vae"].seed == 5 and own.requires["warm"].seed == 2
