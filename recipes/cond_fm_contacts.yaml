@@ -1,7 +1,8 @@
 # The main job: tactile shape estimation from one grasp (shape from grasp). The occupancy VAE stage
 # (reused when already fitted), then conditional latent flow matching on the grasp's contacts
 # and normals through a PointNet trained with the flow (the best encoder of Table III), with a
-# Gaussian source. It is evaluated on val and on the held-out family beside the paper's own
+# Gaussian source. It is evaluated on test and on the held-out family's test half (ood_test;
+# settings are chosen on val and ood_val, docs/EXPERIMENTS.md) beside the paper's own
 # encoding (the frozen VAE encoder with warm init, recipes/cond_fm_contacts_warm.yaml), the
 # VAE's reconstruction (the ceiling), a random training latent, and the training shape nearest
 # to the contacts (retrieval), with paired bootstrap intervals of the model minus each; the
@@ -18,11 +19,11 @@ task:
   conditioner: {name: pointnet, points: contacts, normals: true, cond_dim: 128}
   source: gaussian
   # sampling from half the source's spread: samples nearer each grasp's most likely shape
-  # (val IoU 0.551 -> 0.586 for the same weights, docs/results/main_job.md)
+  # (chosen on val: IoU 0.551 -> 0.586 for the same weights, docs/results/main_job.md)
   sample_temperature: 0.5
-  # contact-consistent refinement of every sample (its own row in the table, flow_gaussian_refined):
-  # on val IoU +0.012, extDF and RayV lower, each paired interval excluding 0; on the held-out
-  # family every interval holds 0 (docs/results/main_job.md)
+  # contact-consistent refinement of every sample (its own row in the table, flow_gaussian_refined),
+  # chosen on val: IoU +0.012, extDF and RayV lower, each paired interval excluding 0; on the
+  # held-out family every interval held 0 (docs/results/main_job.md)
   refine_steps: 20
   compare_with: [warm]
   baselines: true            # the warm-init stage leaves them to this table

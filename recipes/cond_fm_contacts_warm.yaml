@@ -30,7 +30,7 @@ task:
   sample_steps: 10
   iou_shapes: 32
   pictures: 4
-  eval_shapes: null          # every shape of val (200) and of the held-out family (100)
+  eval_shapes: null          # every shape of test (200) and ood_test (50)
   # its own table is its row alone: the baselines (VAE reconstruction, random latent,
   # retrieval) are rows of the main job's table, which evaluates this model beside them on the
   # same grasps (recipes/cond_fm_contacts.yaml); decoding them here too cost 2 of every 3

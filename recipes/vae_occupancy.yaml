@@ -8,11 +8,11 @@ data:
   n_shapes: 2000
   val_fraction: 0.1
   heldout_family: composite
-  n_heldout: 100
+  n_heldout: 100             # 50 in ood_val, 50 in ood_test; test: 200 shapes, as many as val
   grid_resolution: 32
   batch_size: 32
   # touches beyond one grasp (recipes/cond_fm_touches.yaml, refinement): the space each grasp's
-  # closing fingers swept without touching, and 8 grasps of every val and held-out shape
+  # closing fingers swept without touching, and 8 grasps of every shape outside train
   free_points: 64
   eval_grasps_per_shape: 8
 task:

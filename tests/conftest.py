@@ -261,3 +261,18 @@ def kill_after_first_checkpoint(command: list[str], env: dict[str, str], run_roo
     proc.wait()
     (run,) = (p for p in run_root.iterdir() if p.is_dir())
     return run
+
+
+def assert_same_metrics(actual: dict, expected: dict, system: str) -> None:
+    """``actual`` holds ``expected``'s metrics, to float32 rounding: committed values were
+    written on another CPU, whose kernels round in another order. The tiny vision-to-touch run
+    keeps two digits: its properties are read back from GASF images through arccos, which
+    magnifies rounding, and its R² and FID are differences of near-equal sums (R² about -300,
+    FID about 3e-4). An undefined metric (``None``) stays undefined."""
+    assert sorted(actual) == sorted(expected), "another set of metrics"
+    rel = 2e-2 if system == "vision_to_touch" else 1e-4
+    for key, value in expected.items():
+        if value is None:
+            assert actual[key] is None, key
+        else:
+            assert actual[key] == pytest.approx(value, rel=rel, abs=1e-6), f"{key} moved"

@@ -12,7 +12,7 @@ import logging
 import os
 import shutil
 import time
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -730,8 +730,10 @@ def evaluate_checkpoint(
     path: Path,
     task_settings: dict[str, Any] | None = None,
     trainer_settings: dict[str, Any] | None = None,
+    splits: Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """Test a checkpoint on its recipe's evaluation splits; the metrics in ``metrics.json``'s form.
+    """Test a checkpoint on its recipe's evaluation splits (``splits``: these instead, such as
+    ``("val", "ood_val")`` to choose a setting on); the metrics in ``metrics.json``'s form.
 
     ``task_settings`` change evaluation settings of the task first (``{"sample_steps": 5}``);
     they are recorded under ``"settings"``. ``trainer_settings`` change where it runs
@@ -755,6 +757,12 @@ def evaluate_checkpoint(
     if needed:
         task.use_evaluation_requirements(evaluation_checkpoints(recipe, needed, Path(path)))
     datamodule = stage_datamodule(recipe, task)
+    if splits:
+        if not hasattr(datamodule, "evaluate_on"):
+            raise UsageError(
+                f"{type(datamodule).__name__} evaluates the splits it chooses; drop --split"
+            )
+        datamodule.evaluate_on = tuple(splits)
     trained_on = recipe.cfg.get("trainer") or {}
     trainer_kwargs = {k: v for k, v in trained_on.items() if k in EVAL_TRAINER_KEYS}
     trainer_kwargs.update(trainer_settings or {})
@@ -774,6 +782,7 @@ def evaluate_checkpoint(
     return {
         **run_info(recipe.name, task, info.get("hash"), Path(path)),
         "settings": dict(task_settings or {}),
+        **({"splits": list(splits)} if splits else {}),
         "processes": trainer.world_size,
         "wall_time_s": {"test": round(time.perf_counter() - started, 2)},
         "metrics": _flatten(results),

@@ -85,8 +85,8 @@ def truncate(folder: Path) -> str:
 
 
 def remove_a_file(folder: Path) -> str:
-    (folder / "heldout.npz").unlink()
-    return "heldout.npz is missing"
+    (folder / "ood_test.npz").unlink()
+    return "ood_test.npz is missing"
 
 
 def garble_meta(folder: Path) -> str:
@@ -186,7 +186,7 @@ def test_a_killed_preparation_leaves_no_cache_and_the_next_one_rebuilds(tmp_path
     dm.setup()
     assert sorted(p.name for p in (cache / "data").iterdir()) == [dm.cache_dir.name]
     assert len(dm.splits["train"]) + len(dm.splits["val"]) == 120
-    assert len(dm.splits["heldout"]) == 4
+    assert len(dm.splits["ood_val"]) == len(dm.splits["ood_test"]) == 2
     load_prepared(dm.cache_dir)
 
 

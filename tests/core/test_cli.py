@@ -95,7 +95,7 @@ def test_list_filters(zoo_home):
 def test_fit_then_runs_lists_it(zoo_home):
     out = zoo_cli(zoo_home, "fit", "recipes/vae_occupancy.yaml", *TINY)
     assert out.returncode == 0, out.stderr
-    assert "val/iou" in out.stdout and "heldout/iou" in out.stdout
+    assert "test/iou" in out.stdout and "ood_test/iou" in out.stdout
     runs = zoo_cli(zoo_home, "runs")
     assert "vae_occupancy" in runs.stdout and "finished" in runs.stdout
     again = zoo_cli(zoo_home, "fit", "recipes/vae_occupancy.yaml", *TINY)
@@ -139,7 +139,7 @@ def test_eval_of_a_finished_run_reproduces_its_metrics(zoo_home):
     saved = json.loads(run.metrics_file.read_text())["metrics"]
     out = zoo_cli(zoo_home, "eval", str(run.best_checkpoint))
     assert out.returncode == 0, out.stderr
-    for key in ("val/iou", "heldout/iou", "val/bce"):
+    for key in ("test/iou", "ood_test/iou", "test/bce"):
         line = next(ln for ln in out.stdout.splitlines() if ln.split()[0] == key)
         assert abs(float(line.split()[1]) - saved[key]) < 1e-4
 

@@ -13,7 +13,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import REPO, zoo_in_process
+from conftest import REPO, assert_same_metrics, zoo_in_process
 
 RUNS = REPO / "tests" / "fixtures" / "runs"
 #: each system's main task and the recipe whose run holds it, by the system's name
@@ -83,15 +83,4 @@ def test_a_committed_checkpoint_evaluates(system, runs, tmp_path):
     metrics = json.loads(out.read_text())["metrics"]
     fitted = json.loads((Path(checkpoint(runs, system)).parents[1] / "metrics.json").read_text())
     fitted = fitted["metrics"]
-    # The same metrics, to float32 rounding: the committed runs were written on another CPU,
-    # whose kernels round in another order. The tiny vision-to-touch run keeps two digits: its
-    # properties are read back from GASF images through arccos, which magnifies rounding, and
-    # its R² and FID are differences of near-equal sums (R² about -300, FID about 3e-4).
-    assert sorted(metrics) == sorted(fitted)
-    rel = 2e-2 if system == "vision_to_touch" else 1e-4
-    for key, value in fitted.items():
-        if value is None:
-            assert metrics[key] is None, key
-            continue
-        expected = pytest.approx(value, rel=rel, abs=1e-6)
-        assert metrics[key] == expected, f"{key}: the evaluation differs from the one at fit time"
+    assert_same_metrics(metrics, fitted, system)

@@ -54,7 +54,7 @@ def test_ddp_metrics_equal_single_process_metrics(zoo_home, monkeypatch):
     (metrics_file,) = (zoo_home / "runs" / "vae_occupancy").glob("*/metrics.json")
     ddp = json.loads(metrics_file.read_text())
     assert ddp["processes"] == 2 and ddp["steps"] == 60
-    assert done.stdout.count("heldout/iou ") == 1  # only rank 0 prints
+    assert done.stdout.count("ood_test/iou ") == 1  # only rank 0 prints
     single = evaluate_checkpoint(ddp["checkpoint"], trainer_settings={"devices": 1})
     assert single["processes"] == 1
     assert set(single["metrics"]) == set(ddp["metrics"])

@@ -22,16 +22,16 @@ def test_fit_writes_the_run_and_a_second_fit_reports_it(zoo_home):
     assert Recipe.from_yaml((run / "recipe.yaml").read_text()).cfg == recipe.cfg
     metrics = result.metrics["metrics"]
     for key in (
-        "val/bce",
-        "val/kl",
-        "val/iou",
-        "val/iou_random_latent",
-        "heldout/iou",
-        "heldout/iou_random_latent",
+        "test/bce",
+        "test/kl",
+        "test/iou",
+        "test/iou_random_latent",
+        "ood_test/iou",
+        "ood_test/iou_random_latent",
     ):
         assert 0 <= metrics[key] < 10, key
     assert result.metrics["steps"] == 3
-    for key in ("val/sigma_spread", "val/entropy", "heldout/entropy"):
+    for key in ("test/sigma_spread", "test/entropy", "ood_test/entropy"):
         assert 0 <= metrics[key] < 1, key
     for picture in ("latent_interpolation.png", "latent_tsne.png"):  # Fig. 3 and the t-SNE
         assert (run / "pictures" / picture).stat().st_size > 2_000, picture
@@ -74,8 +74,12 @@ def test_required_stage_is_fitted_first_then_reused(tmp_path: Path, zoo_home):
     assert first.trained
     messages.clear()
     second = fit(
-        load_recipe(tmp_path / "needs_vae.yaml", [*overrides, "seed=5"]), echo=messages.append
+        load_recipe(tmp_path / "needs_vae.yaml", [*overrides, "task.vae.hidden=12"]),
+        echo=messages.append,
     )
     assert any("requires.vae: reusing vae_occupancy run" in m for m in messages)
     assert second.trained and second.run.path != first.run.path
     assert first.metrics["metrics"].keys() == second.metrics["metrics"].keys()
+    messages.clear()  # a seed reaches the required stage: its VAE is fitted at that seed
+    fit(load_recipe(tmp_path / "needs_vae.yaml", [*overrides, "seed=5"]), echo=messages.append)
+    assert any("requires.vae: no finished vae_occupancy run" in m for m in messages)

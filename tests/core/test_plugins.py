@@ -167,7 +167,7 @@ def test_a_plugin_denoiser_without_sizes_trains_in_the_main_jobs_flow_stage(site
     node = "task.denoiser={name: plug_net, hidden: 16}"
     result = fit(load_recipe(path, [*tiny(path, pictures=False), node]))
     assert "plugnet" in sys.modules and result.metrics["steps"] == 3
-    assert result.metrics["metrics"]["val/flow_warm/iou"] >= 0
+    assert result.metrics["metrics"]["test/flow_warm/iou"] >= 0
     task = zoo.load(result.run.best_checkpoint)
     assert type(task.denoiser).__name__ == "PlugNet"
     assert task.denoiser.net[0].in_features == 32 + 128 + 1  # the VAE's latent, the condition

@@ -27,7 +27,7 @@ def test_a_run_records_the_data_it_read(zoo_home):
     assert record == {
         "entry": entry.name,
         "format": 2,
-        "generator": 1,
+        "generator": 2,
         "checksum": hashlib.sha256(meta).hexdigest()[:16],
     }
 
@@ -36,14 +36,14 @@ def test_a_run_whose_generator_changed_is_fitted_again_saying_why(zoo_home, monk
     recipe = load_recipe(VAE, [*TINY, "task.pictures=0"])
     first = fit(recipe)
     before = json.loads(first.run.data_file.read_text())["data"]
-    monkeypatch.setattr(GraspDataModule, "generator_version", 2)
+    monkeypatch.setattr(GraspDataModule, "generator_version", 3)
     messages: list[str] = []
     again = fit(recipe, echo=messages.append)
     assert again.trained
     (line,) = [m for m in messages if "stale" in m]
-    assert "generator version was 1, now 2; fitting it again" in line
+    assert "generator version was 2, now 3; fitting it again" in line
     record = json.loads(again.run.data_file.read_text())["data"]
-    assert record["generator"] == 2
+    assert record["generator"] == 3
     assert record["entry"] != before["entry"]  # a later generator version: another entry
     messages.clear()
     assert not fit(recipe, echo=messages.append).trained  # now current: reused

@@ -1,4 +1,5 @@
-"""``zoo eval CHECKPOINT [SETTINGS]``: a checkpoint evaluated on its recipe's splits."""
+"""``zoo eval CHECKPOINT [SETTINGS] [--split S]``: a checkpoint evaluated on its recipe's reported
+splits (test and ood_test), or on the splits named (val and ood_val, to choose a setting on)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,19 @@ from zoo.errors import UsageError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("eval", help="evaluate a checkpoint on the val and held-out splits")
+    p = sub.add_parser(
+        "eval", help="evaluate a checkpoint on its reported splits (test and ood_test)"
+    )
     p.add_argument("checkpoint", type=Path, help="a zoo checkpoint (.ckpt)")
     p.add_argument(
         "settings",
         nargs="*",
         help="evaluation settings, e.g. task.sample_steps=5 or trainer.devices=1",
+    )
+    p.add_argument(
+        "--split",
+        action="append",
+        help="evaluate this split instead (repeatable): val and ood_val to choose a setting on",
     )
     p.add_argument(
         "--json", type=Path, metavar="FILE", help="also write the metrics, as metrics.json's, here"
@@ -28,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from zoo.runs import evaluate_checkpoint, is_primary_process
 
     settings = evaluation_settings(args.settings, ("task", "trainer"))
-    result = evaluate_checkpoint(args.checkpoint, settings["task"], settings["trainer"])
+    result = evaluate_checkpoint(args.checkpoint, settings["task"], settings["trainer"], args.split)
     if is_primary_process():
         print(format_metrics(result))
         if args.json:

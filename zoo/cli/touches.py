@@ -22,7 +22,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--touches", type=int, default=5, help="touches of each shape")
     p.add_argument("--samples", type=int, default=24, help="active: samples behind p")
     p.add_argument("--shapes", type=int, help="the first N shapes of each split (default: all)")
-    p.add_argument("--split", action="append", help="val, heldout (repeatable; default: both)")
+    p.add_argument(
+        "--split",
+        action="append",
+        help="test, ood_test, val, ... (repeatable; default: test and ood_test)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the first and the random touches")
     p.add_argument("--out", type=Path, default=Path("touches"), help="folder for the files")
 
@@ -32,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
 
     touch_settings = TouchSettings(
         touches=args.touches, samples=args.samples, shapes=args.shapes,
-        splits=tuple(args.split or ("val", "heldout")), seed=args.seed,
+        splits=tuple(args.split or TouchSettings.splits), seed=args.seed,
     )  # fmt: skip
     task_settings = evaluation_settings(args.settings, ("task",))["task"]
     paths = run_touch_experiment(args.checkpoint, task_settings, touch_settings, args.out)

@@ -4,6 +4,13 @@ Every system whose data are shapes (the grasp data, the voxel grids, the grasp v
 meshes) draws its splits here, so that one seed gives the same shapes in each: the training
 families alternate over ``n_shapes`` shapes, a seeded permutation picks the val ones, and a
 held-out family only appears in ``heldout``.
+
+With ``test_splits`` (the layout a system reports from; :data:`TEST_LAYOUT`), ``test`` holds
+fresh shapes of the training families, drawn the same way (the families alternate), as many as
+val unless said otherwise, and the held-out family is cut in two: ``ood_val`` (the shapes
+``heldout`` had, which earlier settings were chosen on) and ``ood_test`` (fresh ones). Every
+shape is named by its seed ``(data seed, stream, index)``, one stream a split, so no shape is
+in two splits.
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from zoo.errors import UsageError
+from zoo.errors import RecipeError, UsageError
 from zoo.geometry.mesh_io import load_mesh
 from zoo.geometry.shapes import FAMILIES, make_shape
 
@@ -71,6 +78,31 @@ def check_split_settings(
         raise ValueError(f"n_shapes must be at least 2 (train and val), got {n_shapes}")
 
 
+#: the splits of a system that reports on test: fit on train, choose on val and ood_val,
+#: report test and ood_test
+TEST_LAYOUT = ("train", "val", "test", "ood_val", "ood_test")
+#: the seed streams of the procedural splits (the second number of a shape's seed)
+_STREAM = {"pool": 0, "heldout": 2, "test": 5, "ood_test": 6}
+
+
+def check_test_size(n_test: int | None, n_val: int) -> int:
+    """The number of test items: ``n_test``, or as many as val (``None``).
+
+    Raises:
+        RecipeError: ``n_test`` is below the val split's size (a test split smaller than val
+            reports a noisier number than the one settings were chosen on).
+    """
+    if n_test is None:
+        return n_val
+    if n_test < n_val:
+        raise RecipeError(
+            f"data.n_test={n_test} is smaller than the val split ({n_val}): the reported split "
+            "must be at least as large as the one settings are chosen on; raise n_test or use "
+            "null (as many as val)"
+        )
+    return n_test
+
+
 def procedural_specs(
     n_shapes: int,
     families: Sequence[str],
@@ -78,24 +110,47 @@ def procedural_specs(
     n_heldout: int,
     val_fraction: float,
     seed: int,
+    test_splits: bool = False,
+    n_test: int | None = None,
 ) -> dict[str, list[ShapeSpec]]:
     """Shapes of each split: the training families alternate over ``n_shapes`` shapes, of which
     a ``val_fraction`` (chosen by a seeded permutation) are val; the held-out family only
-    appears in ``heldout``."""
+    appears in ``heldout``.
+
+    With ``test_splits`` the splits are :data:`TEST_LAYOUT`: ``n_test`` (``None``: as many as
+    val) fresh shapes of the training families are ``test``, and the ``n_heldout`` shapes of the
+    held-out family are halved: ``ood_val`` keeps the first half of ``heldout``'s, ``ood_test``
+    draws as many fresh ones.
+    """
     train_families = [f for f in families if f != heldout_family]
-    specs = [
-        ShapeSpec(train_families[i % len(train_families)], (seed, 0, i)) for i in range(n_shapes)
-    ]
+
+    def family_shapes(family_of: Callable[[int], str], stream: int, n: int) -> list[ShapeSpec]:
+        return [ShapeSpec(family_of(i), (seed, stream, i)) for i in range(n)]
+
+    def alternating(i: int) -> str:
+        return train_families[i % len(train_families)]
+
+    specs = family_shapes(alternating, _STREAM["pool"], n_shapes)
     order = np.random.default_rng((seed, 1)).permutation(n_shapes)
     n_val = max(1, round(val_fraction * n_shapes))
-    val = sorted(order[:n_val].tolist())
-    train = sorted(order[n_val:].tolist())
-    heldout = (
-        [ShapeSpec(heldout_family, (seed, 2, i)) for i in range(n_heldout)]
-        if heldout_family
-        else []
-    )
-    return {"train": [specs[i] for i in train], "val": [specs[i] for i in val], "heldout": heldout}
+    splits = {
+        "train": [specs[i] for i in sorted(order[n_val:].tolist())],
+        "val": [specs[i] for i in sorted(order[:n_val].tolist())],
+    }
+
+    def held(i: int) -> str:
+        return str(heldout_family)
+
+    if not test_splits:
+        splits["heldout"] = (
+            family_shapes(held, _STREAM["heldout"], n_heldout) if heldout_family else []
+        )
+        return splits
+    splits["test"] = family_shapes(alternating, _STREAM["test"], check_test_size(n_test, n_val))
+    half = (n_heldout + 1) // 2 if heldout_family else 0
+    splits["ood_val"] = family_shapes(held, _STREAM["heldout"], half)
+    splits["ood_test"] = family_shapes(held, _STREAM["ood_test"], half)
+    return splits
 
 
 def mesh_file_specs(
@@ -106,10 +161,15 @@ def mesh_file_specs(
     option: str = "meshes",
     example: str = "meshes/**/*.obj",
     family_of: Callable[[Path], str] | None = None,
+    test_splits: bool = False,
+    n_test: int | None = None,
 ) -> dict[str, list[ShapeSpec]]:
     """Shapes from the user's files (``option``: the data setting that names them, for errors);
     a file's family is ``family_of(path)``, by default the name of its folder, so that a
-    ShapeNet-like tree ``meshes/<category>/<id>.obj`` keeps its categories."""
+    ShapeNet-like tree ``meshes/<category>/<id>.obj`` keeps its categories. With
+    ``test_splits``, :data:`TEST_LAYOUT`: val and test (``n_test``, ``None``: as many as val)
+    from one seeded permutation of the files outside the held-out family, and the held-out
+    family's files halved at random into ``ood_val`` and ``ood_test``."""
     paths = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
     if not paths:
         raise UsageError(
@@ -125,8 +185,24 @@ def mesh_file_specs(
         )
     order = np.random.default_rng((seed, 1)).permutation(len(rest))
     n_val = max(1, round(val_fraction * len(rest)))
+    if not test_splits:
+        return {
+            "train": [rest[i] for i in sorted(order[n_val:])],
+            "val": [rest[i] for i in sorted(order[:n_val])],
+            "heldout": heldout,
+        }
+    n_test = check_test_size(n_test, n_val)
+    if n_val + n_test >= len(rest):
+        raise UsageError(
+            f"data.{option}={pattern!r}: {len(rest)} files outside the held-out family leave "
+            f"none for training after {n_val} val and {n_test} test ones; add files or lower "
+            "data.val_fraction / data.n_test"
+        )
+    ood = np.random.default_rng((seed, 4)).permutation(len(heldout))
     return {
-        "train": [rest[i] for i in sorted(order[n_val:])],
+        "train": [rest[i] for i in sorted(order[n_val + n_test :])],
         "val": [rest[i] for i in sorted(order[:n_val])],
-        "heldout": heldout,
+        "test": [rest[i] for i in sorted(order[n_val : n_val + n_test])],
+        "ood_val": [heldout[i] for i in sorted(ood[: (len(heldout) + 1) // 2])],
+        "ood_test": [heldout[i] for i in sorted(ood[(len(heldout) + 1) // 2 :])],
     }

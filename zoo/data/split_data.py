@@ -33,9 +33,16 @@ from zoo.recipe import data_hash
 
 log = logging.getLogger("zoo")
 
-#: the splits of the built-in data, in order; evaluation runs on val and the held-out family
-SPLITS = ("train", "val", "heldout")
-EVAL_SPLITS = ("val", "heldout")
+#: the splits of the built-in data, in order: fit on train; choose (``best.ckpt``, a sampling
+#: temperature, a recipe setting) on val and ood_val; report test and ood_test. Data made
+#: before test splits (``heldout``: the held-out family whole) report val and heldout
+SPLITS = ("train", "val", "test", "ood_val", "ood_test", "heldout")
+#: what ``zoo fit`` evaluates after training, where the data has a test split
+REPORTED_SPLITS = ("test", "ood_test")
+#: what settings are chosen on: ``zoo eval CKPT --split val --split ood_val``
+TUNING_SPLITS = ("val", "ood_val")
+#: what data without a test split evaluates (its val was chosen on too: say so where reported)
+UNSPLIT_EVAL_SPLITS = ("val", "heldout")
 
 
 class SplitDataModule(L.LightningDataModule):
@@ -73,6 +80,9 @@ class SplitDataModule(L.LightningDataModule):
         #: sweep vary the order, not the data)
         self.train_seed = seed
         self.splits: dict[str, Any] = {}
+        #: the splits evaluated after training, when not the default (:attr:`eval_splits`);
+        #: ``zoo eval --split`` sets it
+        self.evaluate_on: tuple[str, ...] | None = None
 
     def data_identity(self) -> dict[str, Any] | None:
         """What a run records of the data it read, to be checked before the run is reused
@@ -92,9 +102,24 @@ class SplitDataModule(L.LightningDataModule):
 
     @property
     def eval_splits(self) -> list[str]:
-        """The splits evaluated after training, in the order of the test dataloaders."""
+        """The splits evaluated after training, in the order of the test dataloaders:
+        :attr:`evaluate_on` when set, else :data:`REPORTED_SPLITS` where the data has a test
+        split, else :data:`UNSPLIT_EVAL_SPLITS`; those the data lacks are left out.
+
+        Raises:
+            RecipeError: :attr:`evaluate_on` names a split the data does not have.
+        """
         self.setup()
-        return [s for s in EVAL_SPLITS if s in self.splits]
+        if self.evaluate_on is not None:
+            missing = [s for s in self.evaluate_on if s not in self.splits]
+            if missing:
+                raise RecipeError(
+                    f"split(s) {', '.join(missing)} not in this data; it has "
+                    f"{', '.join(s for s in self.splits if s != 'train')}"
+                )
+            return list(self.evaluate_on)
+        default = REPORTED_SPLITS if "test" in self.splits else UNSPLIT_EVAL_SPLITS
+        return [s for s in default if s in self.splits]
 
     def _process(self) -> tuple[int, int]:
         """``(rank, world_size)`` of this process under the attached Trainer (``(0, 1)``
@@ -145,8 +170,8 @@ class SplitDataModule(L.LightningDataModule):
         return self._eval_loader("val")
 
     def test_dataloader(self) -> list[DataLoader]:
-        """Val, then the held-out family when there is one (``dataloader_idx`` 0 and 1); each
-        process evaluates its own shard, no item twice."""
+        """One loader per split of :attr:`eval_splits` (``dataloader_idx`` in its order: test,
+        then ood_test); each process evaluates its own shard, no item twice."""
         self._check_every_process_has_an_item(self.eval_splits)
         return [self._eval_loader(s) for s in self.eval_splits]
 

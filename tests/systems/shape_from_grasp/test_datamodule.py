@@ -11,6 +11,7 @@ import torch
 import trimesh
 from conftest import TINY_DATA, ZOO, zoo_env
 
+from zoo.errors import RecipeError
 from zoo.recipe import load_recipe
 from zoo.registry import DATAMODULES, RegistryError
 from zoo.systems.shape_from_grasp.datamodule import GraspDataModule
@@ -22,17 +23,36 @@ def tiny_datamodule(*overrides: str) -> GraspDataModule:
     return DATAMODULES.build(recipe.cfg["data"], "data")
 
 
-def test_splits_are_by_shape_and_the_heldout_family_is_never_trained_on():
+def test_splits_are_by_shape_test_is_drawn_as_val_and_the_heldout_family_is_halved():
+    from zoo.data.shape_specs import procedural_specs
+
     dm = tiny_datamodule("data.n_shapes=12", "data.n_heldout=3")
     dm.setup()
-    train, val, heldout = dm.splits["train"], dm.splits["val"], dm.splits["heldout"]
-    assert (len(train), len(val), len(heldout)) == (11, 1, 3)
-    names = train.families
-    assert {names[f] for f in heldout.arrays["family"]} == {"composite"}
-    assert "composite" not in {names[f] for f in train.arrays["family"]}
-    assert "composite" not in {names[f] for f in val.arrays["family"]}
-    # no shape appears in two splits: compare the query points
-    assert not any(np.allclose(v, t) for v in val.arrays["points"] for t in train.arrays["points"])
+    assert list(dm.splits) == ["train", "val", "test", "ood_val", "ood_test"]
+    sizes = {name: len(split) for name, split in dm.splits.items()}
+    assert sizes == {"train": 11, "val": 1, "test": 1, "ood_val": 2, "ood_test": 2}
+    names = dm.splits["train"].families
+    family = {k: {names[f] for f in v.arrays["family"]} for k, v in dm.splits.items()}
+    assert family["ood_val"] == family["ood_test"] == {"composite"}
+    assert "composite" not in family["train"] | family["val"] | family["test"]
+    # no shape appears in two splits: their seeds differ, and so do their query points
+    c = dm.config
+    specs = procedural_specs(12, c["families"], "composite", 3, c["val_fraction"], c["seed"], True)
+    seeds = [spec.seed for split in specs.values() for spec in split]
+    assert len(seeds) == len(set(seeds)) == 17
+    points = {k: v.arrays["points"] for k, v in dm.splits.items()}
+    for a, b in [("train", "val"), ("train", "test"), ("val", "test"), ("ood_val", "ood_test")]:
+        assert not any(np.allclose(x, y) for x in points[a] for y in points[b]), (a, b)
+    # ood_val keeps shapes the whole held-out family had; ood_test's are new
+    old = procedural_specs(12, c["families"], "composite", 3, c["val_fraction"], c["seed"])
+    assert {s.seed for s in specs["ood_val"]} <= {s.seed for s in old["heldout"]}
+    assert not {s.seed for s in specs["ood_test"]} & {s.seed for s in old["heldout"]}
+    assert dm.eval_splits == ["test", "ood_test"]
+
+
+def test_a_test_split_smaller_than_val_is_refused():
+    with pytest.raises(RecipeError, match=r"n_test=1 is smaller than the val split \(2\)"):
+        tiny_datamodule("data.n_shapes=20", "data.n_test=1")
 
 
 def test_batches_have_the_documented_keys_shapes_and_frames():
@@ -130,9 +150,11 @@ def test_users_meshes_become_the_dataset_with_folder_families(tmp_path):
     write_meshes(tmp_path / "meshes")
     dm = tiny_datamodule(f"data.meshes={tmp_path}/meshes/**/*.*", "data.heldout_family=balls")
     dm.setup()
-    assert len(dm.splits["train"]) + len(dm.splits["val"]) == 3 and len(dm.splits["heldout"]) == 2
-    names = dm.splits["heldout"].families
-    assert {names[f] for f in dm.splits["heldout"].arrays["family"]} == {"balls"}
+    sizes = {name: len(split) for name, split in dm.splits.items()}
+    assert sizes == {"train": 1, "val": 1, "test": 1, "ood_val": 1, "ood_test": 1}
+    names = dm.splits["ood_val"].families
+    for split in ("ood_val", "ood_test"):
+        assert {names[f] for f in dm.splits[split].arrays["family"]} == {"balls"}
     mesh = dm.splits["train"].mesh(0)
     assert mesh.is_watertight
     assert np.isclose(mesh.extents.max(), 0.9, atol=1e-3) and np.allclose(

@@ -59,7 +59,7 @@ def test_required_stages_run_once_and_share_the_vae(main_run):
 def test_metrics_table_has_every_row_on_both_splits(main_run):
     _, result, _ = main_run
     saved = json.loads(result.run.metrics_file.read_text())["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         for row in ROWS:
             for metric in SHAPE_METRICS:
                 value = saved[f"{split}/{row}/{metric}"]
@@ -69,7 +69,7 @@ def test_metrics_table_has_every_row_on_both_splits(main_run):
 def test_the_table_gives_paired_differences_against_retrieval(main_run):
     _, result, _ = main_run
     saved = json.loads(result.run.metrics_file.read_text())["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         for versus in ("nearest_shape", "flow_warm"):
             for metric in ("iou", "extdf", "rayv"):
                 key = f"{split}_difference/model_vs_{versus}/{metric}"
@@ -80,12 +80,12 @@ def test_the_table_gives_paired_differences_against_retrieval(main_run):
                 )
                 assert mean == pytest.approx(expected, abs=1e-5), key
                 assert low <= mean <= high, key
-    assert "val_difference" in result.console and "model_vs_nearest_shape" in result.console
+    assert "test_difference" in result.console and "model_vs_nearest_shape" in result.console
 
 
 def test_pictures_are_written(main_run):
     _, result, _ = main_run
-    pictures = list((result.run.path / "pictures").glob("val_*.png"))
+    pictures = list((result.run.path / "pictures").glob("test_*.png"))
     assert pictures and all(p.stat().st_size > 10_000 for p in pictures)
 
 
@@ -165,18 +165,34 @@ def test_eval_of_the_flow_checkpoint_prints_the_table_with_the_compared_rows(mai
         home, "eval", str(result.run.best_checkpoint), "--json", str(tmp_path / "eval.json")
     )
     assert out.returncode == 0, out.stderr
-    assert "heldout:" in out.stdout and "iou ↑" in out.stdout and "chamfer ↓" in out.stdout
+    assert "ood_test:" in out.stdout and "iou ↑" in out.stdout and "chamfer ↓" in out.stdout
     for row in ROWS:  # flow_warm, the compared stage, among them
         assert f"  {row} " in out.stdout, row
     # the fit's own evaluation and `zoo eval` of its checkpoint draw the same random numbers
     evaluated = json.loads((tmp_path / "eval.json").read_text())["metrics"]
     fitted = json.loads(result.run.metrics_file.read_text())["metrics"]
-    assert set(evaluated) == set(fitted) and "val/flow_warm/iou" in evaluated
+    assert set(evaluated) == set(fitted) and "test/flow_warm/iou" in evaluated
     for key, value in fitted.items():
         if value is None:  # undefined at this size (too few shapes), null in JSON
             assert evaluated[key] is None, key
         else:
             assert evaluated[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+
+
+def test_eval_on_the_tuning_splits_chooses_a_setting_without_touching_test(main_run, tmp_path):
+    home, result, _ = main_run
+    checkpoint = str(result.run.best_checkpoint)
+    out = zoo_at(home, "eval", checkpoint, "task.sample_temperature=1.0", "--split", "val",
+                 "--split", "ood_val", "--json", str(tmp_path / "val.json"))  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    record = json.loads((tmp_path / "val.json").read_text())
+    assert record["splits"] == ["val", "ood_val"]
+    assert {k.split("/")[0] for k in record["metrics"]} == {
+        "val", "ood_val", "val_difference", "ood_val_difference"
+    }  # fmt: skip
+    wrong = zoo_at(home, "eval", checkpoint, "--split", "heldout")
+    assert wrong.returncode == 2
+    assert "split(s) heldout not in this data; it has val, test, ood_val, ood_test" in wrong.stderr
 
 
 @pytest.mark.slow  # issue 37: the fast suite's budget; its command has fast tests
@@ -247,7 +263,7 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
                   "--touches", "2", "--samples", "2", "--shapes", "1", "--out", str(out_dir))  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     record = json.loads((out_dir / "touches.json").read_text())
-    assert record["shapes"] == {"val": 1, "heldout": 1} and record["refine_steps"] == 2
+    assert record["shapes"] == {"test": 1, "ood_test": 1} and record["refine_steps"] == 2
     cells = {(v["split"], v["policy"], v["touches"], v["estimate"]) for v in record["values"]}
     assert record["estimates"] == ["model", "model_unrefined", "retrieval"]  # refining
     assert len(cells) == 2 * 2 * 2 * 3  # splits x policies x touches x estimates
@@ -255,7 +271,7 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     # touch 1 is the same candidate for both policies: the same estimate
     first = {(v["split"], v["policy"]): v["iou"] for v in record["values"]
              if v["touches"] == 1 and v["estimate"] == "model"}  # fmt: skip
-    assert first[("val", "active")] == first[("val", "random")]
+    assert first[("test", "active")] == first[("test", "random")]
     assert "| active | model |" in (out_dir / "touches_table.md").read_text()
     assert (out_dir / "touches.png").stat().st_size > 10_000
     assert len((out_dir / "touches_table.csv").read_text().splitlines()) == 1 + len(cells)
@@ -268,7 +284,7 @@ def test_eval_with_refinement_adds_the_refined_row_and_its_paired_difference(mai
     assert out.returncode == 0, out.stderr
     refined = json.loads((tmp_path / "eval.json").read_text())["metrics"]
     fitted = json.loads(result.run.metrics_file.read_text())["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         assert 0 <= refined[f"{split}/flow_gaussian_refined/iou"] <= 1
         # the unrefined row is the fit's own: refinement is a row beside the model, not instead
         assert refined[f"{split}/flow_gaussian/iou"] == pytest.approx(

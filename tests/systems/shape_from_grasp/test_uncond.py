@@ -31,7 +31,7 @@ def test_unconditional_run_reports_generative_metrics_only(uncond_run):
     assert result.metrics["row"] == "flow_gaussian"
     assert {k.split("/")[-1] for k in metrics} == {"mmd2", "coverage", "density"}
     assert {k.split("/")[1] for k in metrics} == {"flow_gaussian", "vae_recon", "random_latent"}
-    assert metrics["val/vae_recon/coverage"] == 1.0  # the val latents against themselves
+    assert metrics["test/vae_recon/coverage"] == 1.0  # the test latents against themselves
 
 
 def test_eval_takes_task_settings_and_records_them(uncond_run):

@@ -36,10 +36,13 @@ def test_voxel_grids_are_the_grasp_datas_shapes(zoo_home):
     voxels = VoxelDataModule(resolution=16, **common)
     grasps = GraspDataModule(grid_resolution=16, n_surface_samples=16, grasps_per_shape=1,
                              n_uniform=8, n_surface=8, **common)  # fmt: skip
-    for split in ("train", "val", "heldout"):
-        n = len(grasps.family_names(split))
-        assert np.array_equal(voxels.grids(split), grasps.shape_grids(split, range(n)))
-        assert [voxels.families[i] for i in voxels.labels(split)] == grasps.family_names(split)
+    # the voxel data has no test split yet: its val and the whole held-out family are the
+    # grasp data's val and, in part, its ood_val
+    for split, theirs in (("train", "train"), ("val", "val"), ("heldout", "ood_val")):
+        n = len(grasps.family_names(theirs))
+        assert np.array_equal(voxels.grids(split)[:n], grasps.shape_grids(theirs, range(n)))
+        labels = voxels.labels(split)[:n]
+        assert [voxels.families[i] for i in labels] == grasps.family_names(theirs)
     item = voxels.dataset("val")[0]
     assert item["grid"].shape == (16, 16, 16) and item["grid"].dtype == torch.bool
     assert set(item) == {"grid", "family", "index", "prompt", "views"}

@@ -14,7 +14,12 @@ import torch
 from torch.utils.data import Dataset
 
 from zoo.data.cache import CacheFolder, CacheWriter
-from zoo.data.shape_specs import check_split_settings, mesh_file_specs, procedural_specs
+from zoo.data.shape_specs import (
+    check_split_settings,
+    check_test_size,
+    mesh_file_specs,
+    procedural_specs,
+)
 from zoo.data.split_data import SplitDataModule, versioned_key
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
@@ -43,6 +48,7 @@ _PER_GRASP = (
 #: settings added after datasets were prepared without them: at these values they are left out
 #: of the data hash, so that those datasets stay valid
 _DATA_DEFAULTS = {
+    "n_test": None,
     "surface_sampler": "uniform",
     "sharp_angle": 30.0,
     "free_points": 0,
@@ -132,16 +138,21 @@ class GraspDataModule(SplitDataModule):
     """Procedural shapes with simulated grasps, standing in for the paper's ShapeNet grasps.
 
     Shapes alternate over ``families`` (less ``heldout_family``) and are split by shape into
-    train and val; ``heldout_family`` shapes form the ``heldout`` split, never seen in training
-    (the paper's out-of-distribution question, Fig. 7). With ``meshes`` (a glob), the user's mesh
-    files replace the procedural shapes; a file's family is its folder's name.
+    train and val; ``test`` holds fresh shapes drawn the same way. ``heldout_family`` shapes,
+    never seen in training (the paper's out-of-distribution question, Fig. 7), form ``ood_val``
+    and ``ood_test`` (:func:`zoo.data.shape_specs.procedural_specs`). ``best.ckpt`` and every
+    setting are chosen on val (and ood_val); ``zoo fit`` reports test and ood_test. With
+    ``meshes`` (a glob), the user's mesh files replace the procedural shapes; a file's family is
+    its folder's name.
 
     Args:
         n_shapes: procedural shapes of the training families (train + val).
         val_fraction: share of them in the val split.
         families: procedural families to draw from (see ``zoo.geometry.FAMILIES``).
-        heldout_family: family kept out of train and val (``null``: none).
-        n_heldout: shapes in the held-out split.
+        heldout_family: family kept out of train, val and test (``null``: none).
+        n_heldout: shapes of the held-out family, half in ood_val, half in ood_test.
+        n_test: shapes of the training families in test (``null``: as many as val; never
+            fewer).
         meshes: glob of mesh files to use instead of procedural shapes.
         repair: try to repair mesh files that are not watertight instead of refusing them.
         n_uniform: query points per shape drawn uniformly in the cube.
@@ -154,8 +165,8 @@ class GraspDataModule(SplitDataModule):
         grid_resolution: voxels per side of the ground-truth occupancy grid.
         n_surface_samples: surface points per shape for evaluation.
         grasps_per_shape: grasps simulated per shape.
-        eval_grasps_per_shape: grasps simulated per val and held-out shape (``null``: as
-            ``grasps_per_shape``), for evaluations that touch a shape several times.
+        eval_grasps_per_shape: grasps simulated per shape of every split but train (``null``:
+            as ``grasps_per_shape``), for evaluations that touch a shape several times.
         max_contacts: contact slots per grasp (padded, with a mask).
         free_points: free-space points kept per grasp: where the closing fingers swept without
             touching, at least 0.01 from the surface (:func:`zoo.geometry.simulate_grasps`;
@@ -169,10 +180,12 @@ class GraspDataModule(SplitDataModule):
             result does not depend on it.
     """
 
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out family whole)
+    generator_version = 2
     #: recipe settings of this datamodule at a tiny size (tests, a first try): runs in seconds
     tiny: tuple[str, ...] = (
         "n_shapes=8",
-        "n_heldout=2",
+        "n_heldout=4",  # 2 in ood_val, 2 in ood_test
         "grid_resolution=8",
         "n_surface_samples=64",
         "grasps_per_shape=2",
@@ -188,6 +201,7 @@ class GraspDataModule(SplitDataModule):
         families: tuple[str, ...] = FAMILIES,
         heldout_family: str | None = "composite",
         n_heldout: int = 100,
+        n_test: int | None = None,
         meshes: str | None = None,
         repair: bool = False,
         n_uniform: int = 512,
@@ -210,6 +224,8 @@ class GraspDataModule(SplitDataModule):
     ) -> None:
         super().__init__(batch_size, num_workers, seed)
         check_split_settings(families, heldout_family, meshes is None, val_fraction, n_shapes)
+        if meshes is None:
+            check_test_size(n_test, max(1, round(val_fraction * n_shapes)))
         counts = {
             "batch_size": batch_size,
             "grid_resolution": grid_resolution,
@@ -286,16 +302,15 @@ class GraspDataModule(SplitDataModule):
         """Prepare every shape of the data node into ``writer``'s folder."""
         c = self.config
         if c["meshes"] is not None:
-            specs = mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
+            specs = mesh_file_specs(
+                c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"],
+                test_splits=True, n_test=c["n_test"],
+            )  # fmt: skip
         else:
             specs = procedural_specs(
-                c["n_shapes"],
-                c["families"],
-                c["heldout_family"],
-                c["n_heldout"],
-                c["val_fraction"],
-                c["seed"],
-            )
+                c["n_shapes"], c["families"], c["heldout_family"], c["n_heldout"],
+                c["val_fraction"], c["seed"], test_splits=True, n_test=c["n_test"],
+            )  # fmt: skip
         log.info("data: preparing %s", self.cache_dir)
         meta = {"config": c, "settings": vars(self.settings)}
         workers = c["prepare_workers"] or os.cpu_count() or 1
@@ -336,7 +351,7 @@ class GraspDataModule(SplitDataModule):
     # -- loaders ----------------------------------------------------------------------------------
 
     def dataset(self, split: str, random_grasp: bool | None = None) -> ShapeGraspDataset:
-        """The items of ``split`` (``train``, ``val`` or ``heldout``)."""
+        """The items of ``split`` (one of :data:`zoo.data.shape_specs.TEST_LAYOUT`)."""
         train = split == "train"
         return ShapeGraspDataset(
             self._split(split),

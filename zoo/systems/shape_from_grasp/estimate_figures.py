@@ -1,4 +1,5 @@
-"""The pictures of the flow stage's evaluation: each val shape beside its estimates (the paper's Fig. 5)."""
+"""The pictures of the flow stage's evaluation: each pictured shape of the first evaluated split
+(test) beside its estimates (the paper's Fig. 5)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ import torch
 
 
 class ShapeEstimateFigures:
-    """Collects val shapes with their estimates, then pictures each in a PNG (the task chooses
-    which: those of index below its ``pictures``, so every process pictures its own)."""
+    """Collects shapes of one split with their estimates, then pictures each in a PNG (the task
+    chooses which: those of index below its ``pictures``, so every process pictures its own)."""
 
     def __init__(self) -> None:
         self.figures: list[dict[str, Any]] = []
@@ -20,11 +21,14 @@ class ShapeEstimateFigures:
         batch: dict[str, torch.Tensor],
         i: int,
         estimates: dict[str, torch.Tensor],
+        split: str,
     ) -> None:
-        """Keep item ``i`` of a val batch with its estimated grids ``(R, R, R)`` by row name."""
+        """Keep item ``i`` of a ``split`` batch with its estimated grids ``(R, R, R)`` by row
+        name."""
         mask = batch["contact_mask"][i]
         self.figures.append(
             {
+                "split": split,
                 "index": int(batch["index"][i]),
                 "truth": batch["grid"][i].float().cpu().numpy(),
                 "estimates": {k: v.cpu().numpy() for k, v in estimates.items()},
@@ -34,7 +38,7 @@ class ShapeEstimateFigures:
         )
 
     def write(self, folder: Path) -> list[Path]:
-        """``val_<index>.png`` for each collected shape, in ``folder``; returns the paths."""
+        """``<split>_<index>.png`` for each collected shape, in ``folder``; returns the paths."""
         from zoo.systems.shape_from_grasp.shape_estimates import plot_shape_estimates
 
         return [
@@ -43,8 +47,8 @@ class ShapeEstimateFigures:
                 f["estimates"],
                 f["contacts"],
                 f["normals"],
-                folder / f"val_{f['index']:04d}.png",
-                title=f"val shape {f['index']}",
+                folder / f"{f['split']}_{f['index']:04d}.png",
+                title=f"{f['split']} shape {f['index']}",
             )
             for f in self.figures
         ]

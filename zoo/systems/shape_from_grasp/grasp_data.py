@@ -70,7 +70,6 @@ from zoo.geometry.occupancy import (
 from zoo.moved import moved_name
 from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, simulate_grasps
 
-SPLITS = ("train", "val", "heldout")
 FINGERS = 4
 FORMAT_VERSION = 2  # 2: meta.json's "files" holds each file's size and sha256
 
@@ -96,7 +95,7 @@ class PrepareSettings:
     eval_grasps_per_shape: int | None = None
 
     def for_split(self, split: str) -> PrepareSettings:
-        """The settings of ``split``'s shapes: val and held-out shapes get
+        """The settings of ``split``'s shapes: every split but train gets
         ``eval_grasps_per_shape`` grasps when it is set."""
         if split == "train" or self.eval_grasps_per_shape is None:
             return self

@@ -388,8 +388,8 @@ class LatentFlowTask(LatentGenerativeTask):
                 probs, batch["grid"], batch["surface"], latents[row], real, surface_seeds,
                 batch["index"],
             )  # fmt: skip
-        if split == "val":
-            self._collect_figures(batch, grids)
+        if split == self.shape_data.eval_splits[0]:
+            self._collect_figures(batch, grids, split)
 
     def differenced_rows(self) -> list[str]:
         """The rows the model is compared with shape by shape: each compared stage and the
@@ -414,25 +414,26 @@ class LatentFlowTask(LatentGenerativeTask):
                     )
 
     def _collect_figures(
-        self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor]
+        self, batch: dict[str, torch.Tensor], grids: dict[str, torch.Tensor], split: str
     ) -> None:
-        """Keep the val shapes of index below ``pictures`` (whichever process sees them) with
-        their estimates, and with ``probability_samples`` the mean of that many samples."""
+        """Keep the shapes of ``split`` (the first evaluated) of index below ``pictures``
+        (whichever process sees them) with their estimates, and with ``probability_samples``
+        the mean of that many samples."""
         R = batch["grid"].shape[-1]
         for i in torch.nonzero(batch["index"] < self.pictures).flatten().tolist():
             estimates = {k: v[i] for k, v in grids.items()}
             if self.probability_samples > 0:  # the paper's Fig. 5: mean over sampled shapes
                 k = self.probability_samples
                 one = {key: v[i : i + 1].expand(k, *v.shape[1:]) for key, v in batch.items()}
-                z = self.generate(one, split="val", draw=torch.arange(1, k + 1))
+                z = self.generate(one, split=split, draw=torch.arange(1, k + 1))
                 estimates[f"mean of {k}"] = decode_grid(self.vae, z, R).mean(0)
-            self._figures.add(batch, i, estimates)
+            self._figures.add(batch, i, estimates, split)
 
     def on_test_epoch_end(self) -> None:
         super().on_test_epoch_end()
         self._log_differences()
 
     def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
-        """The shape estimates of the first :attr:`pictures` val shapes, gathered by the
-        evaluation (:meth:`test_step`)."""
+        """The shape estimates of the first :attr:`pictures` shapes of the first evaluated split
+        (test), gathered by the evaluation (:meth:`test_step`)."""
         return {"shape_estimates": self._figures.write(folder)} if self._figures.figures else {}

@@ -35,6 +35,7 @@ from tqdm.auto import tqdm
 
 from zoo.checkpoint import load as load_checkpoint
 from zoo.checkpoint import recipe_datamodule
+from zoo.data.split_data import REPORTED_SPLITS
 from zoo.errors import UsageError
 from zoo.geometry.occupancy import OccupancyOracle
 from zoo.metrics import paired_bootstrap
@@ -64,7 +65,7 @@ class TouchSettings:
     touches: int = 5
     samples: int = 24
     shapes: int | None = None
-    splits: tuple[str, ...] = ("val", "heldout")
+    splits: tuple[str, ...] = REPORTED_SPLITS
     n_directions: int = 16
     n_rolls: int = 4
     seed: int = 0
