@@ -1,6 +1,7 @@
 # The Vision2Touch paper's single-image baseline: a CNN from a surface's -45° image straight to its 15 tactile
 # properties, beside the per-property training mean, with per-property R² and MAE, their means
-# and the FID of the GASF codes on val and on the held-out material types. The built-in surfaces
+# and the FID of the GASF codes on test and on the held-out types' test half (ood_test; best.ckpt is
+# chosen on val). The built-in surfaces
 # stand in for the Surface Property Synesthesia data (docs/DATA.md). CPU size, a few minutes.
 # Robustness (the paper's Table 2): zoo eval CKPT task.perturbation=gaussian (README, "Vision to touch").
 description: CNN regression of 15 tactile properties from one surface image, CPU size

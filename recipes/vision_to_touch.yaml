@@ -2,7 +2,8 @@
 # tactile properties (U-Net generator, PatchGAN critic, gradient penalty, feature matching,
 # visual-tactile cluster fusion), the properties read back from the code's diagonal. It prints
 # the paper's Table 1: per-property R² and MAE, their means and FID of the GAN, the CNN regressor
-# (tactile_regression.yaml, required) and the training mean, on val and on the held-out types.
+# (tactile_regression.yaml, required) and the training mean, on test and on the held-out types'
+# test half (ood_test; best.ckpt is chosen on val).
 # Stages: surfaces, FID features, clusters, CNN regressor, GAN; from an empty cache in about
 # 22 minutes here (the CPU size; recipes/paper/vision_to_touch.yaml is the paper's).
 # Table 2: recipes/sweeps/seed002_ablation.yaml (README, "Vision to touch").

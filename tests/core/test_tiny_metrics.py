@@ -4,8 +4,8 @@
 ``tests/fixtures/tiny_metrics.json`` was written by ``python tests/fixtures/tiny_runs.py
 metrics`` at the commit before the systems moved into ``zoo/systems/``; two such runs in fresh
 processes gave equal dicts (``==``). A change that means to alter results regenerates it in a
-commit that says why (the shape-from-grasp values were written again when its data got test
-splits). They are compared to float32 rounding (``assert_same_metrics``). On another CPU the
+commit that says why (the shape-from-grasp and vision-to-touch values were written again when their data
+got test splits). They are compared to float32 rounding (``assert_same_metrics``). On another CPU the
 kernels round in another order, and a tiny GAN's or video model's training drifts far from
 those digits (MAE 10-20% off): vision to touch and the world model were written again on the
 CI machine's CPU (AMD EPYC) when that happened.

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from zoo.errors import RecipeError, UsageError
+from zoo.data.split_data import check_test_size
+from zoo.errors import UsageError
 from zoo.geometry.mesh_io import load_mesh
 from zoo.geometry.shapes import FAMILIES, make_shape
 
@@ -83,24 +84,6 @@ def check_split_settings(
 TEST_LAYOUT = ("train", "val", "test", "ood_val", "ood_test")
 #: the seed streams of the procedural splits (the second number of a shape's seed)
 _STREAM = {"pool": 0, "heldout": 2, "test": 5, "ood_test": 6}
-
-
-def check_test_size(n_test: int | None, n_val: int) -> int:
-    """The number of test items: ``n_test``, or as many as val (``None``).
-
-    Raises:
-        RecipeError: ``n_test`` is below the val split's size (a test split smaller than val
-            reports a noisier number than the one settings were chosen on).
-    """
-    if n_test is None:
-        return n_val
-    if n_test < n_val:
-        raise RecipeError(
-            f"data.n_test={n_test} is smaller than the val split ({n_val}): the reported split "
-            "must be at least as large as the one settings are chosen on; raise n_test or use "
-            "null (as many as val)"
-        )
-    return n_test
 
 
 def procedural_specs(

@@ -221,6 +221,24 @@ def check_val_split(n: int, val_fraction: float, setting: str, word: str) -> int
     return n_val
 
 
+def check_test_size(n_test: int | None, n_val: int) -> int:
+    """The number of test items: ``n_test``, or as many as val (``None``).
+
+    Raises:
+        RecipeError: ``n_test`` is below the val split's size (a test split smaller than val
+            reports a noisier number than the one settings were chosen on).
+    """
+    if n_test is None:
+        return n_val
+    if n_test < n_val:
+        raise RecipeError(
+            f"data.n_test={n_test} is smaller than the val split ({n_val}): the reported split "
+            "must be at least as large as the one settings are chosen on; raise n_test or use "
+            "null (as many as val)"
+        )
+    return n_test
+
+
 def data_config(
     cls: type, arguments: Mapping[str, Any], loader_only: Collection[str]
 ) -> dict[str, Any]:

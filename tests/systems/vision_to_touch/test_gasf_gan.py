@@ -231,14 +231,14 @@ def test_the_gan_recipe_prints_table_1_and_samples_one_image(zoo_home, tmp_path,
 
     result = fit(load_recipe(RECIPE, tiny(RECIPE, pictures=True)))
     metrics = result.metrics["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         for row in ("gan", "cnn", "train_mean"):
             assert np.isfinite(metrics[f"{split}/{row}/mean_mae"]), (split, row)
     assert (result.run.path / "pictures" / "property_estimates.png").is_file()
     # the cnn row is the required regression stage's CNN, the clusters the cluster stage's
     (regression,) = (zoo_home / "runs" / "tactile_regression").glob("*/metrics.json")
     own = json.loads(regression.read_text())["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         assert metrics[f"{split}/cnn/mean_mae"] == pytest.approx(own[f"{split}/cnn/mean_mae"])
     gan = torch.load(result.run.best_checkpoint, weights_only=False)["state_dict"]
     (clusters,) = (zoo_home / "runs" / "vt_clusters").glob("*/checkpoints/best.ckpt")
@@ -250,8 +250,8 @@ def test_the_gan_recipe_prints_table_1_and_samples_one_image(zoo_home, tmp_path,
                          str(tmp_path / "salt.json"))  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     salted = json.loads((tmp_path / "salt.json").read_text())["metrics"]
-    assert salted["val/gan/mean_mae"] != metrics["val/gan/mean_mae"]
-    assert salted["val/train_mean/mean_mae"] == pytest.approx(metrics["val/train_mean/mean_mae"])
+    assert salted["test/gan/mean_mae"] != metrics["test/gan/mean_mae"]
+    assert salted["test/train_mean/mean_mae"] == pytest.approx(metrics["test/train_mean/mean_mae"])
     out = zoo_in_process("sample", checkpoint, "--val-index", "0", "--out", str(tmp_path / "s"))
     assert out.returncode == 0, out.stderr[-2000:]
     assert "property" in out.stdout and "fRS" in out.stdout  # the table

@@ -65,12 +65,17 @@ def test_the_roll_changes_the_view_and_the_same_seed_the_same_material():
 
 
 def test_splits_by_material_with_held_out_types(built):
-    sizes = {s: len(built.dataset(s)) for s in ("train", "val", "heldout")}
-    assert sizes == {"train": 7, "val": 3, "heldout": 4}
+    sizes = {s: len(built.dataset(s)) for s in built.splits}
+    assert sizes == {"train": 7, "val": 3, "test": 3, "ood_val": 2, "ood_test": 2}
+    assert built.eval_splits == ["test", "ood_test"]
     types = built.types
-    train_types = {types[t] for t in built.splits["train"].arrays["type"]}
-    held = {types[t] for t in built.splits["heldout"].arrays["type"]}
-    assert held == set(sf.HELDOUT_TYPES) and not train_types & held
+    kinds = {s: {types[t] for t in v.arrays["type"]} for s, v in built.splits.items()}
+    held = kinds["ood_val"] | kinds["ood_test"]
+    assert held <= set(sf.HELDOUT_TYPES) and not (kinds["train"] | kinds["test"]) & held
+    # no material is in two splits: each is drawn from a seed of its own split's pool
+    images = {s: v.arrays["images"] for s, v in built.splits.items()}
+    for a, b in [("train", "val"), ("train", "test"), ("val", "test"), ("ood_val", "ood_test")]:
+        assert not any((x == y).all() for x in images[a] for y in images[b]), (a, b)
     item = built.dataset("val")[0]
     assert (
         item["image"].shape == (3, 16, 16) and 0 <= item["image"].min() <= item["image"].max() <= 1
@@ -128,11 +133,13 @@ def test_the_folder_loader_reads_images_and_properties(tmp_path, monkeypatch):
     root = write_folder(tmp_path / "data", kinds)
     data = real(root, heldout_types=["cork"])
     data.setup()
-    assert {s: len(v) for s, v in data.splits.items()} == {"train": 4, "val": 1, "heldout": 1}
+    # one material of the held-out type: ood_val has it, ood_test is empty (not written)
+    sizes = {s: len(v) for s, v in data.splits.items()}
+    assert sizes == {"train": 3, "val": 1, "test": 1, "ood_val": 1}
     assert data.types == ["cork", "felt", "wood"]
     with open(root / "properties.csv") as f:
         m5 = [r for r in csv.DictReader(f) if r["material"] == "m5"]
-    held = data.splits["heldout"].arrays
+    held = data.splits["ood_val"].arrays
     np.testing.assert_allclose(
         held["properties"][0, :, 0], [float(r["fRS"]) for r in m5], atol=1e-4
     )
@@ -148,7 +155,7 @@ def test_the_folder_loader_reads_images_and_properties(tmp_path, monkeypatch):
     again = real(root, heldout_types=["cork"])
     assert again.cache.folder != before
     again.setup()
-    assert (again.splits["heldout"].arrays["properties"][0, :, 0] == 1.0).all()
+    assert (again.splits["ood_val"].arrays["properties"][0, :, 0] == 1.0).all()
 
 
 def edit_csv(root: Path, change) -> None:

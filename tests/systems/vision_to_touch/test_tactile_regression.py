@@ -116,8 +116,8 @@ def test_the_regression_recipe_reports_its_table_and_evaluates_under_a_perturbat
     runs = zoo_home / "runs"
     assert (runs / "gasf_features").is_dir()  # its FID stage, fitted first
     metrics = result.metrics["metrics"]
-    assert np.isfinite(metrics["val/cnn/fid"]) and np.isfinite(
-        metrics["heldout/train_mean/mae_cCM"]
+    assert np.isfinite(metrics["test/cnn/fid"]) and np.isfinite(
+        metrics["ood_test/train_mean/mae_cCM"]
     )
     assert (result.run.path / "pictures" / "property_estimates.png").is_file()
     checkpoint = str(result.run.best_checkpoint)
@@ -125,14 +125,14 @@ def test_the_regression_recipe_reports_its_table_and_evaluates_under_a_perturbat
         "eval", checkpoint, "task.perturbation=angle_45", "--json", str(tmp_path / "a.json")
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    for key in ("val:", "heldout:", "mean_r2 ↑", "mae_fST ↓", "fid ↓", "train_mean"):
+    for key in ("test:", "ood_test:", "mean_r2 ↑", "mae_fST ↓", "fid ↓", "train_mean"):
         assert key in out.stdout, key  # the table, one metric a line
     moved = json.loads((tmp_path / "a.json").read_text())
     assert moved["settings"] == {"perturbation": "angle_45"}
-    assert moved["metrics"]["val/cnn/mean_mae"] != metrics["val/cnn/mean_mae"]
+    assert moved["metrics"]["test/cnn/mean_mae"] != metrics["test/cnn/mean_mae"]
     # the training mean does not look at the image: no perturbation moves it
-    assert moved["metrics"]["val/train_mean/mean_mae"] == pytest.approx(
-        metrics["val/train_mean/mean_mae"]
+    assert moved["metrics"]["test/train_mean/mean_mae"] == pytest.approx(
+        metrics["test/train_mean/mean_mae"]
     )
     assert main(["eval", checkpoint, "task.perturbation=fog"]) == 2
     assert "task.perturbation='fog'" in capsys.readouterr().err

@@ -14,13 +14,8 @@ import torch
 from torch.utils.data import Dataset
 
 from zoo.data.cache import CacheFolder, CacheWriter
-from zoo.data.shape_specs import (
-    check_split_settings,
-    check_test_size,
-    mesh_file_specs,
-    procedural_specs,
-)
-from zoo.data.split_data import SplitDataModule, versioned_key
+from zoo.data.shape_specs import check_split_settings, mesh_file_specs, procedural_specs
+from zoo.data.split_data import SplitDataModule, check_test_size, versioned_key
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
 from zoo.registry import DATAMODULES

@@ -1,8 +1,12 @@
 """Surface images with tactile properties, ``datamodule/surfaces``: vision to touch's data.
 
 Built in (:mod:`zoo.systems.vision_to_touch.materials`): ``n_materials`` materials of the training
-types, split by material into train and val (``val_fraction``), and ``n_heldout`` materials of the
-``heldout_types`` (never seen in training) as the held-out split. Each is photographed at every
+types, split by material into train and val (``val_fraction``), ``n_test`` fresh ones of the same
+types as test (as many as val by default), and ``n_heldout`` materials of the ``heldout_types``
+(never seen in training) halved into ood_val (materials the held-out split had before test
+splits) and ood_test (fresh ones). A material is drawn from its seed ``(seed, pool, index)``, one
+pool a split, so none is in two splits. ``best.ckpt`` is chosen on val; ``zoo fit`` reports test
+and ood_test. Each is photographed at every
 angle of ``view_angles`` (degrees of roll) and measured at 5 locations. Or a user's own data
 (``root``: :mod:`zoo.systems.vision_to_touch.surface_folder`, docs/DATA.md).
 
@@ -38,7 +42,12 @@ from zoo.data.cache import (
     CacheWriter,
     folder_fingerprint,
 )
-from zoo.data.split_data import PreparedDataModule, check_val_split, data_config
+from zoo.data.split_data import (
+    PreparedDataModule,
+    check_test_size,
+    check_val_split,
+    data_config,
+)
 from zoo.errors import RecipeError, UsageError
 from zoo.registry import DATAMODULES
 from zoo.systems.vision_to_touch.materials import (
@@ -104,10 +113,12 @@ class SurfaceDataModule(PreparedDataModule):
     Args:
         n_materials: built-in materials of the training types (train + val).
         val_fraction: share of them in val.
+        n_test: built-in materials of the training types in test (``null``: as many as val;
+            never fewer).
         types: material types of train and val
         (``zoo.systems.vision_to_touch.materials.MATERIAL_TYPES``). heldout_types: types of the
         held-out split, never seen in training (``[]``: none). n_heldout: built-in materials of the
-        held-out split. view_angles: angles (degrees of roll) each material is photographed at.
+        held-out types, half in ood_val, half in ood_test. view_angles: angles (degrees of roll) each material is photographed at.
         view: the angle models train and are compared at (one of ``view_angles``). image_size: image
         side in pixels. noise: standard deviation of the built-in properties' measurement noise
         (0-100 units). root: a folder of real data instead (``images/<material>/<angle>.png`` and
@@ -129,6 +140,8 @@ class SurfaceDataModule(PreparedDataModule):
     )
 
     item_word = "material"
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out types whole)
+    generator_version = 2
     cache_name = "surfaces"
     format_version = FORMAT_VERSION
     prepared_what = "surfaces"
@@ -140,6 +153,7 @@ class SurfaceDataModule(PreparedDataModule):
         self,
         n_materials: int = 1000,
         val_fraction: float = 0.1,
+        n_test: int | None = None,
         types: Sequence[str] = TRAINING_TYPES,
         heldout_types: Sequence[str] = HELDOUT_TYPES,
         n_heldout: int = 100,
@@ -171,7 +185,8 @@ class SurfaceDataModule(PreparedDataModule):
             both = sorted(set(types) & set(heldout_types))
             if both:
                 raise RecipeError(f"data.heldout_types {both} are also training data.types")
-            check_val_split(n_materials, val_fraction, "data.n_materials", "material")
+            n_val = check_val_split(n_materials, val_fraction, "data.n_materials", "material")
+            check_test_size(n_test, n_val)
         loader_only = ("batch_size", "num_workers", "prepare_workers", "view")
         self.config = data_config(SurfaceDataModule, locals(), loader_only)
         self.config.update(types=list(types), heldout_types=list(heldout_types))
@@ -203,19 +218,27 @@ class SurfaceDataModule(PreparedDataModule):
         counts = {s: len(a["type"]) for s, a in splits.items()}
         writer.meta = {"config": self.config, "types": types, "counts": counts}
 
-    def _split_order(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(train, val)`` positions of ``n`` materials: a seeded permutation, val first."""
+    def _split_order(self, n: int, n_test: int = 0) -> tuple[np.ndarray, ...]:
+        """``(train, val, test)`` positions of ``n`` materials: a seeded permutation, val first,
+        then ``n_test`` test ones."""
         order = np.random.default_rng((self.config["seed"], 1)).permutation(n)
         n_val = max(1, round(n * self.config["val_fraction"]))
-        return np.sort(order[n_val:]), np.sort(order[:n_val])
+        val, test = order[:n_val], order[n_val : n_val + n_test]
+        return np.sort(order[n_val + n_test :]), np.sort(val), np.sort(test)
 
     def _render(self, progress: bool) -> tuple[dict[str, dict[str, np.ndarray]], list[str]]:
         c = self.config
         types = [*c["types"], *c["heldout_types"]]
         angles = tuple(c["view_angles"])
-        pools = {0: (c["n_materials"], c["types"])}
+        n_val = max(1, round(c["n_materials"] * c["val_fraction"]))
+        half = (c["n_heldout"] + 1) // 2
+        pools = {
+            0: (c["n_materials"], c["types"]),
+            5: (check_test_size(c["n_test"], n_val), c["types"]),
+        }
         if c["heldout_types"] and c["n_heldout"]:
-            pools[2] = (c["n_heldout"], c["heldout_types"])
+            pools[2] = (half, c["heldout_types"])  # the first materials the held-out split had
+            pools[6] = (half, c["heldout_types"])
         jobs = [
             (c["seed"], pool, i, kinds[i % len(kinds)], angles, c["image_size"], c["noise"])
             for pool, (n, kinds) in pools.items()
@@ -234,13 +257,14 @@ class SurfaceDataModule(PreparedDataModule):
                 "type": np.asarray([types.index(kinds[i % len(kinds)]) for i in range(n)],
                                    dtype=np.int16),
             }  # fmt: skip
-        train, val = self._split_order(c["n_materials"])
+        train, val, _ = self._split_order(c["n_materials"])
         splits = {
             "train": {k: v[train] for k, v in pooled[0].items()},
             "val": {k: v[val] for k, v in pooled[0].items()},
+            "test": pooled[5],
         }
         if 2 in pooled:
-            splits["heldout"] = pooled[2]
+            splits["ood_val"], splits["ood_test"] = pooled[2], pooled[6]
         return splits, types
 
     def _read_folder(self, progress: bool) -> tuple[dict[str, dict[str, np.ndarray]], list[str]]:
@@ -258,12 +282,24 @@ class SurfaceDataModule(PreparedDataModule):
         types = sorted(known)
         names = sorted(properties)
         pool = [m for m in names if material_types[m] not in heldout]
-        check_val_split(len(pool), c["val_fraction"], f"{csv_path}: the materials", "material")
-        train, val = self._split_order(len(pool))
+        where = f"{csv_path}: the materials"
+        n_test = check_test_size(
+            c["n_test"], check_val_split(len(pool), c["val_fraction"], where, "material")
+        )
+        train, val, test = self._split_order(len(pool), n_test)
+        if not len(train):
+            raise UsageError(
+                f"{where} outside the held-out types leave none for training after val and "
+                f"{n_test} test ones; add materials or lower data.val_fraction / data.n_test"
+            )
+        held = [m for m in names if material_types[m] in heldout]
+        ood = np.random.default_rng((c["seed"], 4)).permutation(len(held))
         chosen = {
             "train": [pool[i] for i in train],
             "val": [pool[i] for i in val],
-            "heldout": [m for m in names if material_types[m] in heldout],
+            "test": [pool[i] for i in test],
+            "ood_val": [held[i] for i in sorted(ood[: (len(held) + 1) // 2])],
+            "ood_test": [held[i] for i in sorted(ood[(len(held) + 1) // 2 :])],
         }
         splits = {}
         for split, materials in chosen.items():

@@ -158,18 +158,20 @@ class TactileEstimationTask(EvaluationTableTask):
             self.metric_row(split, row).update(values, batch["target"], codes, real_codes)
 
     def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
-        """The first ``pictures`` val materials, as evaluated (under :attr:`perturbation`): the
-        image, the code images of the truth and of the estimate, and the properties."""
+        """The first ``pictures`` materials of the first evaluated split (test), as evaluated
+        (under :attr:`perturbation`): the image, the code images of the truth and of the
+        estimate, and the properties."""
         from torch.utils.data import default_collate
 
         from zoo.systems.vision_to_touch.pictures import plot_property_estimates
 
         data = self.datamodule
-        dataset = data.dataset("val")
+        split = data.eval_splits[0]
+        dataset = data.dataset(split)
         count = min(self.pictures, len(dataset))
         batch = {k: v.to(self.device) for k, v in default_collate(
             [dataset[i] for i in range(count)]).items()}  # fmt: skip
-        images = self.eval_images(batch, "val")
+        images = self.eval_images(batch, split)
         estimate, codes = self.estimate(images)
         true_codes = self.code.encode(batch["properties"])
         items = [
@@ -179,7 +181,7 @@ class TactileEstimationTask(EvaluationTableTask):
                 "estimate": estimate[i].cpu().numpy(),
                 "true_code": true_codes[i, 0].cpu().numpy(),
                 "estimate_code": codes[i, 0].cpu().numpy(),
-                "label": f"val {i}: {data.types[int(batch['type'][i])]}",
+                "label": f"{split} {i}: {data.types[int(batch['type'][i])]}",
             }
             for i in range(count)
         ]

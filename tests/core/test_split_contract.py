@@ -1,0 +1,64 @@
+"""What a system with test splits reads of its data, and when: it fits on train, chooses on val
+(``best.ckpt`` by a ``val/`` monitor) and reports test and ood_test, never reading those
+before its evaluation, and never val or ood_val there. The systems whose data have no test
+split yet (the voxel LDM, the pre-grasps, the world model) are not here: docs/EXPERIMENTS.md."""
+
+from __future__ import annotations
+
+import lightning as L
+import pytest
+from conftest import tiny
+
+from zoo.data.split_data import SplitDataModule
+from zoo.recipe import load_recipe
+from zoo.registry import TASKS
+from zoo.runs import fit
+
+#: a system's main recipe whose data has test splits, and the required stages it fits first
+SYSTEMS = {
+    "shape_from_grasp": "recipes/cond_fm_contacts.yaml",  # the VAE and the warm-init stage
+    "tactile_regression": "recipes/tactile_regression.yaml",  # the GASF features
+}
+
+
+@pytest.fixture
+def reads(monkeypatch):
+    """``(phase, split)`` of every split a datamodule hands out, ``phase`` being ``test``
+    inside ``Trainer.test`` and ``fit`` elsewhere."""
+    seen: list[tuple[str, str]] = []
+    phase = ["fit"]
+    split_of, test = SplitDataModule._split, L.Trainer.test
+
+    def recording(self, split):
+        seen.append((phase[0], split))
+        return split_of(self, split)
+
+    def testing(self, *args, **kwargs):
+        phase[0] = "test"
+        try:
+            return test(self, *args, **kwargs)
+        finally:
+            phase[0] = "fit"
+
+    monkeypatch.setattr(SplitDataModule, "_split", recording)
+    monkeypatch.setattr(L.Trainer, "test", testing)
+    return seen
+
+
+@pytest.mark.parametrize("system", sorted(SYSTEMS))
+def test_a_fit_reads_train_and_val_and_reports_test_and_ood_test(system, reads, zoo_home):
+    recipe = SYSTEMS[system]
+    result = fit(load_recipe(recipe, tiny(recipe, pictures=False)))
+    fitting = {split for phase, split in reads if phase == "fit"}
+    reporting = {split for phase, split in reads if phase == "test"}
+    assert fitting == {"train", "val"}  # every stage alike
+    # baselines (retrieval, a random latent, the training mean) draw on train
+    assert {"test", "ood_test"} <= reporting <= {"train", "test", "ood_test"}
+    splits = {key.split("/")[0] for key in result.metrics["metrics"]}
+    assert splits - {"test_difference", "ood_test_difference"} == {"test", "ood_test"}
+
+
+def test_every_task_chooses_its_checkpoint_on_a_val_key():
+    for name in TASKS.names():
+        monitor = TASKS.get(name).monitor
+        assert monitor.startswith("val/"), f"task/{name} picks best.ckpt by {monitor!r}"
