@@ -12,10 +12,11 @@ from conftest import REPO, ZOO, free_port, zoo_env
 
 from zoo.runs import evaluate_checkpoint
 
-# 27 val+train shapes: 3 val and 3 held-out shapes, so each split shards unevenly (2 + 1).
+# 27 val+train shapes: 3 val, 3 test and 3 ood_test shapes (5 held out, halved), so each split
+# shards unevenly (2 + 1).
 DDP = [
     "data.n_shapes=27",
-    "data.n_heldout=3",
+    "data.n_heldout=5",
     "data.grid_resolution=8",
     "data.n_surface_samples=64",
     "data.grasps_per_shape=2",
@@ -58,6 +59,6 @@ def test_ddp_metrics_equal_single_process_metrics(zoo_home, monkeypatch):
     single = evaluate_checkpoint(ddp["checkpoint"], trainer_settings={"devices": 1})
     assert single["processes"] == 1
     assert set(single["metrics"]) == set(ddp["metrics"])
-    assert single["metrics"]["val/iou"] > 0  # a trained model, not a trivial zero
+    assert single["metrics"]["test/iou"] > 0  # a trained model, not a trivial zero
     for key, value in single["metrics"].items():
         assert math.isclose(ddp["metrics"][key], value, rel_tol=1e-6, abs_tol=1e-9), key

@@ -62,7 +62,7 @@ def test_every_metric_state_moves_with_the_task():
 
 # -- two processes --------------------------------------------------------------------------------
 
-# 3 val shapes (2 + 1 over two processes) and 1 held-out shape (1 + 0: a process with none)
+# 3 test shapes (2 + 1 over two processes) and 1 ood_test shape (1 + 0: a process with none)
 SMALL_SPLITS = [
     *(o for o in TINY_DATA if not o.startswith("data.n_heldout")),
     "data.n_shapes=24",
@@ -119,11 +119,14 @@ def test_two_processes_evaluate_a_flow_checkpoint_as_one_does(zoo_home, tmp_path
         results[devices] = {**json.loads(out.read_text())["metrics"], **json.loads(val.read_text())}
     one, two = results[1], results[2]
     assert set(one) == set(two)
-    assert {"heldout/flow_warm/iou", "heldout/nearest_shape/chamfer", "val/iou", "val/loss"} <= set(
-        one
-    )
+    assert {
+        "ood_test/flow_warm/iou",
+        "ood_test/nearest_shape/chamfer",
+        "val/iou",
+        "val/loss",
+    } <= set(one)
     # real values on both splits (the bug read 0 where a process saw no shape)
-    assert one["val/nearest_shape/iou"] > 0 and one["heldout/nearest_shape/iou"] > 0, one
+    assert one["test/nearest_shape/iou"] > 0 and one["ood_test/nearest_shape/iou"] > 0, one
     for key, value in one.items():
         if value is None or math.isnan(value):  # undefined (too few shapes), null in JSON
             assert two[key] is None or math.isnan(two[key]), key

@@ -328,6 +328,9 @@ def test_the_gan_fits_on_two_processes_and_evaluates_as_one_process_does(zoo_hom
         if value is None or theirs is None:
             assert value == theirs, key
             continue
-        if not math.isclose(theirs, value, rel_tol=1e-6, abs_tol=1e-6):
+        # R² of two tiny materials is a difference of near-equal sums (about -60): the two
+        # processes' sums, added in another order, agree to 1e-5 of it
+        rel = 1e-5 if key.rsplit("/", 1)[-1].startswith("r2") else 1e-6
+        if not math.isclose(theirs, value, rel_tol=rel, abs_tol=1e-6):
             differ[key] = (value, theirs)
     assert not differ, differ
