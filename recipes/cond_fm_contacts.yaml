@@ -7,8 +7,8 @@
 # VAE's reconstruction (the ceiling), a random training latent, and the training shape nearest
 # to the contacts (retrieval), with paired bootstrap intervals of the model minus each; the
 # model's samples refined to agree with the touch (contacts and the fingers' free space) are a
-# row of their own. CPU size: the whole job runs on a 2-core machine in about 15 minutes from an
-# empty cache (the data 2, the VAE 6.5, the warm-init stage 2, this stage 4);
+# row of their own. CPU size: the whole job runs on a 2-core machine in about 7 minutes from an
+# empty cache (the data 1, the VAE 3.5, the warm-init stage 1, this stage 1.7; README);
 # recipes/paper/ has the paper's sizes.
 base: [cond_fm_contacts_warm.yaml]
 description: latent FM from contacts + normals (PointNet), Gaussian source, CPU size
