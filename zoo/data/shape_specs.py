@@ -86,6 +86,11 @@ TEST_LAYOUT = ("train", "val", "test", "ood_val", "ood_test")
 _STREAM = {"pool": 0, "heldout": 2, "test": 5, "ood_test": 6}
 
 
+def val_count(n: int, val_fraction: float) -> int:
+    """How many of ``n`` shapes (or files) are val: ``val_fraction`` of them, at least one."""
+    return max(1, round(val_fraction * n))
+
+
 def procedural_specs(
     n_shapes: int,
     families: Sequence[str],
@@ -115,7 +120,7 @@ def procedural_specs(
 
     specs = family_shapes(alternating, _STREAM["pool"], n_shapes)
     order = np.random.default_rng((seed, 1)).permutation(n_shapes)
-    n_val = max(1, round(val_fraction * n_shapes))
+    n_val = val_count(n_shapes, val_fraction)
     splits = {
         "train": [specs[i] for i in sorted(order[n_val:].tolist())],
         "val": [specs[i] for i in sorted(order[:n_val].tolist())],
@@ -167,7 +172,7 @@ def mesh_file_specs(
             f"data.{option}={pattern!r}: need at least 2 files outside the held-out family"
         )
     order = np.random.default_rng((seed, 1)).permutation(len(rest))
-    n_val = max(1, round(val_fraction * len(rest)))
+    n_val = val_count(len(rest), val_fraction)
     if not test_splits:
         return {
             "train": [rest[i] for i in sorted(order[n_val:])],

@@ -39,8 +39,6 @@ log = logging.getLogger("zoo")
 SPLITS = ("train", "val", "test", "ood_val", "ood_test", "heldout")
 #: what ``zoo fit`` evaluates after training, where the data has a test split
 REPORTED_SPLITS = ("test", "ood_test")
-#: what settings are chosen on: ``zoo eval CKPT --split val --split ood_val``
-TUNING_SPLITS = ("val", "ood_val")
 #: what data without a test split evaluates (its val was chosen on too: say so where reported)
 UNSPLIT_EVAL_SPLITS = ("val", "heldout")
 

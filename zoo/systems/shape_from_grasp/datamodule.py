@@ -14,7 +14,12 @@ import torch
 from torch.utils.data import Dataset
 
 from zoo.data.cache import CacheFolder, CacheWriter
-from zoo.data.shape_specs import check_split_settings, mesh_file_specs, procedural_specs
+from zoo.data.shape_specs import (
+    check_split_settings,
+    mesh_file_specs,
+    procedural_specs,
+    val_count,
+)
 from zoo.data.split_data import SplitDataModule, check_test_size, versioned_key
 from zoo.geometry.shapes import FAMILIES
 from zoo.paths import cache_root
@@ -220,7 +225,7 @@ class GraspDataModule(SplitDataModule):
         super().__init__(batch_size, num_workers, seed)
         check_split_settings(families, heldout_family, meshes is None, val_fraction, n_shapes)
         if meshes is None:
-            check_test_size(n_test, max(1, round(val_fraction * n_shapes)))
+            check_test_size(n_test, val_count(n_shapes, val_fraction))
         counts = {
             "batch_size": batch_size,
             "grid_resolution": grid_resolution,

@@ -230,11 +230,11 @@ class SurfaceDataModule(PreparedDataModule):
         c = self.config
         types = [*c["types"], *c["heldout_types"]]
         angles = tuple(c["view_angles"])
-        n_val = max(1, round(c["n_materials"] * c["val_fraction"]))
+        train, val, _ = self._split_order(c["n_materials"])
         half = (c["n_heldout"] + 1) // 2
         pools = {
             0: (c["n_materials"], c["types"]),
-            5: (check_test_size(c["n_test"], n_val), c["types"]),
+            5: (check_test_size(c["n_test"], len(val)), c["types"]),
         }
         if c["heldout_types"] and c["n_heldout"]:
             pools[2] = (half, c["heldout_types"])  # the first materials the held-out split had
@@ -257,7 +257,6 @@ class SurfaceDataModule(PreparedDataModule):
                 "type": np.asarray([types.index(kinds[i % len(kinds)]) for i in range(n)],
                                    dtype=np.int16),
             }  # fmt: skip
-        train, val, _ = self._split_order(c["n_materials"])
         splits = {
             "train": {k: v[train] for k, v in pooled[0].items()},
             "val": {k: v[val] for k, v in pooled[0].items()},
