@@ -41,6 +41,8 @@ SPLITS = ("train", "val", "test", "ood_val", "ood_test", "heldout")
 REPORTED_SPLITS = ("test", "ood_test")
 #: what data without a test split evaluates (its val was chosen on too: say so where reported)
 UNSPLIT_EVAL_SPLITS = ("val", "heldout")
+#: the splits drawn as train is (the others hold a family, types or colours never trained on)
+IN_DISTRIBUTION_SPLITS = ("train", "val", "test")
 
 
 class SplitDataModule(L.LightningDataModule):

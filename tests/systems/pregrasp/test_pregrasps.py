@@ -244,7 +244,9 @@ def test_the_acronym_datamodule_labels_views_with_the_files_grasps(tmp_path: Pat
         prepare_workers=1,
     )  # fmt: skip
     data.setup()
-    assert {s: len(v) for s, v in data.splits.items()} == {"train": 2, "val": 1, "heldout": 1}
+    # 3 objects outside the held-out Can: one each for val, test (as many as val) and train
+    sizes = {s: len(v) for s, v in data.splits.items()}
+    assert sizes == {"train": 1, "val": 1, "test": 1, "ood_val": 1}
     assert data.families == ["Bowl", "Can", "Mug"]
     train = data.split("train").arrays
     assert train["poses"].shape[1:] == (4, 4, 4) and train["mask"].all()
@@ -325,7 +327,7 @@ def experiment(module_home: Path, shared_cache: Path) -> dict:
 
 def test_the_experiment_prints_precision_at_k_of_every_model_with_paired_intervals(experiment):
     m = experiment["metrics"]["metrics"]
-    for split in ("val", "test", "heldout"):
+    for split in ("test", "ood_test"):
         for row in ("model", "pretrained", "control", "random", "points", "oracle"):
             for k in (1, 5, 10):
                 assert 0.0 <= m[f"{split}/{row}/p_at_{k}"] <= 1.0
@@ -336,7 +338,7 @@ def test_the_experiment_prints_precision_at_k_of_every_model_with_paired_interva
             assert m[f"{key}_low"] <= m[key] <= m[f"{key}_high"]
             diff = m[f"{split}/model/p_at_5"] - m[f"{split}/{stage}/p_at_5"]
             assert m[key] == pytest.approx(diff, abs=1e-6)
-    assert "val_difference:" in experiment["out"] and "model_vs_control" in experiment["out"]
+    assert "test_difference:" in experiment["out"] and "model_vs_control" in experiment["out"]
 
 
 def test_the_fine_tuning_starts_from_the_pretrained_weights_and_moves_away(experiment):
@@ -405,10 +407,10 @@ def test_zoo_sample_writes_the_top_k_grasps_on_a_mesh_file(experiment, shared, t
     assert len(result.stderr.strip().splitlines()) == 1 and not bad_out.exists()
 
 
-def test_a_fit_draws_the_models_top_grasps_on_val_meshes(zoo_home: Path):
+def test_a_fit_draws_the_models_top_grasps_on_test_meshes(zoo_home: Path):
     result = zoo_in_process("fit", "recipes/grasp_net.yaml", *tiny("recipes/grasp_net.yaml"),
                             "task.pictures=2")  # fmt: skip
     assert result.returncode == 0, result.stderr
-    pictures = sorted((zoo_home / "runs" / "grasp_net").glob("*/pictures/grasps_val_*.png"))
-    assert [p.name for p in pictures] == ["grasps_val_0000.png", "grasps_val_0001.png"]
+    pictures = sorted((zoo_home / "runs" / "grasp_net").glob("*/pictures/grasps_test_*.png"))
+    assert [p.name for p in pictures] == ["grasps_test_0000.png", "grasps_test_0001.png"]
     assert "model" in result.stdout and "oracle" in result.stdout

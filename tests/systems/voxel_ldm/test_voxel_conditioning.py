@@ -81,16 +81,16 @@ def test_rows_and_measures_of_each_split(shared, fitted, recipe):
     row = MODEL_ROWS[recipe]
     assert result.metrics["row"] == row
     extra = {"attribute"} if recipe == TEXT else {"iou", "chamfer"}
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         rows = {k.split("/")[1] for k in metrics if k.startswith(f"{split}/")}
         assert rows == {row, "uncond", "retrieval", "vae_recon"}
         for r in rows:
             names = {k.split("/")[2] for k in metrics if k.startswith(f"{split}/{r}/")}
             assert {"mmd_cd", "cov_cd", "1nna_cd", "occupancy", *extra} <= names, (split, r)
     # the classifier knows only the training families: no accuracy on the held-out family
-    assert 0 <= metrics[f"val/{row}/accuracy"] <= 1
-    assert not [k for k in metrics if k.startswith("heldout/") and k.endswith("/accuracy")]
-    assert "val/uncond/accuracy" not in metrics
+    assert 0 <= metrics[f"test/{row}/accuracy"] <= 1
+    assert not [k for k in metrics if k.startswith("ood_test/") and k.endswith("/accuracy")]
+    assert "test/uncond/accuracy" not in metrics
 
 
 # -- the measures and the retrieval baselines ------------------------------------------------------

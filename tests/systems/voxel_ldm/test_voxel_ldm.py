@@ -11,6 +11,7 @@ import pytest
 import torch
 from conftest import run_zoo, tiny, zoo_at
 
+from zoo.data.shape_specs import TEST_LAYOUT
 from zoo.geometry.prompts import MAX_TOKENS
 from zoo.recipe import load_recipe
 from zoo.runs import fit
@@ -36,13 +37,13 @@ def test_voxel_grids_are_the_grasp_datas_shapes(zoo_home):
     voxels = VoxelDataModule(resolution=16, **common)
     grasps = GraspDataModule(grid_resolution=16, n_surface_samples=16, grasps_per_shape=1,
                              n_uniform=8, n_surface=8, **common)  # fmt: skip
-    # the voxel data has no test split yet: its val and the whole held-out family are the
-    # grasp data's val and, in part, its ood_val
-    for split, theirs in (("train", "train"), ("val", "val"), ("heldout", "ood_val")):
-        n = len(grasps.family_names(theirs))
-        assert np.array_equal(voxels.grids(split)[:n], grasps.shape_grids(theirs, range(n)))
-        labels = voxels.labels(split)[:n]
-        assert [voxels.families[i] for i in labels] == grasps.family_names(theirs)
+    voxels.setup()
+    assert set(voxels.splits) == set(TEST_LAYOUT)
+    for split in TEST_LAYOUT:
+        n = len(grasps.family_names(split))
+        assert n == len(voxels.labels(split))
+        assert np.array_equal(voxels.grids(split), grasps.shape_grids(split, range(n)))
+        assert [voxels.families[i] for i in voxels.labels(split)] == grasps.family_names(split)
     item = voxels.dataset("val")[0]
     assert item["grid"].shape == (16, 16, 16) and item["grid"].dtype == torch.bool
     assert set(item) == {"grid", "family", "index", "prompt", "views"}
@@ -66,9 +67,10 @@ def test_grid_files_are_read_with_their_folder_as_class(zoo_home, tmp_path):
     data = VoxelDataModule(grids=str(tmp_path / "grids/**/*.npy"), resolution=16,
                            heldout_family=None, val_fraction=0.34)  # fmt: skip
     assert data.families == ["cube", "slab"]
-    assert len(data.labels("train")) + len(data.labels("val")) == 6
+    # 6 files: 2 val (a third), as many test, the rest train
+    assert [len(data.labels(s)) for s in ("train", "val", "test")] == [2, 2, 2]
     first = np.load(sorted((tmp_path / "grids").rglob("*.npy"))[0]).astype(bool)
-    every = np.concatenate([data.grids("train"), data.grids("val")])
+    every = np.concatenate([data.grids(s) for s in ("train", "val", "test")])
     assert any(np.array_equal(g, first) for g in every)
 
 
@@ -101,12 +103,12 @@ def test_both_vae_variants_train_and_report_their_table(zoo_home, variant):
     path = "recipes/voxel_vae.yaml"
     result = fit(load_recipe(path, [*tiny(path, pictures=False), f"task.vae.variant={variant}"]))
     metrics = result.metrics["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         assert {f"{split}/{m}" for m in ("iou", "bce", "kl", "loss", "parameters")} <= set(metrics)
     task = torch.load(result.run.best_checkpoint, weights_only=False)["state_dict"]
     params = sum(v.numel() for k, v in task.items() if k.startswith("vae."))
-    assert metrics["val/parameters"] == params
-    assert 0 <= metrics["val/iou"] <= 1
+    assert metrics["test/parameters"] == params
+    assert 0 <= metrics["test/iou"] <= 1
 
 
 # -- the latent diffusion --------------------------------------------------------------------------
@@ -124,12 +126,15 @@ def test_class_conditional_ldm_trains_and_evaluates_under_each_objective(shared,
     val_rows = {label, "uncond", "retrieval", "vae_recon"}
     for row in val_rows:
         for name in ("mmd_cd", "cov_cd", "1nna_cd", "occupancy"):
-            assert f"val/{row}/{name}" in metrics, (row, name)
+            assert f"test/{row}/{name}" in metrics, (row, name)
     for row in (label, "retrieval", "vae_recon"):
-        assert 0 <= metrics[f"val/{row}/accuracy"] <= 1
-    assert "val/uncond/accuracy" not in metrics  # no class asked, nothing to score
+        assert 0 <= metrics[f"test/{row}/accuracy"] <= 1
+    assert "test/uncond/accuracy" not in metrics  # no class asked, nothing to score
     # the held-out family has no class: unconditional samples and the ceiling only
-    assert {k.split("/")[1] for k in metrics if k.startswith("heldout/")} == {"uncond", "vae_recon"}
+    assert {k.split("/")[1] for k in metrics if k.startswith("ood_test/")} == {
+        "uncond",
+        "vae_recon",
+    }
     assert result.metrics["higher_is_better"]["cov_cd"] is True
 
 
@@ -148,7 +153,7 @@ def test_an_unconditional_ldm_without_a_classifier_reports_unscored_rows_and_pic
     )
     metrics = result.metrics["metrics"]
     assert result.metrics["row"] == "flow_uncond"
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         assert {k.split("/")[1] for k in metrics if k.startswith(f"{split}/")} == {
             "flow_uncond",
             "vae_recon",

@@ -162,7 +162,7 @@ def test_the_last_stage_reports_horizon_columns_and_action_sensitivity(cascade):
     _, _, result = cascade
     metrics = result.metrics["metrics"]
     horizon = 3  # the tiny task's
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         for column in ("psnr_1", f"psnr_{horizon}", "ssim_1", "moved"):
             assert f"{split}/flow_difference/{column}" in metrics
         # the model row's `moved` is the zeroed-action row's own

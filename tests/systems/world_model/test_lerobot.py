@@ -18,7 +18,7 @@ from lerobot_files import (
     write_lerobot_dataset,
 )
 
-from zoo.errors import UsageError
+from zoo.errors import RecipeError, UsageError
 from zoo.systems.world_model.lerobot import (
     LeRobotDataModule,
     list_episodes,
@@ -73,14 +73,16 @@ def test_hevc_and_av1_videos_decode(tmp_path, codec):
 
 
 def test_datamodule_splits_by_episode_and_keeps_episode_ids(tmp_path):
-    root = write_lerobot_dataset(tmp_path / "ds", "v2.1", LENGTHS)
+    root = write_lerobot_dataset(tmp_path / "ds", "v2.1", [*LENGTHS, 8, 9])
     dm = LeRobotDataModule(
-        root=str(root), camera=CAMERA, val_fraction=0.25, heldout_episodes=(3,), frame_size=32
+        root=str(root), camera=CAMERA, val_fraction=0.25, heldout_episodes=(3, 5), frame_size=32
     )
     dm.setup()
     ids = {s: sorted(v.episode_ids.tolist()) for s, v in dm.splits.items()}
-    assert ids["heldout"] == [3]
-    assert sorted(ids["train"] + ids["val"]) == [0, 1, 2] and len(ids["val"]) == 1
+    assert sorted(ids["ood_val"] + ids["ood_test"]) == [3, 5] and len(ids["ood_val"]) == 1
+    # one permutation of the other four: val, then as many test, then train
+    assert sorted(ids["train"] + ids["val"] + ids["test"]) == [0, 1, 2, 4]
+    assert len(ids["val"]) == len(ids["test"]) == 1 and len(ids["train"]) == 2
     assert dm.action_dim == 4 and dm.frame_size == 32
     split, position = dm.episode_split(2)
     frames, actions = dm.splits[split].episode(position)
@@ -88,6 +90,20 @@ def test_datamodule_splits_by_episode_and_keeps_episode_ids(tmp_path):
     assert frames.shape == (LENGTHS[2], 3, 32, 32)
     window = dm.dataset("train")[0]
     assert window["context"].shape == (5, 3, 32, 32) and window["actions"].shape == (5, 4)
+
+
+@pytest.mark.parametrize(
+    "settings, message",
+    [
+        ({"heldout_episodes": (3,)}, "names 1 episode"),
+        ({"n_test": 3}, "too few for a train split after 1 val and 3 test"),
+    ],
+)
+def test_splits_that_cannot_be_made_are_refused(tmp_path, settings, message):
+    root = write_lerobot_dataset(tmp_path / "ds", "v2.1", LENGTHS)
+    dm = LeRobotDataModule(root=str(root), camera=CAMERA, val_fraction=0.25, **settings)
+    with pytest.raises(RecipeError, match=message):
+        dm.setup()
 
 
 def test_a_wide_frame_is_centre_cropped_to_a_square():

@@ -8,7 +8,7 @@ from conftest import run_zoo
 
 from zoo.errors import RecipeError
 from zoo.systems.world_model import tabletop as tt
-from zoo.systems.world_model.robot_video import RobotVideoDataModule
+from zoo.systems.world_model.robot_video import RobotVideoDataModule, episode_arrays
 from zoo.systems.world_model.tabletop_render import render
 
 TINY = {"n_episodes": 6, "n_heldout": 2, "val_fraction": 0.34, "steps": 12, "batch_size": 4}
@@ -100,15 +100,37 @@ def has_colour(frames: np.ndarray, name: str) -> bool:
     return bool((frames.transpose(0, 2, 3, 1) == rgb).all(axis=-1).any())
 
 
-def test_heldout_blocks_have_colours_never_seen_in_training():
+def test_ood_blocks_have_colours_never_seen_in_training():
     data = RobotVideoDataModule(**TINY, camera="exterior")
     data.setup()
-    assert {s: len(v) for s, v in data.splits.items()} == {"train": 4, "val": 2, "heldout": 2}
+    sizes = {s: len(v) for s, v in data.splits.items()}
+    # test as large as val; the 2 held-out episodes halved
+    assert sizes == {"train": 4, "val": 2, "test": 2, "ood_val": 1, "ood_test": 1}
     for name in tt.HELDOUT_COLOURS:
-        assert not has_colour(data.splits["train"].frames, name)
-        assert not has_colour(data.splits["val"].frames, name)
-    assert any(has_colour(data.splits["heldout"].frames, n) for n in tt.HELDOUT_COLOURS)
-    assert any(has_colour(data.splits["train"].frames, n) for n in tt.TRAIN_COLOURS)
+        for split in ("train", "val", "test"):
+            assert not has_colour(data.splits[split].frames, name), split
+    for split in ("ood_val", "ood_test"):
+        assert any(has_colour(data.splits[split].frames, n) for n in tt.HELDOUT_COLOURS)
+    assert any(has_colour(data.splits["test"].frames, n) for n in tt.TRAIN_COLOURS)
+
+
+def test_no_episode_is_in_two_splits_and_ood_val_keeps_the_old_heldout_episodes():
+    data = RobotVideoDataModule(**TINY, camera="exterior")
+    data.setup()
+    first_frames = {
+        split: [v.episode(e)[0][1].tobytes() for e in range(v.n_episodes)]
+        for split, v in data.splits.items()
+    }
+    every = [f for frames in first_frames.values() for f in frames]
+    assert len(set(every)) == len(every)  # the arm's second frame differs in every episode
+    # ood_val's episode is the one the held-out split began with: stream 2, index 0
+    episode = episode_arrays((0, "ood_val", 0, 12, 2, ("exterior",), 64))
+    np.testing.assert_array_equal(data.splits["ood_val"].episode(0)[0], episode["frames"][0])
+
+
+def test_a_test_split_smaller_than_val_is_refused():
+    with pytest.raises(RecipeError, match="n_test=1 is smaller than the val split"):
+        RobotVideoDataModule(**TINY, n_test=1)
 
 
 def test_windows_and_rollouts_are_the_stored_frames_in_order():

@@ -170,16 +170,22 @@ def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
 
     _, result = fitted
     metrics = result.metrics["metrics"]
-    for split in ("val", "heldout"):
+    for split in ("test", "ood_test"):
         for row in ("flow_difference", "zero_actions", "shuffled_actions", "copy_last"):
             assert f"{split}/{row}/psnr" in metrics and f"{split}/{row}/ssim_3" in metrics
         assert f"{split}/zero_actions/moved" in metrics
+        # paired over the same rollouts: the mean difference is the rows' PSNR difference
+        for row in ("zero_actions", "shuffled_actions", "copy_last"):
+            key = f"{split}_difference/model_vs_{row}/psnr"
+            diff = metrics[f"{split}/flow_difference/psnr"] - metrics[f"{split}/{row}/psnr"]
+            assert metrics[key] == pytest.approx(diff, abs=1e-4)
+            assert metrics[f"{key}_low"] <= metrics[key] <= metrics[f"{key}_high"]
     # copy_last, computed here independently from the data
     recipe = load_recipe("recipes/world_model_diff.yaml", TINY)
     data = RobotVideoDataModule(**{k: v for k, v in recipe.cfg["data"].items() if k != "name"})
     data.horizon = 3
     data.setup()
-    rollouts = data.rollouts("val")
+    rollouts = data.rollouts("test")
     values = []
     for i in range(min(2, len(rollouts))):
         item = rollouts[i]
@@ -187,7 +193,7 @@ def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
             values.append(
                 peak_signal_noise_ratio(item["context"][-1], item["future"][h], data_range=1.0)
             )
-    assert metrics["val/copy_last/psnr"] == pytest.approx(
+    assert metrics["test/copy_last/psnr"] == pytest.approx(
         float(torch.stack(values).mean()), rel=1e-5
     )
     pictures = result.run.path / "pictures"
@@ -200,7 +206,7 @@ def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
         "copy_last",
     }
     assert (pictures / "rollout_steps.png").is_file()
-    assert len(list(pictures.glob("rollout_val_*.gif"))) == 2  # eval_rollouts: 2
+    assert len(list(pictures.glob("rollout_test_*.gif"))) == 2  # eval_rollouts: 2
     media = list((result.run.path / "wandb").rglob("*.gif"))
     assert media, "the GIFs did not reach wandb"
 
@@ -286,10 +292,10 @@ def test_zoo_eval_rolls_out_another_horizon_without_training(fitted, tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     metrics = json.loads(out.read_text())["metrics"]
-    assert "val/flow_difference/psnr_2" in metrics and "val/flow_difference/psnr_3" not in metrics
+    assert "test/flow_difference/psnr_2" in metrics and "test/flow_difference/psnr_3" not in metrics
     # the first step is the same rollout step as in the fit's evaluation (same noise keys)
-    first = result.metrics["metrics"]["val/flow_difference/psnr_1"]
-    assert metrics["val/flow_difference/psnr_1"] == pytest.approx(first, rel=1e-5)
+    first = result.metrics["metrics"]["test/flow_difference/psnr_1"]
+    assert metrics["test/flow_difference/psnr_1"] == pytest.approx(first, rel=1e-5)
 
 
 def test_a_rollout_does_not_depend_on_its_batch(fitted):

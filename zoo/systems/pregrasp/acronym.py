@@ -161,7 +161,10 @@ class AcronymDataModule(GraspViewData):
         files: glob of ACRONYM h5 files (``grasps/*.h5``).
         mesh_root: the folder that ``object/file`` is relative to.
         val_fraction: share of the objects outside ``heldout_family`` in val.
-        heldout_family: category kept for the held-out split (``null``: none).
+        n_test: objects outside ``heldout_family`` in test (``null``: as many as val; never
+            fewer), from the same seeded permutation.
+        heldout_family: category kept out of training, its objects halved into ood_val and
+            ood_test (``null``: none).
         label: ``flex`` (ACRONYM's simulation) or ``force_closure`` (zoo's test on the mesh).
         repair: try trimesh's hole filling on meshes that are not watertight.
         margin, opening_m, view_points, view_resolution, candidates, mu, epsilon_min, seed,
@@ -177,6 +180,8 @@ class AcronymDataModule(GraspViewData):
         "val_fraction=0.34",
     )
 
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out category whole)
+    generator_version = 2
     cache_name = "acronym"
     size_settings = "data.files, data.val_fraction"
 
@@ -185,6 +190,7 @@ class AcronymDataModule(GraspViewData):
         files: str,
         mesh_root: str,
         val_fraction: float = 0.1,
+        n_test: int | None = None,
         heldout_family: str | None = None,
         label: str = "flex",
         repair: bool = False,
@@ -235,7 +241,7 @@ class AcronymDataModule(GraspViewData):
         c = self.config
         specs = mesh_file_specs(
             c["files"], c["heldout_family"], c["val_fraction"], c["seed"], "files",
-            "grasps/*.h5", acronym_category,
+            "grasps/*.h5", acronym_category, test_splits=True, n_test=c["n_test"],
         )  # fmt: skip
         splits = {split: [spec.path for spec in v] for split, v in specs.items()}
         families = sorted({spec.family for v in specs.values() for spec in v})

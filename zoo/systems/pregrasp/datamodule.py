@@ -13,7 +13,10 @@ The shapes are those of the voxel data (:mod:`zoo.systems.voxel_ldm.datamodule`,
 and splits), so a voxel LDM trained on these ``train`` shapes saw exactly them. ``extra`` holds
 ``n_extra`` more shapes of the training families that neither saw (seeds ``(seed, 4, i)``): the
 control of the pre-grasp paper's experiment; ``test`` holds ``n_test`` more (seeds ``(seed, 5,
-i)``), evaluated beside val, which is the voxel data's and small. Splits are written to zoo's cache,
+i)``, the voxel data's test shapes first), more than the voxel data's val, so that the intervals
+are narrow; the held-out family is halved into ``ood_val`` and ``ood_test``
+(:func:`zoo.data.shape_specs.procedural_specs`). ``best.ckpt`` and settings are chosen on val;
+``zoo fit`` reports test and ood_test. Splits are written to zoo's cache,
 ``S`` shapes, ``N`` cloud points and ``C`` candidate slots:
 
 ================  =====================  ==============================================
@@ -56,8 +59,8 @@ from torch.utils.data import Dataset
 
 from zoo.data.cache import BrokenCacheError, CacheFolder, CacheWriter
 from zoo.data.derived import DerivedData
-from zoo.data.shape_specs import ShapeSpec, check_split_settings, procedural_specs
-from zoo.data.split_data import PreparedDataModule, data_config
+from zoo.data.shape_specs import ShapeSpec, check_split_settings, procedural_specs, val_count
+from zoo.data.split_data import PreparedDataModule, check_test_size, data_config
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.mesh_io import MeshError, require_volume
 from zoo.geometry.occupancy import OccupancyOracle
@@ -297,12 +300,6 @@ class GraspViewData(PreparedDataModule):
         self.setup()
         return list(self.meta["families"])
 
-    @property
-    def eval_splits(self) -> list[str]:
-        """Val, the ``test`` shapes where there are some, then the held-out family."""
-        self.setup()
-        return [s for s in ("val", "test", "heldout") if s in self.splits]
-
     def dataset(self, split: str) -> Dataset:
         if split == "train":
             return CandidateDataset(self._split(self.train_split))
@@ -429,11 +426,11 @@ class GraspViewDataModule(GraspViewData):
         n_shapes: procedural shapes of the training families (train + val), as the voxel data's.
         val_fraction: share of them in val.
         families: procedural families (``zoo.geometry.FAMILIES``).
-        heldout_family: family kept out of train and val (``null``: none).
-        n_heldout: shapes in the held-out split.
+        heldout_family: family kept out of train, val and test (``null``: none).
+        n_heldout: shapes of the held-out family, half in ood_val, half in ood_test.
         n_extra: more training-family shapes in the split ``extra`` (0: none).
-        n_test: more training-family shapes in the split ``test``, evaluated beside val (0:
-            none): val is the voxel data's, small; ``test`` narrows the intervals.
+        n_test: training-family shapes in the split ``test`` (``null``: as many as val; never
+            fewer): val is the voxel data's, small; a larger test narrows the intervals.
         margin: free border between a shape's bounding box and the cube.
         cube_side_m: metres across the cube of a built-in shape; the gripper's scale is
             ``1 / cube_side_m`` cube units a metre.
@@ -457,13 +454,15 @@ class GraspViewDataModule(GraspViewData):
         "n_heldout=2",
         "val_fraction=0.34",
         "n_extra=3",
-        "n_test=2",
+        "n_test=3",
         "candidates=8",
         "view_points=96",
         "view_resolution=32",
         "batch_size=8",
     )
 
+    #: 2: the ood_val and ood_test splits (before: the held-out family whole)
+    generator_version = 2
     cache_name = "grasp_views"
     size_settings = "data.n_shapes, data.val_fraction, data.n_heldout"
 
@@ -475,7 +474,7 @@ class GraspViewDataModule(GraspViewData):
         heldout_family: str | None = "composite",
         n_heldout: int = 100,
         n_extra: int = 500,
-        n_test: int = 400,
+        n_test: int | None = 400,
         margin: float = 0.05,
         cube_side_m: float = BUILTIN_CUBE_SIDE_M,
         opening_m: float = 0.08,
@@ -496,10 +495,9 @@ class GraspViewDataModule(GraspViewData):
             raise RecipeError(f"data.opening_m must be > 0 (metres), got {opening_m}")
         if cube_side_m <= 0:
             raise RecipeError(f"data.cube_side_m must be > 0 (metres), got {cube_side_m}")
-        if n_extra < 0 or n_test < 0 or candidates < 1 or view_points < 3:
-            raise RecipeError(
-                "data.n_extra and n_test must be >= 0, candidates >= 1 and view_points >= 3"
-            )
+        check_test_size(n_test, val_count(n_shapes, val_fraction))
+        if n_extra < 0 or candidates < 1 or view_points < 3:
+            raise RecipeError("data.n_extra must be >= 0, candidates >= 1 and view_points >= 3")
         loader_only = ("batch_size", "num_workers", "prepare_workers")
         self.config = data_config(GraspViewDataModule, locals(), loader_only)
         self.config["families"] = list(families)
@@ -513,14 +511,13 @@ class GraspViewDataModule(GraspViewData):
         c = self.config
         specs = procedural_specs(
             c["n_shapes"], c["families"], c["heldout_family"], c["n_heldout"],
-            c["val_fraction"], c["seed"],
+            c["val_fraction"], c["seed"], test_splits=True, n_test=c["n_test"],
         )  # fmt: skip
         train_families = [f for f in c["families"] if f != c["heldout_family"]]
-        for split, stream, count in (("extra", 4, c["n_extra"]), ("test", 5, c["n_test"])):
-            specs[split] = [
-                ShapeSpec(train_families[i % len(train_families)], (c["seed"], stream, i))
-                for i in range(count)
-            ]
+        specs["extra"] = [
+            ShapeSpec(train_families[i % len(train_families)], (c["seed"], 4, i))
+            for i in range(c["n_extra"])
+        ]
         return specs
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:

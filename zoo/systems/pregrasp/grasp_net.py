@@ -363,13 +363,14 @@ class GraspNetTask(EvaluationTableTask):
                     self.log_paired_difference(split, stage, f"p_at_{k}", mine[:, j], theirs[:, j])
 
     def draw_pictures(self, folder: Path) -> dict[str, list[Path]]:
-        """The model's top 5 on the first :attr:`pictures` val shapes, and on as many of the
-        generated shapes it trained on (their own meshes are their truth)."""
+        """The model's top 5 on the first :attr:`pictures` shapes of the first reported split
+        (test), and on as many of the generated shapes it trained on (their own meshes are their
+        truth)."""
         from zoo.systems.pregrasp.grasps_on_meshes import draw_grasps
 
         data = self.datamodule
         paths = []
-        for split in [s for s in ("val", "generated") if s in data.splits]:
+        for split in [s for s in (data.eval_splits[0], "generated") if s in data.splits]:
             a = data.split(split).arrays
             for i in range(min(self.pictures, len(a["cloud"]))):
                 mesh = data.true_mesh(split, i)

@@ -12,6 +12,7 @@ from torch import nn
 from torchmetrics import MeanMetric
 from torchmetrics.classification import MulticlassAccuracy
 
+from zoo.data.split_data import IN_DISTRIBUTION_SPLITS
 from zoo.errors import RecipeError
 from zoo.models.attention import _groups
 from zoo.registry import TASKS
@@ -116,7 +117,7 @@ class VoxelClassifierTask(Task):
     def test_step(
         self, batch: dict[str, torch.Tensor], batch_idx: int, dataloader_idx: int = 0
     ) -> None:
-        if self.trainer.datamodule.eval_splits[dataloader_idx] == "val":
+        if self.trainer.datamodule.eval_splits[dataloader_idx] in IN_DISTRIBUTION_SPLITS:
             self._evaluate(batch)
 
 

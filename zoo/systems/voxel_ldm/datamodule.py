@@ -46,8 +46,9 @@ from zoo.data.shape_specs import (
     check_split_settings,
     mesh_file_specs,
     procedural_specs,
+    val_count,
 )
-from zoo.data.split_data import PreparedDataModule, data_config
+from zoo.data.split_data import PreparedDataModule, check_test_size, data_config
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import MeshError
 from zoo.geometry.meshing import grid_to_mesh
@@ -173,10 +174,12 @@ class VoxelDataModule(PreparedDataModule):
     Args:
         n_shapes: procedural shapes of the training families (train + val).
         val_fraction: share of them in the val split.
+        n_test: shapes of the training families in test (``null``: as many as val; never
+            fewer).
         families: procedural families (``zoo.geometry.FAMILIES``); the family is the class.
-        heldout_family: family kept out of train and val (``null``: none); it has no class to
-            condition on, so it is evaluated unconditionally.
-        n_heldout: shapes in the held-out split.
+        heldout_family: family kept out of train, val and test (``null``: none); it has no class
+            to condition on, so it is evaluated unconditionally.
+        n_heldout: shapes of the held-out family, half in ood_val, half in ood_test.
         meshes: glob of mesh files instead of procedural shapes (family: the folder's name).
         grids: glob of ``.npy`` grid files ``(R, R, R)`` of 0/1 values instead (family: the
             folder's name).
@@ -198,6 +201,8 @@ class VoxelDataModule(PreparedDataModule):
         "batch_size=4",
     )
 
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out family whole)
+    generator_version = 2
     cache_name = "voxels"
     format_version = FORMAT_VERSION
     prepared_what = "grids"
@@ -208,6 +213,7 @@ class VoxelDataModule(PreparedDataModule):
         self,
         n_shapes: int = 2000,
         val_fraction: float = 0.1,
+        n_test: int | None = None,
         families: tuple[str, ...] = FAMILIES,
         heldout_family: str | None = "composite",
         n_heldout: int = 100,
@@ -226,6 +232,8 @@ class VoxelDataModule(PreparedDataModule):
             raise ValueError("give data.meshes or data.grids, not both")
         procedural = meshes is None and grids is None
         check_split_settings(families, heldout_family, procedural, val_fraction, n_shapes)
+        if procedural:
+            check_test_size(n_test, val_count(n_shapes, val_fraction))
         if resolution < 2:
             raise ValueError(f"resolution must be at least 2, got {resolution}")
         loader_only = ("batch_size", "num_workers", "prepare_workers")
@@ -243,13 +251,16 @@ class VoxelDataModule(PreparedDataModule):
         if c["grids"] is not None:
             return mesh_file_specs(
                 c["grids"], c["heldout_family"], c["val_fraction"], c["seed"], "grids",
-                "grids/**/*.npy",
+                "grids/**/*.npy", test_splits=True, n_test=c["n_test"],
             )  # fmt: skip
         if c["meshes"] is not None:
-            return mesh_file_specs(c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"])
+            return mesh_file_specs(
+                c["meshes"], c["heldout_family"], c["val_fraction"], c["seed"],
+                test_splits=True, n_test=c["n_test"],
+            )  # fmt: skip
         return procedural_specs(
             c["n_shapes"], c["families"], c["heldout_family"], c["n_heldout"],
-            c["val_fraction"], c["seed"],
+            c["val_fraction"], c["seed"], test_splits=True, n_test=c["n_test"],
         )  # fmt: skip
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:

@@ -36,6 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from zoo.data.split_data import IN_DISTRIBUTION_SPLITS
 from zoo.errors import RecipeError, UsageError
 from zoo.geometry.meshing import grid_surface_points
 from zoo.geometry.prompts import detokenize
@@ -305,8 +306,10 @@ class VoxelLDMTask(LatentGenerativeTask):
     def split_rows(self, split: str) -> dict[str, RowMeasures]:
         """The rows of ``split``, each with its measures (:mod:`.evaluation`)."""
         kind = self.condition_kind
-        scored = "classifier" in self.scorers and split == "val"  # use_evaluation_requirements
-        conditioned = kind is not None and (kind != "class" or split == "val")
+        # the classifier and the class condition know only the training families
+        known = split in IN_DISTRIBUTION_SPLITS
+        scored = "classifier" in self.scorers and known  # use_evaluation_requirements
+        conditioned = kind is not None and (kind != "class" or known)
         text, image = kind == "text", kind == "image"
 
         def measures(accuracy: bool) -> RowMeasures:
@@ -449,19 +452,20 @@ class VoxelLDMTask(LatentGenerativeTask):
                 condition = {"family": torch.tensor([label])}
                 rows[data.families[label]] = list(sample_grids(self, per_row, condition))
         elif kind is not None:
-            val = data.dataset("val")
-            for i in range(min(per_row, len(val))):
-                item = val[i]
+            shown = self.eval_split(0)  # the first reported split (test)
+            shapes = data.dataset(shown)
+            for i in range(min(per_row, len(shapes))):
+                item = shapes[i]
                 condition = {key: item[key][None] for key in self.conditioner.batch_keys}
                 samples = list(sample_grids(self, per_row - (kind == "image"), condition))
                 if kind == "text":
                     prompt = detokenize(item["prompt"])
                     rows["\n".join(textwrap.wrap(f"{i}: {prompt}", 22))] = samples
                 else:
-                    rows[f"val shape {i}"] = [item["grid"].numpy(), *samples]
+                    rows[f"{shown} shape {i}"] = [item["grid"].numpy(), *samples]
                     for view in self.chosen_views:  # zoo sample --image
                         write_view_png(
-                            item["views"][view].numpy(), folder / f"val_{i}_view{view}.png"
+                            item["views"][view].numpy(), folder / f"{shown}_{i}_view{view}.png"
                         )
                     titles = ["the views' shape", *(f"sample {j}" for j in range(per_row - 1))]
         if not self.conditional or self.null is not None:

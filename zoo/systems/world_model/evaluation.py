@@ -19,6 +19,8 @@ from torchmetrics import MeanMetric
 from torchmetrics.functional.image import peak_signal_noise_ratio
 from torchmetrics.image import StructuralSimilarityIndexMeasure
 
+from zoo.metrics.vector_sets import VectorSetMetric
+
 HIGHER_IS_BETTER = {
     "psnr": True,
     "ssim": True,
@@ -58,6 +60,31 @@ class ImagePSNR(MeanMetric):
         super().update(image_psnr(preds, target))
 
 
+class RolloutPSNR(VectorSetMetric):
+    """Each rollout's PSNR averaged over its steps, kept by rollout so that two rows' rollouts
+    can be paired: ``update(psnr (B, H), index (B,))``, :meth:`per_item` ``(N,)`` ordered by
+    ``index`` (every process's, after a sync)."""
+
+    higher_is_better = True
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.add_set_state("rows")
+
+    def update(self, psnr: torch.Tensor, index: torch.Tensor) -> None:  # type: ignore[override]
+        rows = torch.stack([index.to(psnr.device).double(), psnr.double().mean(dim=1)], dim=1)
+        self.append_set("rows", rows)
+
+    def per_item(self) -> torch.Tensor:
+        rows = self.gathered_set("rows")
+        if rows.numel() == 0:
+            return torch.zeros(0, dtype=torch.float64, device=self.device)
+        return rows[torch.argsort(rows[:, 0]), 1]
+
+    def compute(self) -> torch.Tensor:
+        return self.per_item().mean()
+
+
 class RolloutMetrics(nn.Module):
     """One row of the rollout table (module docstring).
 
@@ -66,10 +93,12 @@ class RolloutMetrics(nn.Module):
         moved: whether the row also measures the distance from a reference rollout.
         report_steps: steps (from 1) reported besides the means; the last is always reported.
 
-    ``update(preds (B, H, C, H', W'), future (B, H, C, H', W'), reference=None)``, all in [0, 1];
-    ``reference``: the rollout ``moved`` is measured from. ``compute()`` gives ``psnr`` and
-    ``ssim`` averaged over the steps and at each reported step ``h`` (``psnr_<h>``,
-    ``ssim_<h>``), and ``moved``; :meth:`per_step` every step.
+    ``update(preds (B, H, C, H', W'), future (B, H, C, H', W'), reference=None, index=None)``,
+    all in [0, 1]; ``reference``: the rollout ``moved`` is measured from; ``index (B,)``: the
+    rollouts' keys in their split. ``compute()`` gives ``psnr`` and ``ssim`` averaged over the
+    steps and at each reported step ``h`` (``psnr_<h>``, ``ssim_<h>``), and ``moved``;
+    :meth:`per_step` every step; :attr:`items` each rollout's PSNR (:class:`RolloutPSNR`), for
+    paired differences between rows.
     """
 
     def __init__(
@@ -78,14 +107,19 @@ class RolloutMetrics(nn.Module):
         super().__init__()
         self.horizon = horizon
         self.report_steps = reported_steps(report_steps, horizon)
-        self.psnr = nn.ModuleList(ImagePSNR() for _ in range(horizon))
+        self.psnr = nn.ModuleList(MeanMetric() for _ in range(horizon))  # of image_psnr
         self.ssim = nn.ModuleList(
             StructuralSimilarityIndexMeasure(data_range=1.0) for _ in range(horizon)
         )
         self.moved = MeanMetric() if moved else None
+        self.items = RolloutPSNR()
 
     def update(
-        self, preds: torch.Tensor, future: torch.Tensor, reference: torch.Tensor | None = None
+        self,
+        preds: torch.Tensor,
+        future: torch.Tensor,
+        reference: torch.Tensor | None = None,
+        index: torch.Tensor | None = None,
     ) -> None:
         if preds.shape != future.shape or preds.shape[1] != self.horizon:
             raise ValueError(
@@ -93,9 +127,13 @@ class RolloutMetrics(nn.Module):
                 f"(B, {self.horizon}, C, H, W)"
             )
         preds, future = preds.float(), future.float()
+        psnr = []
         for h in range(self.horizon):
-            self.psnr[h].update(preds[:, h], future[:, h])
+            psnr.append(image_psnr(preds[:, h], future[:, h]))
+            self.psnr[h].update(psnr[-1])
             self.ssim[h].update(preds[:, h], future[:, h])
+        index = torch.arange(len(preds)) if index is None else index
+        self.items.update(torch.stack(psnr, dim=1), index)
         if self.moved is not None:
             if reference is None:
                 raise ValueError("this row measures `moved`: give the model's rollout")
@@ -120,5 +158,5 @@ class RolloutMetrics(nn.Module):
         return values
 
     def reset(self) -> None:
-        for metric in [*self.psnr, *self.ssim, *filter(None, [self.moved])]:
+        for metric in [*self.psnr, *self.ssim, self.items, *filter(None, [self.moved])]:
             metric.reset()

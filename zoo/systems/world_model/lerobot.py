@@ -34,7 +34,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from zoo.data.cache import CacheFolder, CacheWriter, folder_fingerprint
-from zoo.data.split_data import data_config, versioned_key
+from zoo.data.split_data import check_test_size, data_config, versioned_key
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
 from zoo.registry import DATAMODULES
@@ -291,7 +291,10 @@ def read_frames(
 
 @DATAMODULES.register("lerobot")
 class LeRobotDataModule(VideoDataModule):
-    """A local LeRobot dataset (module docstring), split into train/val/held-out by episode.
+    """A local LeRobot dataset (module docstring), split by episode into train, val and test (one
+    seeded permutation of the episodes outside ``heldout_episodes``, val first), and the held-out
+    episodes halved into ood_val and ood_test (another permutation). ``best.ckpt`` is chosen on
+    val; ``zoo fit`` reports test and ood_test.
 
     Args:
         root: the dataset's folder (``meta/``, ``data/``, ``videos/``).
@@ -299,7 +302,10 @@ class LeRobotDataModule(VideoDataModule):
         action: the action's feature key (e.g. ``action``).
         frame_size: side of the square frames the model sees.
         val_fraction: share of the (non-held-out) episodes in val, drawn with ``seed``.
-        heldout_episodes: ``episode_index`` values kept for the held-out split (empty: none).
+        n_test: episodes of test, drawn from the same ones (``null``: as many as val; never
+            fewer).
+        heldout_episodes: ``episode_index`` values kept out of training, half in ood_val, half in
+            ood_test (empty: none; else at least 2).
         episodes: only these ``episode_index`` values (``null``: all).
         context_frames: ``K``, past frames of a window.
         horizon: frames of an evaluation rollout (the task sets it).
@@ -313,6 +319,8 @@ class LeRobotDataModule(VideoDataModule):
         "batch_size=4",
         "val_fraction=0.25",
     )
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out episodes whole)
+    generator_version = 2
 
     def __init__(
         self,
@@ -321,6 +329,7 @@ class LeRobotDataModule(VideoDataModule):
         action: str = "action",
         frame_size: int = 64,
         val_fraction: float = 0.1,
+        n_test: int | None = None,
         heldout_episodes: tuple[int, ...] = (),
         episodes: tuple[int, ...] | None = None,
         context_frames: int = 5,
@@ -369,16 +378,33 @@ class LeRobotDataModule(VideoDataModule):
         rest = [e for e in episodes if e.index not in set(c["heldout_episodes"])]
         order = np.random.default_rng(c["seed"]).permutation(len(rest))
         n_val = max(1, round(len(rest) * c["val_fraction"]))
-        if len(rest) - n_val < 1:
+        n_test = check_test_size(c["n_test"], n_val)
+        if len(rest) - n_val - n_test < 1:
             raise RecipeError(
-                f"{len(rest)} episodes outside the held-out ones: too few for a train and a val "
-                "split"
+                f"{len(rest)} episodes outside the held-out ones: too few for a train split "
+                f"after {n_val} val and {n_test} test ones; lower data.val_fraction or "
+                "data.n_test, or name fewer data.heldout_episodes"
             )
-        val = sorted((rest[i] for i in order[:n_val]), key=lambda e: e.index)
-        train = sorted((rest[i] for i in order[n_val:]), key=lambda e: e.index)
-        splits = {"train": train, "val": val}
+
+        def by_index(positions: np.ndarray, pool: list[LeRobotEpisode]) -> list[LeRobotEpisode]:
+            return sorted((pool[i] for i in positions), key=lambda e: e.index)
+
+        splits = {
+            "train": by_index(order[n_val + n_test :], rest),
+            "val": by_index(order[:n_val], rest),
+            "test": by_index(order[n_val : n_val + n_test], rest),
+        }
         if heldout:
-            splits["heldout"] = heldout
+            if len(heldout) < 2:
+                raise RecipeError(
+                    f"data.heldout_episodes names {len(heldout)} episode: the held-out episodes "
+                    "are halved into ood_val (settings are chosen on it) and ood_test (it is "
+                    "reported); name at least 2"
+                )
+            ood = np.random.default_rng((c["seed"], 4)).permutation(len(heldout))
+            half = (len(heldout) + 1) // 2
+            splits["ood_val"] = by_index(ood[:half], heldout)
+            splits["ood_test"] = by_index(ood[half:], heldout)
         return splits
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:

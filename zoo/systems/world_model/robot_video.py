@@ -7,10 +7,14 @@ filmed by the cameras of :mod:`zoo.systems.world_model.tabletop_render` (a fixed
 and a ``wrist`` view that turns with the gripper). Per step, the action is ``(dq1, dq2, dq3,
 grip)``: three joint velocities (radians a step) and the gripper command (1 closed).
 
-Splits by episode: ``train`` and ``val`` share the block colours of
-:data:`~zoo.systems.world_model.tabletop.TRAIN_COLOURS`; the ``heldout`` episodes' blocks have the
-colours of :data:`~zoo.systems.world_model.tabletop.HELDOUT_COLOURS`, never seen in training.
-Episode ``i`` of a split draws its random numbers from ``(seed, split, i)``.
+Splits by episode: ``train``, ``val`` and ``test`` (``n_test`` episodes, as many as val by
+default) share the block colours of :data:`~zoo.systems.world_model.tabletop.TRAIN_COLOURS`; the
+``n_heldout`` held-out episodes' blocks have the colours of
+:data:`~zoo.systems.world_model.tabletop.HELDOUT_COLOURS`, never seen in training, half of them in
+``ood_val`` (the episodes the held-out split had before test splits) and half in ``ood_test``
+(fresh ones). Episode ``i`` of a split draws its random numbers from ``(seed, stream, i)``, one
+stream a split (:data:`SPLIT_CODES`), so no episode is in two splits. ``best.ckpt`` is chosen on
+val; ``zoo fit`` reports test and ood_test.
 
 Stored in zoo's cache (:mod:`zoo.data.cache`) under ``$ZOO_CACHE/data/<data-hash>/``, one
 ``<split>.npz`` a split:
@@ -33,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from zoo.data.cache import CacheWriter
-from zoo.data.split_data import check_val_split, data_config
+from zoo.data.split_data import check_test_size, check_val_split, data_config
 from zoo.errors import RecipeError
 from zoo.registry import DATAMODULES
 from zoo.systems.world_model.tabletop import (
@@ -48,7 +52,11 @@ from zoo.systems.world_model.video_episodes import EpisodeSplit, VideoDataModule
 log = logging.getLogger("zoo")
 
 FORMAT_VERSION = 1
-SPLIT_CODES = {"train": 0, "val": 1, "heldout": 2}
+#: each split's seed stream (the second number of an episode's seed); ood_val keeps the held-out
+#: split's stream, so its episodes are the ones that split began with
+SPLIT_CODES = {"train": 0, "val": 1, "ood_val": 2, "test": 5, "ood_test": 6}
+#: the splits whose blocks have the held-out colours
+HELDOUT_SPLITS = ("ood_val", "ood_test")
 
 
 def episode_arrays(job: tuple[int, str, int, int, int, tuple[str, ...], int]) -> dict[str, Any]:
@@ -56,7 +64,7 @@ def episode_arrays(job: tuple[int, str, int, int, int, tuple[str, ...], int]) ->
     cameras, frame size). ``steps`` actions lead to ``steps + 1`` states; the last state is
     dropped, so that every frame kept has its action."""
     seed, split, index, steps, n_blocks, cameras, size = job
-    colours = tuple(HELDOUT_COLOURS if split == "heldout" else TRAIN_COLOURS)
+    colours = tuple(HELDOUT_COLOURS if split in HELDOUT_SPLITS else TRAIN_COLOURS)
     blocks = min(n_blocks, len(colours))
     episode = simulate_episode((seed, SPLIT_CODES[split], index), steps, colours, blocks)
     frames = render_episode(episode.states[:steps], cameras, size)
@@ -74,7 +82,9 @@ class RobotVideoDataModule(VideoDataModule):
     Args:
         n_episodes: episodes of train + val.
         val_fraction: share of them in val.
-        n_heldout: episodes of the held-out split (blocks of unseen colours; 0: none).
+        n_test: episodes of test, the training colours (``null``: as many as val; never fewer).
+        n_heldout: episodes with blocks of unseen colours, half in ood_val, half in ood_test
+            (0: none).
         steps: frames (and actions) an episode.
         max_blocks: blocks on the table (2 or 3; each episode draws 2 to ``max_blocks``).
         cameras: cameras rendered and stored (``exterior``, ``wrist``).
@@ -98,6 +108,8 @@ class RobotVideoDataModule(VideoDataModule):
     )
 
     action_dim = 4
+    #: 2: the test, ood_val and ood_test splits (before: val and the held-out episodes whole)
+    generator_version = 2
     cache_name = "robot_video"
     format_version = FORMAT_VERSION
 
@@ -105,6 +117,7 @@ class RobotVideoDataModule(VideoDataModule):
         self,
         n_episodes: int = 240,
         val_fraction: float = 0.1,
+        n_test: int | None = None,
         n_heldout: int = 24,
         steps: int = 40,
         max_blocks: int = 3,
@@ -140,6 +153,7 @@ class RobotVideoDataModule(VideoDataModule):
         self.config = data_config(RobotVideoDataModule, locals(), loader_only)
         self.config["cameras"] = list(cameras)
         self.n_val = n_val
+        self.n_test = check_test_size(n_test, n_val)
         self.camera = camera
         self.frame_size = frame_size
         self.prepare_workers = prepare_workers
@@ -147,9 +161,10 @@ class RobotVideoDataModule(VideoDataModule):
 
     def _counts(self) -> dict[str, int]:
         c = self.config
-        counts = {"train": c["n_episodes"] - self.n_val, "val": self.n_val}
+        counts = {"train": c["n_episodes"] - self.n_val, "val": self.n_val, "test": self.n_test}
         if c["n_heldout"]:
-            counts["heldout"] = c["n_heldout"]
+            half = (c["n_heldout"] + 1) // 2
+            counts.update(ood_val=half, ood_test=half)
         return counts
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:

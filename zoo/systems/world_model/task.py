@@ -34,6 +34,11 @@ The model's own row also has ``moved``: how far its rollout is from the zeroed-a
 same value as ``zero_actions``' own), so that a table of several models shows each one's action
 sensitivity beside its PSNR.
 
+Under ``<split>_difference/model_vs_<row>/psnr`` the table pairs the model's rollouts with each
+other row's, rollout by rollout (each rollout's PSNR averaged over its steps), with a paired
+bootstrap 95 % interval: whether the model beats copying the last frame, and whether it reads
+the actions (an interval against ``zero_actions`` that holds 0 says it does not).
+
 **Cascades** (the paper's Section 3.4; ``recipes/world_model_cascade.yaml``). Stage ``i`` of a
 cascade (``cascade_stage: i``, from the recipe's ``cascade:`` section) requires stage ``i - 1``
 as ``requires.previous``. Before it trains, stage ``i - 1`` rolls ``m = min(i - 1, K)`` frames
@@ -526,7 +531,7 @@ class WorldModelTask(LatentGenerativeTask):
         references = {self.row_name: rollouts["zero_actions"]}
         for row, frames in rollouts.items():
             reference = model if row in ACTION_ROWS else references.get(row)
-            self.metric_row(split, row).update(frames, future, reference)
+            self.metric_row(split, row).update(frames, future, reference, batch["index"])
 
     def on_test_epoch_end(self) -> None:
         steps = {
@@ -534,6 +539,13 @@ class WorldModelTask(LatentGenerativeTask):
             for split, split_rows in self.rows.items()
         }
         super().on_test_epoch_end()
+        for split, rows in self.rows.items():
+            with rows[self.row_name].items.sync_context():  # every process's rollouts
+                mine = rows[self.row_name].items.per_item().cpu().numpy()
+            for versus in (*ACTION_ROWS, "copy_last"):
+                with rows[versus].items.sync_context():
+                    theirs = rows[versus].items.per_item().cpu().numpy()
+                self.log_paired_difference(split, versus, "psnr", mine, theirs)
         self._steps = steps
         root = self.trainer.default_root_dir if self._trainer is not None else None
         if root and self.trainer.is_global_zero:
