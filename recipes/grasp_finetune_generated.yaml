@@ -4,8 +4,8 @@
 # (grasp_ldm_class.yaml; guidance 2, 50 steps, batch 16: a cached stage of its own), each
 # labelled by force closure on its own marching-cubes mesh. Its table puts it beside the model
 # before fine-tuning (pretrained) and the control fine-tuned on 500 more real shapes
-# (grasp_finetune_real.yaml): precision@1/5/10 by force closure on the true meshes of val and of
-# the held-out family, with paired bootstrap 95% intervals of the differences.
+# (grasp_finetune_real.yaml): precision@1/5/10 by force closure on the true meshes of test and of
+# the held-out family's ood_test, with paired bootstrap 95% intervals of the differences.
 # The whole experiment from an empty cache: README, "Pre-grasps: grasps fine-tuned on generated shapes".
 description: grasp evaluator fine-tuned on 500 LDM-generated shapes, beside the real control
 base: grasp_net.yaml

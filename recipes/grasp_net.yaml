@@ -14,7 +14,7 @@ data:
   heldout_family: composite
   n_heldout: 100
   n_extra: 500              # the control's 500 more real shapes (seeds no other stage uses)
-  n_test: 400               # 400 more, evaluated beside val (56 shapes: too few for intervals)
+  n_test: 400               # the reported split: 400 (val has 56, too few for intervals)
   cube_side_m: 0.15         # a built-in shape is 0.135 m long: the 0.08 m opening is 0.53 cube units
   opening_m: 0.08
   view_points: 1024

@@ -1,10 +1,10 @@
 # The pre-grasp paper's class-conditional voxel latent diffusion: the voxel VAE stage (reused when fitted),
 # the classifier that scores samples, then flow matching in the VAE's 8^3 x 4 latent space with
 # an attention 3D UNet conditioned on the class (FiLM + cross-attention), trained for
-# classifier-free guidance (10% of the classes dropped to a learned null). Evaluated on val
+# classifier-free guidance (10% of the classes dropped to a learned null). Evaluated on test
 # (class-conditional at guidance scale 2, unconditional, a random training shape of the class,
-# the VAE's reconstruction) and on the held-out family (unconditional): PointFlow's MMD-CD,
-# COV-CD and 1-NNA over 100 + 100 shapes and the classifier's accuracy. CPU size: the whole job
+# the VAE's reconstruction) and on the held-out family's test half, ood_test (unconditional): PointFlow's MMD-CD,
+# COV-CD and 1-NNA over 100 + 50 shapes and the classifier's accuracy. CPU size: the whole job
 # runs on a 2-core machine in about 22 minutes from an empty cache, 13 once the VAE and
 # classifier stages exist (reused by hash); recipes/paper/ has the paper's size.
 description: class-conditional voxel LDM (flow matching, 3D UNet, CFG), CPU size

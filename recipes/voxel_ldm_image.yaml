@@ -4,7 +4,7 @@
 # frame, so the shape's yaw is visible) through cross-attention (the CNN's 8x8 tokens) and FiLM.
 # The `image` conditioner is a small CNN trained with the model, the offline stand-in for the
 # paper's DINOv2 (conditioner `image_dinov2` reads a local DINOv2 folder). 10% of the views are
-# dropped for classifier-free guidance. Evaluated on val and on the held-out family: IoU and
+# dropped for classifier-free guidance. Evaluated on test and on the held-out family's ood_test: IoU and
 # Chamfer distance against the shape the view shows, PointFlow's set metrics and the classifier's
 # accuracy (val); beside unconditional samples, the training shape of the nearest view, and the
 # VAE's reconstruction. CPU size: about 13 minutes here once

@@ -4,7 +4,7 @@
 # mean). The prompts come from the shapes' generator parameters by a fixed grammar (docs/DATA.md);
 # the `text` conditioner is a small transformer trained with the model, the offline stand-in for
 # the paper's CLIP (conditioner `text_clip` reads a local CLIP folder). 10% of the prompts are
-# dropped for classifier-free guidance. Evaluated on val and on the held-out family: PointFlow's
+# dropped for classifier-free guidance. Evaluated on test and on the held-out family's ood_test: PointFlow's
 # set metrics, the classifier's accuracy against the family the prompt names (val), and whether
 # the samples are as tall or flat as their prompts say; beside unconditional samples, the training
 # shape of the nearest prompt, and the VAE's reconstruction. CPU size: about 13 minutes here once

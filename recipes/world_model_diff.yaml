@@ -4,8 +4,8 @@
 # the target re-parameterised as the difference to the last past frame (the paper's Section 3.3).
 # 10% of the actions are dropped for classifier-free guidance over actions. Data: the built-in
 # robot video (datamodule/robot_video, docs/DATA.md), 216 training episodes of 40 steps.
-# Evaluated by autoregressive rollouts of 10 frames (10 Euler steps a frame) on val and on the
-# held-out episodes (block colours never seen in training): PSNR and SSIM per step, beside the
+# Evaluated by autoregressive rollouts of 10 frames (10 Euler steps a frame) on test and on the
+# held-out episodes' test half, ood_test (block colours never seen in training): PSNR and SSIM per step, beside the
 # same rollouts with zeroed and with shuffled actions and the copy-last-frame baseline.
 # CPU size: about 20 minutes here from an empty cache. recipes/paper/ has the paper's size.
 # On DROID-100 (a LeRobot dataset on your disk), see the README's "World model" section.

@@ -32,6 +32,8 @@ from zoo.errors import UsageError
 from zoo.paths import runs_root
 from zoo.recipe import Recipe
 
+#: the row name of a paired difference: ``model_vs_<row>`` under ``<split>_difference``
+DIFFERENCE_PREFIX = "model_vs_"
 #: recipe keys never used as row labels
 _NOT_LABELS = ("name", "description", "logger", "seed")
 
@@ -234,7 +236,8 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
         for name, metrics in others.items():
             if name in own_rows or baseline_label.setdefault(name, label) != label:
                 continue
-            baselines.setdefault(name, Row(f"baseline: {name}", baseline=True)).add(metrics)
+            kind = "difference" if name.startswith(DIFFERENCE_PREFIX) else "baseline"
+            baselines.setdefault(name, Row(f"{kind}: {name}", baseline=True)).add(metrics)
     return [*rows.values(), *baselines.values()], directions
 
 

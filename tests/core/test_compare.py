@@ -121,10 +121,10 @@ def test_paired_differences_get_a_table_of_their_own_and_no_empty_rows(tmp_path,
     tables, paths = compare([run], tmp_path / "table", command="zoo compare ...")
     assert [t.split for t in tables] == ["val", "val_difference"]
     val, difference = tables
-    assert "baseline: model_vs_nearest_shape" not in [r.label for r in val.rows]
-    assert [r.label for r in difference.rows] == ["baseline: model_vs_nearest_shape"]
+    assert "difference: model_vs_nearest_shape" not in [r.label for r in val.rows]
+    assert [r.label for r in difference.rows] == ["difference: model_vs_nearest_shape"]
     assert difference.metrics == ["iou"]  # the bounds are in the mean's cell
-    row = "| baseline: model_vs_nearest_shape | 0.0500 [0.0100, 0.0900] (n=1) |"
+    row = "| difference: model_vs_nearest_shape | 0.0500 [0.0100, 0.0900] (n=1) |"
     assert row in paths[0].read_text()
 
 
