@@ -8,6 +8,7 @@ A sweep file (``recipes/sweeps/*.yaml``)::
     set: {trainer.max_steps: 1200}       # settings of every point (dotted keys)
     points:                              # rows of the table: a label and its settings
       - {label: "pos enc: none", set: {task.vae.encoding: {name: none}}}
+      - {label: "default", seeds: [0, 1, 2]}  # this row alone over seeds (its spread for scale)
       - {label: "bottleneck = 64", set: {task.vae.latent_dim: 64}}
       - {label: "4-layer", recipe: ../seed000/table1/vae_4layer.yaml}  # a row's own recipe
     grid:                                # a cartesian product over every point (optional)
@@ -205,10 +206,14 @@ def load_sweep(path: str | Path) -> Sweep:
     points: list[SweepPoint] = []
     recipes: list[Recipe] = []
     for i, spec in enumerate(points_raw):
-        if not isinstance(spec, dict) or set(spec) - {"label", "recipe", "set"}:
+        if not isinstance(spec, dict) or set(spec) - {"label", "recipe", "set", "seeds"}:
             raise RecipeError(
-                f"{file}: points[{i}] must be {{label: ..., recipe: <optional path>, set: {{...}}}}"
+                f"{file}: points[{i}] must be {{label: ..., recipe: <optional path>, set: {{...}}, "
+                "seeds: <optional list>}"
             )
+        point_seeds = spec.get("seeds", seeds)
+        if point_seeds is not None and (not isinstance(point_seeds, list) or not point_seeds):
+            raise RecipeError(f"{file}: points[{i}].seeds: must be a non-empty list of integers")
         label = str(spec.get("label", f"point {i}"))
         point_path = recipe_path
         if spec.get("recipe"):
@@ -222,7 +227,7 @@ def load_sweep(path: str | Path) -> Sweep:
             values = dict(zip(grid, combo, strict=True))
             grid_overrides = _check_settings(values, point_base, f"grid ({label})", file)
             row = ", ".join([label] * named_points + [f"{k}={v}" for k, v in values.items()])
-            for seed in seeds or [None]:
+            for seed in point_seeds or [None]:
                 overrides = common + own + grid_overrides
                 if seed is not None:
                     overrides.append(f"seed={int(seed)}")

@@ -50,6 +50,22 @@ def test_points_are_the_product_of_rows_grid_and_seeds(tmp_path):
     assert len({p.hash for p in sweep.points}) == 8
 
 
+def test_a_point_of_its_own_seeds_repeats_alone(tmp_path):
+    """A table's headline row over seeds, the other rows once: the row's spread for scale."""
+    sweep = load_sweep(
+        write_sweep(
+            tmp_path,
+            "points:\n"
+            "  - {label: default, seeds: [0, 1, 2]}\n"
+            "  - {label: 'latent 8', set: {task.vae.latent_dim: 8}}\n",
+        )
+    )
+    assert [(p.label, p.seed) for p in sweep.points] == [
+        ("default", 0), ("default", 1), ("default", 2), ("latent 8", None),
+    ]  # fmt: skip
+    assert [r.cfg["seed"] for r in sweep.recipes[:3]] == [0, 1, 2]
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [

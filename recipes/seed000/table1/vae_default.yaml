@@ -8,6 +8,7 @@ description: "Table I: bottleneck = 32 (default), sinusoidal encoding, 2 layers"
 task:
   vae:
     layers: 2
+    latent_every_layer: false  # Table I's decoder: z enters the first layer only
   lr: 1.0e-3
   lr_schedule: constant
   warmup_steps: 0
@@ -15,6 +16,5 @@ task:
   encode_points: 512
   decode_points: null
   cross_view: false
-trainer:
-  val_check_interval: 1.0
-  check_val_every_n_epoch: 8
+# Validated once, at the last step (vae_occupancy.yaml's trainer): the table reports the last
+# weights, not a mid-training pick.
