@@ -17,6 +17,9 @@ A sweep file (``recipes/sweeps/*.yaml``)::
     evaluate:                            # evaluation-only task settings (optional): each
       sample_steps: [1, 10, 100]         # listed value re-evaluates the trained checkpoint,
       baselines: false                   # a single value applies to every evaluation
+    evaluate_splits: [val, ood_val]      # where the evaluations run (default: the reported
+                                         # test and ood_test); a sweep that chooses a setting
+                                         # names val, and alone evaluates every point there
 
 Each point is an ordinary ``zoo fit`` of the base recipe with the point's overrides: a point
 whose resolved recipe already has a finished run (same hash) is skipped, so shared stages (the
@@ -40,6 +43,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from zoo.data.split_data import SPLITS
 from zoo.errors import RecipeError
 from zoo.paths import zoo_home
 from zoo.progress import format_duration, recorded_time, sweep_time_left
@@ -49,7 +53,10 @@ from zoo.runs import evaluate_checkpoint, fit
 
 log = logging.getLogger("zoo")
 
-_SWEEP_KEYS = ("name", "description", "recipe", "set", "points", "grid", "seeds", "evaluate")
+_SWEEP_KEYS = (
+    "name", "description", "recipe", "set", "points", "grid", "seeds", "evaluate",
+    "evaluate_splits",
+)  # fmt: skip
 
 
 @dataclass
@@ -60,6 +67,8 @@ class Evaluation:
     file: str
     status: str = "pending"
     error: str | None = None
+    #: the splits evaluated (``None``: the recipe's reported ones)
+    splits: list[str] | None = None
 
 
 @dataclass
@@ -87,6 +96,8 @@ class Sweep:
     recipes: list[Recipe]
     evaluate: dict[str, list[Any]]
     description: str = ""
+    #: the splits the evaluations run on (``None``: the recipe's reported ones)
+    evaluate_splits: list[str] | None = None
 
     @property
     def state_file(self) -> Path:
@@ -102,6 +113,7 @@ class Sweep:
                 "recipe": str(self.recipe_path),
                 "description": self.description,
                 "evaluate": self.evaluate,
+                "evaluate_splits": self.evaluate_splits,
                 "points": [asdict(p) for p in self.points],
             },
         )
@@ -202,6 +214,13 @@ def load_sweep(path: str | Path) -> Sweep:
     for key in evaluate:
         if not _has_key(base.cfg, f"task.{key}") and not accepts_key(base.cfg, f"task.{key}"):
             raise RecipeError(f"{file}: evaluate.{key}: task/{base.task_name} has no such setting")
+    splits = raw.get("evaluate_splits")
+    if splits is not None and (
+        not isinstance(splits, list) or not splits or set(splits) - set(SPLITS)
+    ):
+        raise RecipeError(
+            f"{file}: evaluate_splits: must list splits of {', '.join(SPLITS)}, got {splits!r}"
+        )
 
     points: list[SweepPoint] = []
     recipes: list[Recipe] = []
@@ -238,9 +257,10 @@ def load_sweep(path: str | Path) -> Sweep:
                 point = SweepPoint(row or label, overrides, seed, recipe.hash)
                 point.run = str(RunFolder.of(recipe).path)
                 point.evaluations = [
-                    Evaluation(s, str(Path(point.run) / "evaluations" / f"{_slug(s)}.json"))
-                    for s in _products(evaluate)
-                ]
+                    Evaluation(s, str(Path(point.run) / "evaluations" / f"{_slug(s, splits)}.json"),
+                               splits=splits)
+                    for s in _products(evaluate) or ([{}] if splits else [])
+                ]  # fmt: skip
                 points.append(point)
                 recipes.append(recipe)
     return Sweep(
@@ -251,6 +271,7 @@ def load_sweep(path: str | Path) -> Sweep:
         recipes,
         evaluate,
         raw.get("description", ""),
+        splits,
     )
 
 
@@ -277,8 +298,10 @@ def _products(evaluate: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [dict(zip(lists, c, strict=True)) for c in itertools.product(*lists.values())]
 
 
-def _slug(settings: Mapping[str, Any]) -> str:
-    return "_".join(f"{k}={v}" for k, v in settings.items()).replace("/", "-")
+def _slug(settings: Mapping[str, Any], splits: Sequence[str] | None = None) -> str:
+    parts = [f"{k}={v}" for k, v in settings.items()]
+    parts += [f"split={'+'.join(splits)}"] if splits else []
+    return "_".join(parts).replace("/", "-")
 
 
 def run_sweep(
@@ -399,12 +422,13 @@ def _evaluate(
     if out.is_file() and not fresh:
         ev.status = "finished"
         return
-    echo(f"{head}: evaluating with {_slug(ev.settings)}")
+    slug = _slug(ev.settings, ev.splits)
+    echo(f"{head}: evaluating with {slug}")
     try:
-        result = evaluate_checkpoint(run.best_checkpoint, dict(ev.settings))
+        result = evaluate_checkpoint(run.best_checkpoint, dict(ev.settings), splits=ev.splits)
     except Exception as exc:  # noqa: BLE001 -- recorded, the sweep goes on
         ev.status, ev.error = "failed", _one_line(exc)
-        echo(f"{head}: evaluation {_slug(ev.settings)} FAILED: {ev.error}")
+        echo(f"{head}: evaluation {slug} FAILED: {ev.error}")
         return
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out, result)

@@ -18,3 +18,6 @@ points:
     set: {task.source: gaussian, task.conditioner.fill: none}
   - label: "PointNet, logit-normal times"
     set: {task.compare_with: [], task.objective.time_sampling: logit_normal}
+# a sweep that chooses a setting: every point is also evaluated on val and ood_val, and its
+# table (zoo compare) is of those splits; the chosen setting is then reported on test once
+evaluate_splits: [val, ood_val]

@@ -14,3 +14,6 @@ points:
   - {label: "KL weight 1e-3 (before)", set: {task.kl_weight: 1.0e-3}}
   - {label: "latent into the first decoder layer only (before)", set: {task.vae.latent_every_layer: false}}
   - {label: "sharp edge sampling", set: {data.surface_sampler: sharp_edges}}
+# a sweep that chooses a setting: every point is also evaluated on val and ood_val, and its
+# table (zoo compare) is of those splits; the chosen setting is then reported on test once
+evaluate_splits: [val, ood_val]

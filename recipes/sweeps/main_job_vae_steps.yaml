@@ -10,3 +10,6 @@ points:
   - {label: "600 steps", set: {trainer.max_steps: 600, trainer.val_check_interval: 600}}
   - {label: "1,200 steps", set: {trainer.max_steps: 1200, trainer.val_check_interval: 1200}}
   - {label: "2,400 steps (main job)"}
+# a sweep that chooses a setting: every point is also evaluated on val and ood_val, and its
+# table (zoo compare) is of those splits; the chosen setting is then reported on test once
+evaluate_splits: [val, ood_val]

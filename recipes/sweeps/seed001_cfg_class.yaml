@@ -13,3 +13,6 @@ evaluate:
   guidance_scale: [0, 1, 2, 3, 4, 5]
   eval_shapes: 50
   pictures: false
+# a sweep that chooses a setting: every point is also evaluated on val and ood_val, and its
+# table (zoo compare) is of those splits; the chosen setting is then reported on test once
+evaluate_splits: [val, ood_val]

@@ -79,6 +79,7 @@ def test_a_point_of_its_own_seeds_repeats_alone(tmp_path):
         ("", "has no points"),
         ("grid: {task.lr: [0.1]}\nrows: 3\n", "unknown sweep key 'rows'"),
         ("grid: {task.lr: [0.1]}\nevaluate: {nothing: [1]}\n", "evaluate.nothing"),
+        ("grid: {task.lr: [0.1]}\nevaluate_splits: [vall]\n", "evaluate_splits: must list"),
     ],
 )
 def test_bad_sweeps_fail_before_anything_runs(tmp_path, zoo_home, body, message):
@@ -122,6 +123,23 @@ def test_sweep_runs_records_failures_and_resumes(tmp_path, zoo_home):
     assert sum("fitting" in m for m in messages) == 1
     assert json.loads((run / "metrics.json").read_text()) == metrics
     assert [p.status for p in again.points] == ["finished", "failed", "finished"]
+
+
+def test_a_sweep_that_chooses_evaluates_every_point_on_val(tmp_path, zoo_home):
+    """``evaluate_splits`` alone: each point's checkpoint evaluated once more, on val and
+    ood_val, and ``zoo compare`` of the sweep shows those splits only."""
+    from zoo.compare import compare
+
+    path = write_sweep(tmp_path, "grid: {task.lr: [1.0e-3]}\nevaluate_splits: [val, ood_val]\n")
+    sweep = run_sweep(load_sweep(path), echo=lambda _: None)
+    (evaluation,) = sweep.points[0].evaluations
+    assert evaluation.status == "finished" and evaluation.splits == ["val", "ood_val"]
+    metrics = json.loads(Path(evaluation.file).read_text())["metrics"]
+    assert {key.split("/")[0] for key in metrics} == {"val", "ood_val"}
+    fitted = json.loads((Path(sweep.points[0].run) / "metrics.json").read_text())["metrics"]
+    assert {key.split("/")[0] for key in fitted} == {"test", "ood_test"}
+    tables, _ = compare([str(path)], tmp_path / "table")
+    assert [t.split for t in tables] == ["val", "ood_val"]
 
 
 def test_a_machines_share_of_points_and_the_wandb_agent_config(tmp_path, zoo_home):
