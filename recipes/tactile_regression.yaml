@@ -6,7 +6,9 @@
 # Robustness (the paper's Table 2): zoo eval CKPT task.perturbation=gaussian (README, "Vision to touch").
 description: CNN regression of 15 tactile properties from one surface image, CPU size
 seed: 0
-requires: {features: gasf_features.yaml}
+# the GASF features the FID is measured in: one network for every seed (a seed varies the
+# models compared, not the instrument that measures them)
+requires: {features: {recipe: gasf_features.yaml, seed: 0}}
 data: ${requires.features.data}
 task:
   name: tactile_regression

@@ -10,7 +10,9 @@
 description: Vision to touch, conditional GAN of GASF codes with cluster fusion, CPU size
 seed: 0
 requires:
-  features: gasf_features.yaml
+  # the GASF features the FID is measured in: one network for every seed (a seed varies the
+  # models compared, not the instrument that measures them)
+  features: {recipe: gasf_features.yaml, seed: 0}
   clusters: vt_clusters.yaml
   regression: tactile_regression.yaml
 data: ${requires.features.data}

@@ -5,7 +5,9 @@
 # checkpoint is its last (a one-cluster collapse would score a head agreement of 1).
 description: DAC clusters of joint visual-tactile embeddings and an image head, CPU size
 seed: 0
-requires: {features: gasf_features.yaml}
+# the GASF features the FID is measured in: one network for every seed (a seed varies the
+# models compared, not the instrument that measures them)
+requires: {features: {recipe: gasf_features.yaml, seed: 0}}
 data: ${requires.features.data}
 task:
   name: vt_clusters

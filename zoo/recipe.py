@@ -259,12 +259,11 @@ def _load_stage(
                 )
             requires[stage] = shared[stage]
             continue
-        if not isinstance(ref, str):
-            raise RecipeError(f"{file}: requires.{stage} must be the path of a recipe file")
+        ref, pinned = _stage_reference(ref, f"{file}: requires.{stage}")
         sub_shared = {**(shared or {}), **requires}
         requires[stage] = load_recipe(
             find_recipe_file(Path(ref), file.parent),
-            _with_seed(per_stage.get(stage, []), own),
+            _with_seed([*pinned, *per_stage.get(stage, [])], own),
             sub_shared,
             (*_chain, file),
         )
@@ -296,6 +295,22 @@ def _load_stage(
     assert isinstance(cfg, dict)
     _check_sections(cfg, file)
     return Recipe(cfg, path, requires)
+
+
+def _stage_reference(ref: Any, where: str) -> tuple[str, list[str]]:
+    """A ``requires:`` entry: a recipe path, or ``{recipe: PATH, seed: N}``, a stage whose seed
+    is its own (a measuring instrument, such as the features an FID is computed in, that the
+    compared runs must share): the path and the overrides it adds (``["seed=N"]``)."""
+    if isinstance(ref, str):
+        return ref, []
+    if isinstance(ref, (DictConfig, dict)) and set(ref) == {"recipe", "seed"}:
+        path, seed = ref["recipe"], ref["seed"]
+        if isinstance(path, str) and isinstance(seed, int) and not isinstance(seed, bool):
+            return path, [f"seed={seed}"]
+    raise RecipeError(
+        f"{where} must be the path of a recipe file, or {{recipe: PATH, seed: N}} for a stage "
+        "whose seed stays fixed whatever this recipe's seed"
+    )
 
 
 def _with_seed(stage_overrides: Sequence[str], own: Sequence[str]) -> list[str]:

@@ -201,3 +201,23 @@ def test_a_seed_reaches_every_required_stage_once_and_the_data_stays_fixed():
     assert vae.cfg["data"] == base.requires["vae"].cfg["data"]  # data.seed is not the seed
     own = load_recipe("recipes/cond_fm_contacts.yaml", ["seed=2", "requires.vae.seed=5"])
     assert own.requires["vae"].seed == 5 and own.requires["warm"].seed == 2
+
+
+def test_a_stage_with_a_seed_of_its_own_is_the_same_network_for_every_seed():
+    """The GASF features an FID is measured in: ``{recipe: PATH, seed: 0}`` under ``requires``
+    keeps that stage at seed 0 whatever the recipe's seed (an override still reaches it)."""
+    base = load_recipe("recipes/vision_to_touch.yaml")
+    seeded = load_recipe("recipes/vision_to_touch.yaml", ["seed=2"])
+    assert seeded.requires["features"].hash == base.requires["features"].hash
+    assert seeded.requires["regression"].requires["features"] is seeded.requires["features"]
+    assert seeded.requires["regression"].seed == seeded.requires["clusters"].seed == 2
+    moved = load_recipe("recipes/vision_to_touch.yaml", ["seed=2", "requires.features.seed=4"])
+    assert moved.requires["features"].seed == 4
+
+
+def test_a_requires_entry_that_is_neither_a_path_nor_a_pinned_stage_is_refused(tmp_path):
+    (tmp_path / "stage.yaml").write_text("seed: 0\ntask: {name: vae}\n")
+    bad = tmp_path / "top.yaml"
+    bad.write_text("requires: {vae: {recipe: stage.yaml, seed: one}}\ntask: {name: vae}\n")
+    with pytest.raises(RecipeError, match=r"requires.vae must be the path of a recipe file, or"):
+        load_recipe(bad)
