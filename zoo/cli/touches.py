@@ -39,7 +39,12 @@ def run(args: argparse.Namespace) -> int:
         splits=tuple(args.split or TouchSettings.splits), seed=args.seed,
     )  # fmt: skip
     task_settings = evaluation_settings(args.settings, ("task",))["task"]
-    paths = run_touch_experiment(args.checkpoint, task_settings, touch_settings, args.out)
+    words = [str(args.checkpoint), *args.settings, "--touches", str(args.touches)]
+    words += ["--samples", str(args.samples), "--seed", str(args.seed)]
+    words += ["--shapes", str(args.shapes)] * (args.shapes is not None)
+    words += [w for split in args.split or [] for w in ("--split", split)]
+    command = " ".join(["zoo touches", *words, "--out", str(args.out)])
+    paths = run_touch_experiment(args.checkpoint, task_settings, touch_settings, args.out, command)
     print(paths[2].read_text())
     for path in paths:
         print(f"wrote {path}")

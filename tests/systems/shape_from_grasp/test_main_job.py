@@ -272,7 +272,13 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     first = {(v["split"], v["policy"]): v["iou"] for v in record["values"]
              if v["touches"] == 1 and v["estimate"] == "model"}  # fmt: skip
     assert first[("test", "active")] == first[("test", "random")]
-    assert "| active | model |" in (out_dir / "touches_table.md").read_text()
+    table = (out_dir / "touches_table.md").read_text()
+    assert "| active | model |" in table
+    # the command that made it heads it, as zoo compare's tables (docs/results traces numbers)
+    assert table.startswith(
+        f"Made by `zoo touches {result.run.best_checkpoint} task.refine_steps=2"
+    )
+    assert table.splitlines()[0].endswith(f"--shapes 1 --out {out_dir}`")
     assert (out_dir / "touches.png").stat().st_size > 10_000
     assert len((out_dir / "touches_table.csv").read_text().splitlines()) == 1 + len(cells)
 

@@ -275,7 +275,7 @@ def touch_table_markdown(record: dict[str, Any]) -> str:
     """One table per split: a row per policy and estimate, IoU and Chamfer after each touch;
     then active minus random and minus retrieval on IoU with their intervals."""
     touches = record["settings"]["touches"]
-    lines = []
+    lines = [f"Made by `{record['command']}`", ""] if record.get("command") else []
     for split, n in record["shapes"].items():
         lines += [f"### {split} ({n} shapes)", "",
                   "| policy | estimate | " + " | ".join(f"IoU {k}" for k in range(1, touches + 1))
@@ -305,10 +305,15 @@ def touch_table_markdown(record: dict[str, Any]) -> str:
 
 
 def run_touch_experiment(
-    checkpoint: Path, task_settings: dict[str, Any], settings: TouchSettings, out: Path
+    checkpoint: Path,
+    task_settings: dict[str, Any],
+    settings: TouchSettings,
+    out: Path,
+    command: str = "",
 ) -> list[Path]:
     """``zoo touches``: the experiment on a flow checkpoint's own data, its files written into
     ``out`` (the JSON record, the plot, the markdown table; see :func:`write_touch_results`).
+    ``command``, the command line that made it, heads the table (``Made by `...` ``).
 
     Raises:
         UsageError: the checkpoint is not a flow stage's.
@@ -321,4 +326,6 @@ def run_touch_experiment(
     data = recipe_datamodule(task)
     data.setup()
     record = TouchExperiment(task, data, settings).run()
+    if command:
+        record["command"] = command
     return write_touch_results(record, out)
