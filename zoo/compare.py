@@ -8,8 +8,9 @@ pooled: mean ± standard deviation over the seeds, with ``n`` in every cell. The
 reports (a flow model's baselines: the VAE reconstruction, a random training latent, the
 nearest training shape) are listed once, below the models, pooled over the seeds of the first
 label that has them. A ``<split>_difference`` row (the model minus a baseline, paired by item)
-pools its seeds too: the mean of the seeds' differences, with an interval that combines each
-seed's paired bootstrap interval (:func:`pooled_interval`).
+is each model label's own (named after it when there are several: a sweep's evaluations at
+several settings each get theirs) and pools its seeds too: the mean of the seeds' differences,
+with an interval that combines each seed's paired bootstrap interval (:func:`pooled_interval`).
 
 One table per split, written as Markdown and CSV, ↑/↓ per metric (from the run's
 ``higher_is_better``), the best model of each column in bold, and a picture: one bar chart per
@@ -217,6 +218,16 @@ def difference_labels(recipes: Sequence[Recipe | None]) -> list[str]:
     return labels
 
 
+def variant_rows(result: Mapping[str, Any], others: Iterable[str]) -> set[str]:
+    """The rows of a metrics.json made from its model's own outputs: its ``variant_rows``, or,
+    in one written before that key, the rows named after the model's (``flow_gaussian_refined``
+    of ``flow_gaussian``)."""
+    if "variant_rows" in result:
+        return set(result["variant_rows"] or ())
+    own = result.get("row")
+    return {name for name in others if own and name.startswith(f"{own}_")}
+
+
 def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
     """Model rows (averaged by label) then baseline rows, and ``metric -> higher is better``."""
     directions: dict[str, bool | None] = {}
@@ -225,6 +236,10 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
     own_rows = {r.metrics.get("row") for r in results}
     baselines: dict[str, Row] = {}
     baseline_label: dict[str, str] = {}  # the model label whose seeds a baseline pools
+    # (row name, model label): a model's own paired differences and variants (its refined
+    # samples), kept with the model they belong to
+    differences: dict[tuple[str, str], Row] = {}
+    variants: dict[tuple[str, str], Row] = {}
     for result, fallback in zip(results, auto, strict=True):
         directions.update(result.metrics.get("higher_is_better") or {})
         own, others = split_metrics(result.metrics)
@@ -233,12 +248,24 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
         row.add(own)
         if result.axis is not None:
             row.series, row.axis = result.axis
+        own_variants = variant_rows(result.metrics, others)
         for name, metrics in others.items():
-            if name in own_rows or baseline_label.setdefault(name, label) != label:
+            if name in own_rows:
                 continue
-            kind = "difference" if name.startswith(DIFFERENCE_PREFIX) else "baseline"
-            baselines.setdefault(name, Row(f"{kind}: {name}", baseline=True)).add(metrics)
-    return [*rows.values(), *baselines.values()], directions
+            if name.startswith(DIFFERENCE_PREFIX):
+                differences.setdefault((name, label), Row(name, baseline=True)).add(metrics)
+            elif name in own_variants:
+                variants.setdefault((name, label), Row(name)).add(metrics)
+            elif baseline_label.setdefault(name, label) == label:
+                baselines.setdefault(name, Row(f"baseline: {name}", baseline=True)).add(metrics)
+    for kind, kept in (("", variants), ("difference: ", differences)):
+        # a model's own rows: with several models, each row names its model
+        several = len({label for _, label in kept}) > 1
+        for (name, label), row in kept.items():
+            row.label = f"{kind}{name}" + (f", {label}" if several else "")
+    return [*rows.values(), *variants.values(), *baselines.values(), *differences.values()], (
+        directions
+    )
 
 
 # -- tables -----------------------------------------------------------------------------------------

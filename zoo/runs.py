@@ -686,13 +686,16 @@ def _flatten(results: list[dict[str, Any]]) -> dict[str, float]:
 
 def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> dict[str, Any]:
     """The head of a ``metrics.json``: what ran, and how ``zoo compare`` reads its metrics
-    (``row``: the task's own row of ``split/row/metric`` keys; ``higher_is_better`` by metric)."""
+    (``row``: the task's own row of ``split/row/metric`` keys; ``variant_rows``: the rows made
+    from its own outputs; ``higher_is_better`` by metric)."""
+    variants = getattr(task, "variant_rows", None)
     return {
         "recipe": name,
         "stage": task.stage,
         "hash": run_hash,
         "checkpoint": str(checkpoint),
         "row": task.row_name,
+        "variant_rows": list(variants()) if callable(variants) else [],
         "higher_is_better": dict(task.higher_is_better),
     }
 

@@ -128,6 +128,31 @@ def test_paired_differences_get_a_table_of_their_own_and_no_empty_rows(tmp_path,
     assert row in paths[0].read_text()
 
 
+def test_a_models_refined_samples_stay_with_their_model(tmp_path, zoo_home):
+    """A row made from the model's own outputs (its refined samples: ``variant_rows``) is each
+    model's own, as a sweep's evaluations at two temperatures need; a baseline is listed once."""
+
+    def with_refined(iou: float) -> dict:
+        return {**flow_metrics(iou, 0.04), "val/flow_gaussian_refined/iou": iou + 0.01,
+                "val/flow_gaussian_refined/chamfer": 0.03}  # fmt: skip
+
+    runs = [fake_run(zoo_home, "fm", d, 0, with_refined(iou)) for d, iou in ((32, 0.5), (64, 0.6))]
+    (table,) = compare(runs, tmp_path / "t")[0]
+    labels = [r.label for r in table.rows]
+    assert labels[2:4] == [
+        "flow_gaussian_refined, task.vae.latent_dim=32",
+        "flow_gaussian_refined, task.vae.latent_dim=64",
+    ]
+    assert table.cell(table.rows[3], "iou")[0] == pytest.approx(0.61)
+    assert "baseline: flow_gaussian_refined" not in labels
+    # a run that says it has no variants: the row is a baseline, listed once
+    for run in runs:
+        info = json.loads((run / "metrics.json").read_text())
+        (run / "metrics.json").write_text(json.dumps({**info, "variant_rows": []}))
+    (table,) = compare(runs, tmp_path / "t")[0]
+    assert [r.label for r in table.rows].count("baseline: flow_gaussian_refined") == 1
+
+
 def difference_metrics(d: float, low: float, high: float) -> dict:
     return {
         **flow_metrics(0.5 + d, 0.04),
@@ -146,7 +171,10 @@ def test_paired_differences_pool_the_seeds_bootstrap_intervals(tmp_path, zoo_hom
     ]
     tables, paths = compare(runs, tmp_path / "t")
     difference = tables[1]
-    (row,) = difference.rows
+    # each label's differences are its own, named after it
+    row, other = difference.rows
+    assert row.label == "difference: model_vs_nearest_shape, task.vae.latent_dim=32"
+    assert difference.cell(other, "iou")[0] == pytest.approx(0.50)
     mean, std = difference.cell(row, "iou")
     assert mean == pytest.approx(0.04) and std == pytest.approx(math.sqrt(2 * 0.01**2))
     # the mean of two seeds' means: its standard error is sqrt(se0^2 + se1^2) / 2
@@ -156,5 +184,5 @@ def test_paired_differences_pool_the_seeds_bootstrap_intervals(tmp_path, zoo_hom
         0.04 + 1.959964 * se
     )
     with paths[1].open() as f:
-        pooled = next(r for r in csv.DictReader(f) if r["split"] == "val_difference")
+        pooled = next(r for r in csv.DictReader(f) if r["split"] == "val_difference")  # 32's
     assert pooled["n"] == "2" and float(pooled["low"]) == pytest.approx(low)

@@ -170,6 +170,8 @@ def test_tiny_fit_prints_the_rollout_table_with_its_baseline(fitted):
 
     _, result = fitted
     metrics = result.metrics["metrics"]
+    # the rows made from the model's own rollouts, which zoo compare keeps with the model
+    assert result.metrics["variant_rows"] == ["zero_actions", "shuffled_actions"]
     for split in ("test", "ood_test"):
         for row in ("flow_difference", "zero_actions", "shuffled_actions", "copy_last"):
             assert f"{split}/{row}/psnr" in metrics and f"{split}/{row}/ssim_3" in metrics

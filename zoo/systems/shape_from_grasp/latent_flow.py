@@ -337,6 +337,10 @@ class LatentFlowTask(LatentGenerativeTask):
                 rows.append("nearest_shape")
         return rows
 
+    def variant_rows(self) -> list[str]:
+        """The refined samples' row, when refining."""
+        return [self.refined_row] if self.refine_steps > 0 and self.conditional else []
+
     def on_test_epoch_start(self) -> None:
         super().on_test_epoch_start()
         if self.conditional and self.baselines:

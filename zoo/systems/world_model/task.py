@@ -491,6 +491,10 @@ class WorldModelTask(LatentGenerativeTask):
     def eval_rows(self) -> list[str]:
         return [self.row_name, *ACTION_ROWS, "copy_last"]
 
+    def variant_rows(self) -> list[str]:
+        """The model's rollouts with zeroed and with shuffled actions."""
+        return list(ACTION_ROWS)
+
     def new_metric_row(self, split: str, row: str) -> nn.Module:
         moved = row in ACTION_ROWS or row == self.row_name
         return RolloutMetrics(self.horizon, moved=moved, report_steps=self.report_steps)
