@@ -19,11 +19,12 @@ task:
   conditioner: {name: pointnet, points: contacts, normals: true, cond_dim: 128}
   source: gaussian
   # sampling from half the source's spread: samples nearer each grasp's most likely shape
-  # (chosen on val: IoU 0.551 -> 0.586 for the same weights, docs/results/main_job.md)
+  # (chosen on val over seeds 0-2: IoU 0.545 -> 0.578 for the same weights, and only at 0.5
+  # the gain over retrieval excludes 0; docs/results/main_job_temperature.md)
   sample_temperature: 0.5
   # contact-consistent refinement of every sample (its own row in the table, flow_gaussian_refined),
-  # chosen on val: IoU +0.012, extDF and RayV lower, each paired interval excluding 0; on the
-  # held-out family every interval held 0 (docs/results/main_job.md)
+  # chosen on val over seeds 0-2: IoU +0.015, extDF and RayV lower, each paired interval
+  # excluding 0; on ood_val every interval holds 0 (docs/results/main_job_temperature.md)
   refine_steps: 20
   compare_with: [warm]
   baselines: true            # the warm-init stage leaves them to this table
