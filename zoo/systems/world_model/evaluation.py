@@ -12,6 +12,7 @@ pixel difference from the model's own rollout (``moved``, in [0, 1] units).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch
 from torch import nn
@@ -67,7 +68,7 @@ class RolloutPSNR(VectorSetMetric):
 
     higher_is_better = True
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.add_set_state("rows")
 
