@@ -688,14 +688,13 @@ def run_info(name: str, task: Task, run_hash: str | None, checkpoint: Path) -> d
     """The head of a ``metrics.json``: what ran, and how ``zoo compare`` reads its metrics
     (``row``: the task's own row of ``split/row/metric`` keys; ``variant_rows``: the rows made
     from its own outputs; ``higher_is_better`` by metric)."""
-    variants = getattr(task, "variant_rows", None)
     return {
         "recipe": name,
         "stage": task.stage,
         "hash": run_hash,
         "checkpoint": str(checkpoint),
         "row": task.row_name,
-        "variant_rows": list(variants()) if callable(variants) else [],
+        "variant_rows": list(task.variant_rows()),
         "higher_is_better": dict(task.higher_is_better),
     }
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from zoo.data.split_data import check_test_size
+from zoo.data.split_data import check_test_size, ood_halves
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import load_mesh
 from zoo.geometry.shapes import FAMILIES, make_shape
@@ -186,11 +186,11 @@ def mesh_file_specs(
             f"none for training after {n_val} val and {n_test} test ones; add files or lower "
             "data.val_fraction / data.n_test"
         )
-    ood = np.random.default_rng((seed, 4)).permutation(len(heldout))
+    ood_val, ood_test = ood_halves(len(heldout), seed)
     return {
         "train": [rest[i] for i in sorted(order[n_val + n_test :])],
         "val": [rest[i] for i in sorted(order[:n_val])],
         "test": [rest[i] for i in sorted(order[n_val : n_val + n_test])],
-        "ood_val": [heldout[i] for i in sorted(ood[: (len(heldout) + 1) // 2])],
-        "ood_test": [heldout[i] for i in sorted(ood[(len(heldout) + 1) // 2 :])],
+        "ood_val": [heldout[i] for i in ood_val],
+        "ood_test": [heldout[i] for i in ood_test],
     }

@@ -239,6 +239,15 @@ def check_test_size(n_test: int | None, n_val: int) -> int:
     return n_test
 
 
+def ood_halves(n: int, seed: int) -> tuple[list[int], list[int]]:
+    """The positions of ``n`` held-out items (a family, types or episodes never trained on) in
+    ``ood_val`` and ``ood_test``: a permutation seeded by ``(seed, 4)``, halved (ood_val gets
+    the odd one), each half in position order."""
+    order = np.random.default_rng((seed, 4)).permutation(n)
+    half = (n + 1) // 2
+    return sorted(order[:half].tolist()), sorted(order[half:].tolist())
+
+
 def data_config(
     cls: type, arguments: Mapping[str, Any], loader_only: Collection[str]
 ) -> dict[str, Any]:

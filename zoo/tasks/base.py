@@ -90,6 +90,13 @@ class Task(L.LightningModule):
         self.run_hash: str | None = None
         self.seed = 0
 
+    def variant_rows(self) -> list[str]:
+        """The rows of the evaluation table computed from this model's own outputs (its refined
+        samples, its rollouts with the actions zeroed), as opposed to baselines and other stages
+        that do not depend on it, saved in ``metrics.json``: ``zoo compare`` keeps them with the
+        model they belong to (none by default)."""
+        return []
+
     # -- optimisation -----------------------------------------------------------------------------
 
     def set_optimization(

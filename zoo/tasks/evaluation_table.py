@@ -46,12 +46,6 @@ class EvaluationTableTask(Task):
         """The rows of the evaluation table."""
         raise NotImplementedError(f"{type(self).__name__} must implement eval_rows()")
 
-    def variant_rows(self) -> list[str]:
-        """The rows computed from this model's own outputs (its refined samples, its rollouts
-        with the actions zeroed), as opposed to baselines and other stages that do not depend
-        on it: ``zoo compare`` keeps them with the model they belong to (none by default)."""
-        return []
-
     def split_eval_rows(self, split: str) -> list[str]:
         """The rows of ``split``'s table (by default :meth:`eval_rows`, the same for every
         split)."""

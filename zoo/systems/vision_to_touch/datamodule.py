@@ -47,6 +47,7 @@ from zoo.data.split_data import (
     check_test_size,
     check_val_split,
     data_config,
+    ood_halves,
 )
 from zoo.errors import RecipeError, UsageError
 from zoo.registry import DATAMODULES
@@ -292,13 +293,13 @@ class SurfaceDataModule(PreparedDataModule):
                 f"{n_test} test ones; add materials or lower data.val_fraction / data.n_test"
             )
         held = [m for m in names if material_types[m] in heldout]
-        ood = np.random.default_rng((c["seed"], 4)).permutation(len(held))
+        ood_val, ood_test = ood_halves(len(held), c["seed"])
         chosen = {
             "train": [pool[i] for i in train],
             "val": [pool[i] for i in val],
             "test": [pool[i] for i in test],
-            "ood_val": [held[i] for i in sorted(ood[: (len(held) + 1) // 2])],
-            "ood_test": [held[i] for i in sorted(ood[(len(held) + 1) // 2 :])],
+            "ood_val": [held[i] for i in ood_val],
+            "ood_test": [held[i] for i in ood_test],
         }
         splits = {}
         for split, materials in chosen.items():

@@ -26,6 +26,7 @@ from __future__ import annotations
 import functools
 import json
 import logging
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from zoo.data.cache import CacheFolder, CacheWriter, folder_fingerprint
-from zoo.data.split_data import check_test_size, data_config, versioned_key
+from zoo.data.split_data import check_test_size, data_config, ood_halves, versioned_key
 from zoo.errors import RecipeError, UsageError
 from zoo.paths import cache_root
 from zoo.registry import DATAMODULES
@@ -386,7 +387,7 @@ class LeRobotDataModule(VideoDataModule):
                 "data.n_test, or name fewer data.heldout_episodes"
             )
 
-        def by_index(positions: np.ndarray, pool: list[LeRobotEpisode]) -> list[LeRobotEpisode]:
+        def by_index(positions: Iterable[int], pool: list[LeRobotEpisode]) -> list[LeRobotEpisode]:
             return sorted((pool[i] for i in positions), key=lambda e: e.index)
 
         splits = {
@@ -401,10 +402,9 @@ class LeRobotDataModule(VideoDataModule):
                     "are halved into ood_val (settings are chosen on it) and ood_test (it is "
                     "reported); name at least 2"
                 )
-            ood = np.random.default_rng((c["seed"], 4)).permutation(len(heldout))
-            half = (len(heldout) + 1) // 2
-            splits["ood_val"] = by_index(ood[:half], heldout)
-            splits["ood_test"] = by_index(ood[half:], heldout)
+            ood_val, ood_test = ood_halves(len(heldout), c["seed"])
+            splits["ood_val"] = by_index(ood_val, heldout)
+            splits["ood_test"] = by_index(ood_test, heldout)
         return splits
 
     def _write(self, writer: CacheWriter, progress: bool = True) -> None:
