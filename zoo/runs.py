@@ -49,6 +49,7 @@ from zoo.run_folder import (
 from zoo.run_lock import RunLock
 from zoo.tasks.base import Task
 from zoo.tasks.pictures import Pictures
+from zoo.validation_curve import CURVE_FILE, ValidationCurve, curve_summary
 
 __all__ = [
     "Composition",
@@ -560,6 +561,7 @@ def _fit_and_test(
         "seeds": recorded_seeds(recipe),
         "resumed_from_step": resume.step if resume else None,
         "skipped_batches": callbacks.guard.skipped,
+        "validation_curve": curve_summary(callbacks.curve.path, task.monitor),
         "processes": trainer.world_size,
         "wall_time_s": {
             "prepare": round(prepared - started, 2),
@@ -573,6 +575,12 @@ def _fit_and_test(
         plan.finished(recipe.hash, metrics["wall_time_s"])
     if trainer.is_global_zero:
         write_json_atomic(run.metrics_file, metrics)
+        curve = metrics["validation_curve"]
+        if curve and curve["late_change"] is not None:
+            echo(
+                f"{recipe.name}: {curve['monitor']} moved {curve['late_change']:.4f} over the "
+                f"last {curve['late_fraction']:.0%} of training ({CURVE_FILE})"
+            )
         echo(f"{recipe.name}: finished in {run.path}")
     return FitResult(run, metrics, trained=True)
 
@@ -587,6 +595,7 @@ class FitCallbacks:
     summary: EpochSummary
     seed: int
     clock: StageClock
+    curve: ValidationCurve
 
     @classmethod
     def of(
@@ -600,7 +609,8 @@ class FitCallbacks:
         """``best.ckpt`` by the task's monitor and mode, ``last.ckpt`` every
         ``checkpoint_every`` steps, the step seeds, one step a batch, a logging interval no
         longer than an epoch, the non-finite loss guard, the summary line, the stage's clock
-        (``label``: how its lines begin) and the evaluation's pictures."""
+        (``label``: how its lines begin), the validation curve (``validation.csv``) and the
+        evaluation's pictures."""
         best = ModelCheckpoint(
             dirpath=run.checkpoint_dir,
             filename="best",
@@ -621,7 +631,9 @@ class FitCallbacks:
             last_checkpoint=lambda: run.last_checkpoint if run.last_checkpoint.is_file() else None,
         )
         summary = EpochSummary(task.summary_keys, echo)
-        return cls(best, last, guard, summary, recipe.seed, StageClock(label or recipe.name, echo))
+        clock = StageClock(label or recipe.name, echo)
+        curve = ValidationCurve(run.path / CURVE_FILE)
+        return cls(best, last, guard, summary, recipe.seed, clock, curve)
 
     def all(self) -> list[L.Callback]:
         return [
@@ -633,6 +645,7 @@ class FitCallbacks:
             self.guard,
             self.summary,
             self.clock,
+            self.curve,
             Pictures(),
         ]
 

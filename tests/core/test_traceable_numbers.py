@@ -108,3 +108,24 @@ def test_the_check_finds_a_number_no_table_holds(tmp_path, monkeypatch):
     assert "['0.590'] in none of t.md" in fault
     page.write_text("IoU 0.582, nothing linked.\n")
     assert "links no table for 0.582" in untraced(page)[0]
+
+
+def claim_rows(page: Path) -> list[str]:
+    """The rows of docs/results/claims.md's tables (one claim each; the header and rule rows
+    left out)."""
+    rows = [ln for ln in page.read_text().splitlines() if re.match(r"\|\s*\d{3}-\d{2}", ln)]
+    return rows
+
+
+def test_every_number_of_a_claim_is_held_by_a_table_its_row_links():
+    page = RESULTS / "claims.md"
+    rows = claim_rows(page)
+    assert len(rows) > 50  # every claim of the four seeds, a row each
+    faults = []
+    for row in rows:
+        tables = [p for p in ((RESULTS / link).resolve() for link in _LINK.findall(row))
+                  if is_table(p)]  # fmt: skip
+        missing = [n for n in _NUMBER.findall(row) if not held(n, tables)]
+        if missing:
+            faults.append(f"{row[:12]}: {missing} in none of {[p.name for p in tables]}")
+    assert not faults, "\n".join(faults)

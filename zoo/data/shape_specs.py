@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from zoo.data.split_data import check_test_size, ood_halves
+from zoo.data.split_data import check_test_size, ood_half_size, ood_halves
 from zoo.errors import UsageError
 from zoo.geometry.mesh_io import load_mesh
 from zoo.geometry.shapes import FAMILIES, make_shape
@@ -135,7 +135,7 @@ def procedural_specs(
         )
         return splits
     splits["test"] = family_shapes(alternating, _STREAM["test"], check_test_size(n_test, n_val))
-    half = (n_heldout + 1) // 2 if heldout_family else 0
+    half = ood_half_size(n_heldout) if heldout_family else 0
     splits["ood_val"] = family_shapes(held, _STREAM["heldout"], half)
     splits["ood_test"] = family_shapes(held, _STREAM["ood_test"], half)
     return splits

@@ -239,12 +239,19 @@ def check_test_size(n_test: int | None, n_val: int) -> int:
     return n_test
 
 
+def ood_half_size(n_heldout: int) -> int:
+    """How many items each of ``ood_val`` and ``ood_test`` holds when ``n_heldout`` held-out
+    items are asked for: half, rounded up (a procedural stand-in draws each half from its own
+    stream, so both get this many; a fixed set of items gives ood_val this many)."""
+    return (n_heldout + 1) // 2
+
+
 def ood_halves(n: int, seed: int) -> tuple[list[int], list[int]]:
     """The positions of ``n`` held-out items (a family, types or episodes never trained on) in
     ``ood_val`` and ``ood_test``: a permutation seeded by ``(seed, 4)``, halved (ood_val gets
     the odd one), each half in position order."""
     order = np.random.default_rng((seed, 4)).permutation(n)
-    half = (n + 1) // 2
+    half = ood_half_size(n)
     return sorted(order[:half].tolist()), sorted(order[half:].tolist())
 
 

@@ -9,7 +9,9 @@ Both of the paper's implementations (its Sec. 5.1), behind ``variant``:
   a sigmoid gate per voxel).
 - ``light``: one convolution per level, max pooling down, nearest-neighbour up-sampling, and
   window self-attention at full resolution at the end for detail. The pre-grasp paper found it
-  sharper and 4x smaller.
+  sharper and 4x smaller. Its implementation 2 "otherwise matches" implementation 1, the
+  bottleneck's attention included: ``bottleneck_attention: true`` adds it (the default, off,
+  is zoo's light VAE as it was).
 
 Every level halves the grid; ``channels`` has one entry per resolution, the first at ``R``, so
 two levels down (three entries) map ``32^3`` to ``8^3``.
@@ -78,6 +80,9 @@ class VoxelVAE(nn.Module):
         latent_channels: the latent's channels ``C`` (the seed: 4).
         heads: attention heads (bottleneck for ``xcube``, windows for ``light``).
         window: ``light``'s attention window side at full resolution.
+        bottleneck_attention: self-attention at the bottleneck, after the encoder's last level
+            and before the decoder's first (``null``: the variant's own, on for ``xcube``, off
+            for ``light``).
 
     Shapes:
         ``encode(grid (B, R, R, R)) -> (mu, logvar)``, each ``(B, C, r, r, r)``,
@@ -101,6 +106,7 @@ class VoxelVAE(nn.Module):
         latent_channels: int = 4,
         heads: int = 4,
         window: int = 4,
+        bottleneck_attention: bool | None = None,
     ) -> None:
         super().__init__()
         if variant not in ("light", "xcube"):
@@ -120,6 +126,9 @@ class VoxelVAE(nn.Module):
         self.resolution = resolution
         self.latent_channels = latent_channels
         self.latent_resolution = resolution // factor
+        if bottleneck_attention is None:
+            bottleneck_attention = variant == "xcube"
+        self.bottleneck_attention = bool(bottleneck_attention)
         convs = 2 if variant == "xcube" else 1
         pool = nn.AvgPool3d(2) if variant == "xcube" else nn.MaxPool3d(2)
         up = MaskedUpsample if variant == "xcube" else NearestUpsample
@@ -127,13 +136,13 @@ class VoxelVAE(nn.Module):
         enc: list[nn.Module] = [conv_block(1, channels[0], convs)]
         for c_in, c_out in zip(channels[:-1], channels[1:], strict=True):
             enc += [pool, conv_block(c_in, c_out, convs)]
-        if variant == "xcube":
+        if self.bottleneck_attention:
             enc.append(SpatialSelfAttention(channels[-1], heads))
         self.encoder = nn.Sequential(*enc)
         self.to_moments = nn.Conv3d(channels[-1], 2 * latent_channels, 1)
 
         dec: list[nn.Module] = [conv_block(latent_channels, channels[-1], convs)]
-        if variant == "xcube":
+        if self.bottleneck_attention:
             dec.append(SpatialSelfAttention(channels[-1], heads))
         for c_in, c_out in zip(channels[:0:-1], channels[-2::-1], strict=True):
             dec += [up(c_in, c_out), conv_block(c_out, c_out, convs)]

@@ -191,3 +191,21 @@ def test_more_processes_than_shapes_to_evaluate_is_refused_before_anyone_waits(z
         data.val_dataloader()
     data.trainer = SimpleNamespace(global_rank=0, world_size=1)
     assert len(data.val_dataloader()) == 1
+
+
+@pytest.mark.parametrize("sigma", [0.05, 0.5])
+def test_the_warm_source_is_centred_on_the_contacts_encoding_with_spread_warm_sigma(sigma):
+    recipe = load_recipe(RECIPE, [*tiny(RECIPE, pictures=False), f"task.warm_sigma={sigma}"])
+    task = compose(recipe).task
+    torch.manual_seed(0)
+    encoding = torch.randn(4, task.latent_shape[0])  # the contacts' VAE encoding, mu_c
+    task.latent_std.fill_(2.0)
+    task.latent_mean.fill_(0.5)
+    task.conditioner.latent = lambda batch, rng=None: encoding  # what the VAE would give
+    sources = torch.stack(
+        [task.condition_and_source({"index": torch.arange(4)}, 4)[1] for _ in range(500)]
+    )
+    # in standardised latent units: the mean is the encoding's, the spread warm_sigma
+    centre = (encoding - 0.5) / 2.0
+    assert torch.allclose(sources.mean(0), centre, atol=5 * sigma / math.sqrt(500))
+    assert sources.std(0).mean().item() == pytest.approx(sigma, rel=0.05)

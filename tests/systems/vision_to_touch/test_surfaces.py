@@ -204,3 +204,42 @@ def test_a_missing_view_or_held_out_type_names_what_to_set(tmp_path, monkeypatch
         UsageError, match="held-out type\\(s\\) \\['cork', 'leather'\\].*set data.heldout_types"
     ):
         real(root, view_angles=[-45]).setup()  # the default held-out types are the built-in ones
+
+
+def _colour_spread(images: np.ndarray, types: np.ndarray) -> tuple[float, float]:
+    """``(within, between)``: the mean colour of each image ``(M, 3, S, S)``, its pooled
+    standard deviation within a type and the standard deviation of the types' mean colours."""
+    colour = images.reshape(len(images), 3, -1).mean(-1) / 255
+    groups = [colour[types == t] for t in np.unique(types)]
+    within = np.sqrt(np.mean(np.concatenate([g - g.mean(0) for g in groups]) ** 2))
+    between = np.sqrt(np.mean((np.stack([g.mean(0) for g in groups]) - colour.mean(0)) ** 2))
+    return float(within), float(between)
+
+
+def test_independent_colour_varies_within_a_type_as_widely_as_between_types(tmp_path, monkeypatch):
+    monkeypatch.setenv("ZOO_CACHE", str(tmp_path))
+    sizes = {"n_materials": 96, "n_heldout": 0, "heldout_types": [], "val_fraction": 0.1}
+    sizes.update(image_size=16, view_angles=[-45], batch_size=4)
+    built = {}
+    for mode in ("by_type", "independent"):
+        data = SurfaceDataModule(**sizes, colour=mode)
+        data.setup()
+        built[mode] = data.splits["train"].arrays
+    by_type, independent = (
+        _colour_spread(built[m]["images"][:, 0], built[m]["type"]) for m in built
+    )
+    # by type, the types' colours lie far apart against the jitter within a type ...
+    assert by_type[1] > 2 * by_type[0]
+    # ... independent of the type, a type's colours spread at least as widely as the types'
+    # means, which sit together (each type's colours are drawn from the same palette)
+    assert independent[0] > independent[1] and independent[0] > 2 * by_type[0]
+    # only the colour changed: the same materials, the same properties
+    assert np.array_equal(built["by_type"]["properties"], built["independent"]["properties"])
+    assert np.array_equal(built["by_type"]["type"], built["independent"]["type"])
+
+
+def test_colour_mode_errors_name_the_setting(tmp_path):
+    with pytest.raises(RecipeError, match=r"data.colour='pastel': use one of \['by_type'"):
+        SurfaceDataModule(**TINY, colour="pastel")
+    with pytest.raises(RecipeError, match="built-in materials only"):
+        SurfaceDataModule(root=str(tmp_path), colour="independent")

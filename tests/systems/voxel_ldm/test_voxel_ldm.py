@@ -111,6 +111,25 @@ def test_both_vae_variants_train_and_report_their_table(zoo_home, variant):
     assert 0 <= metrics["test/iou"] <= 1
 
 
+def test_the_light_vae_takes_the_bottleneck_attention_of_implementation_1():
+    from zoo.models.attention import SpatialSelfAttention
+    from zoo.models.voxel_vae import VoxelVAE
+
+    def bottleneck(vae):
+        return [m for m in (*vae.encoder, *vae.decoder) if isinstance(m, SpatialSelfAttention)]
+
+    light, xcube = VoxelVAE("light", 16, (8, 16)), VoxelVAE("xcube", 16, (8, 16))
+    attended = VoxelVAE("light", 16, (8, 16), bottleneck_attention=True)
+    assert not bottleneck(light) and len(bottleneck(xcube)) == 2  # as before, by default
+    assert len(bottleneck(attended)) == 2 and bottleneck(attended)[0].qkv.in_features == 16
+    extra = sum(p.numel() for m in bottleneck(attended) for p in m.parameters())
+    count = lambda vae: sum(p.numel() for p in vae.parameters())  # noqa: E731
+    assert count(attended) == count(light) + extra  # the light VAE, plus the attention alone
+    grids = torch.rand(2, 16, 16, 16) > 0.5
+    assert attended.decode(attended.encode(grids)[0]).shape == (2, 16, 16, 16)
+    assert not bottleneck(VoxelVAE("xcube", 16, (8, 16), bottleneck_attention=False))
+
+
 # -- the latent diffusion --------------------------------------------------------------------------
 
 

@@ -10,7 +10,7 @@ import torch
 from conftest import REPO, TINY_CASCADE, tiny
 
 from zoo.checkpoint import load
-from zoo.errors import RecipeError, UsageError
+from zoo.errors import RecipeError, RegistryError, UsageError
 from zoo.models.resnet import ResNet34Encoder, load_resnet_weights, read_weight_file
 from zoo.paths import cache_root
 from zoo.recipe import load_recipe
@@ -308,3 +308,65 @@ def test_a_stage_trains_the_same_whether_its_predictions_were_cached_or_not(zoo_
     first = fit(recipe).metrics["metrics"]
     again = fit(recipe, fresh=True).metrics["metrics"]  # the predictions come from the cache now
     assert first == again
+
+
+def test_rollout_shares_are_a_rollouts_own_contexts():
+    from zoo.systems.world_model.video_episodes import predicted_counts, rollout_context_shares
+
+    # by hand: a 10-step rollout's contexts hold 0, 1, 2, 2, ... of its own frames (m = 2)
+    assert rollout_context_shares(2, 10).tolist() == [0.1, 0.1, 0.8]
+    assert rollout_context_shares(3, 2).tolist() == [0.5, 0.5, 0.0, 0.0]
+    counts = predicted_counts(rollout_context_shares(2, 10), 37)
+    assert sorted(counts.tolist()) == [0] * 4 + [1] * 4 + [2] * 29
+    assert counts[:10].tolist() != sorted(counts[:10].tolist())  # spread, not in a block
+
+
+def test_rollout_contexts_mix_true_and_predicted_frames_as_a_rollout_does(cascade, monkeypatch):
+    home, last, _ = cascade
+    recipe = chain(last)[2]  # stage 3: m = 2 predicted frames
+    comp = stage_data(recipe, home, monkeypatch)
+    task, data = comp.task, comp.datamodule
+    task.cascade_contexts = "rollout"
+    task.predict_context()  # the same cache entry: how predictions are read, not what they are
+    windows, base = data.dataset("train"), data._split("train")
+    m, k, horizon = task.predicted_frames, data.context_frames, task.horizon
+    picks, predicted = data.predicted["train"]
+    true_frames = 0
+    for j in range(len(windows)):
+        item = windows[j]
+        assert int(item["index"]) == picks[j]
+        episode, start = windows.windows[picks[j]]
+        frames, actions = base.episode(int(episode))
+        as_float = lambda a: torch.from_numpy(a).float() / 255  # noqa: E731
+        # the context that ends where the shown predictions end: true frames, then predicted
+        shown = next(s for s in range(m + 1) if torch.equal(
+            item["target"], as_float(frames[start - m + s + k])
+        ))  # fmt: skip
+        begin = start - m + shown
+        assert torch.equal(
+            item["context"][: k - shown], as_float(frames[begin : begin + k - shown])
+        )
+        assert torch.equal(item["context"][k - shown :], as_float(predicted[j, :shown]))
+        assert torch.equal(item["actions"], torch.from_numpy(actions[begin : begin + k]))
+        true_frames += k - shown
+    # the share of true frames in the contexts is a rollout's: step h reads min(h - 1, m) of
+    # its own predictions (counted by hand, step by step)
+    rollout = [k - min(h - 1, m) for h in range(1, horizon + 1)]
+    expected = sum(rollout) / (k * horizon)
+    assert abs(true_frames / (k * len(windows)) - expected) <= 1 / len(windows)
+    # the default stays: every window shows all m predicted frames
+    task.cascade_contexts = "predicted"
+    task.predict_context()
+    assert all(torch.equal(data.dataset("train")[j]["context"][-m:], as_float(predicted[j]))
+               for j in range(len(windows)))  # fmt: skip
+
+
+def test_cascade_contexts_is_a_recipe_setting_with_a_clear_error():
+    comp = load_and_compose(
+        CASCADE, [*tiny(CASCADE, pictures=False), "task.cascade_contexts=rollout"]
+    )
+    assert comp.task.cascade_contexts == "rollout"
+    with pytest.raises(
+        RegistryError, match="cascade_contexts: 'all' is not allowed .* 'predicted', 'rollout'"
+    ):
+        load_and_compose(CASCADE, [*tiny(CASCADE, pictures=False), "task.cascade_contexts=all"])

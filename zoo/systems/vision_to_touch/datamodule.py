@@ -47,11 +47,13 @@ from zoo.data.split_data import (
     check_test_size,
     check_val_split,
     data_config,
+    ood_half_size,
     ood_halves,
 )
 from zoo.errors import RecipeError, UsageError
 from zoo.registry import DATAMODULES
 from zoo.systems.vision_to_touch.materials import (
+    COLOUR_MODES,
     HELDOUT_TYPES,
     MATERIAL_TYPES,
     PROPERTY_NAMES,
@@ -122,7 +124,9 @@ class SurfaceDataModule(PreparedDataModule):
         held-out types, half in ood_val, half in ood_test. view_angles: angles (degrees of roll) each material is photographed at.
         view: the angle models train and are compared at (one of ``view_angles``). image_size: image
         side in pixels. noise: standard deviation of the built-in properties' measurement noise
-        (0-100 units). root: a folder of real data instead (``images/<material>/<angle>.png`` and
+        (0-100 units). colour: ``by_type`` (each type its own colour, the type readable off it)
+        or ``independent`` (any type's colour on any material: the type shows only through
+        texture, relief and specularity; ``materials.COLOUR_MODES``). root: a folder of real data instead (``images/<material>/<angle>.png`` and
             ``properties.csv``); its ``type`` column names the types.
         seed: seed of the materials and splits.
         batch_size: items per batch.
@@ -162,6 +166,7 @@ class SurfaceDataModule(PreparedDataModule):
         view: float = -45.0,
         image_size: int = 64,
         noise: float = 2.0,
+        colour: str = "by_type",
         root: str | None = None,
         seed: int = 0,
         batch_size: int = 32,
@@ -174,6 +179,13 @@ class SurfaceDataModule(PreparedDataModule):
             raise RecipeError(f"data.view={view} is not among data.view_angles {view_angles}")
         if root is not None and not 0 < val_fraction < 1:  # the built-in split checks its own
             raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
+        if colour not in COLOUR_MODES:
+            raise RecipeError(f"data.colour={colour!r}: use one of {list(COLOUR_MODES)}")
+        if root is not None and colour != "by_type":
+            raise RecipeError(
+                "data.colour applies to the built-in materials only; a folder's photographs "
+                "(data.root) have their own colours: remove data.colour"
+            )
         if image_size < 8:
             raise RecipeError(f"data.image_size must be at least 8, got {image_size}")
         if root is None:
@@ -191,6 +203,8 @@ class SurfaceDataModule(PreparedDataModule):
         loader_only = ("batch_size", "num_workers", "prepare_workers", "view")
         self.config = data_config(SurfaceDataModule, locals(), loader_only)
         self.config.update(types=list(types), heldout_types=list(heldout_types))
+        if colour == "by_type":  # the data as before the setting existed: the same cache entry
+            del self.config["colour"]
         self.config["view_angles"] = view_angles
         if root is not None:
             self.config["root"] = str(Path(root).expanduser().resolve())
@@ -232,7 +246,7 @@ class SurfaceDataModule(PreparedDataModule):
         types = [*c["types"], *c["heldout_types"]]
         angles = tuple(c["view_angles"])
         train, val, _ = self._split_order(c["n_materials"])
-        half = (c["n_heldout"] + 1) // 2
+        half = ood_half_size(c["n_heldout"])
         pools = {
             0: (c["n_materials"], c["types"]),
             5: (check_test_size(c["n_test"], len(val)), c["types"]),
@@ -241,7 +255,16 @@ class SurfaceDataModule(PreparedDataModule):
             pools[2] = (half, c["heldout_types"])  # the first materials the held-out split had
             pools[6] = (half, c["heldout_types"])
         jobs = [
-            (c["seed"], pool, i, kinds[i % len(kinds)], angles, c["image_size"], c["noise"])
+            (
+                c["seed"],
+                pool,
+                i,
+                kinds[i % len(kinds)],
+                angles,
+                c["image_size"],
+                c["noise"],
+                c.get("colour", "by_type"),
+            )
             for pool, (n, kinds) in pools.items()
             for i in range(n)
         ]

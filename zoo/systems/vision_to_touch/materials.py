@@ -14,6 +14,8 @@ locations (:data:`LOCATIONS`), each location's parameters jittered on their own
 (:func:`measure_properties`), with Gaussian measurement noise. Texture properties (``mTX``,
 ``mRG``, ``mCO``, ``uRO``, ``uCO``) are visible in the image; compliance, tack and the thermal
 properties only through what the material type also sets (colour, specularity), as in the paper.
+By default a type has its own colour, so the type can be read off the colour;
+``colour="independent"`` (:data:`COLOUR_MODES`) takes that cue away.
 
 =========  ==============================  ===============================================
 property   SynTouch dimension              × 100 of (latent parameters at the location)
@@ -191,16 +193,41 @@ HELDOUT_TYPES = ("cork", "leather")
 TRAINING_TYPES = tuple(t for t in MATERIAL_TYPES if t not in HELDOUT_TYPES)
 
 
-def draw_material(kind: str, rng: np.random.Generator) -> Material:
+#: how a material's colour is drawn (``data.colour``): ``by_type`` from its own type's colour (the
+#: type, and with it compliance and the thermal class, can be read off the colour), or
+#: ``independent`` from the colour of a type drawn uniformly among all :data:`MATERIAL_TYPES`,
+#: whatever the material's type: colour then varies within a type as widely as between types,
+#: and the type shows only through texture, relief and specularity (seed 002's photographs)
+COLOUR_MODES = ("by_type", "independent")
+
+
+def palette_type(kind: str, colour: str, key: tuple[int, ...]) -> str:
+    """The type whose colour a material of type ``kind`` wears under ``colour`` mode
+    (:data:`COLOUR_MODES`): ``kind`` itself, or a type drawn from the generator seeded by ``key``
+    (its own, so that the material's other parameters are the ``by_type`` material's)."""
+    if colour == "by_type":
+        return kind
+    if colour != "independent":
+        raise ValueError(f"unknown colour mode {colour!r}; the modes are {list(COLOUR_MODES)}")
+    names = sorted(MATERIAL_TYPES)
+    return names[int(np.random.default_rng(key).integers(len(names)))]
+
+
+def draw_material(kind: str, rng: np.random.Generator, palette: str | None = None) -> Material:
     """A material of type ``kind``: each parameter uniform within the type's range, ``thermal``
-    the class level ± 0.1, the colour the type's times a brightness of 0.85-1.15 plus ± 0.03 a channel."""
-    if kind not in MATERIAL_TYPES:
-        raise ValueError(f"unknown material type {kind!r}; the types are {list(MATERIAL_TYPES)}")
+    the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``) times a
+    brightness of 0.85-1.15 plus ± 0.03 a channel."""
+    for name in (kind, palette or kind):
+        if name not in MATERIAL_TYPES:
+            raise ValueError(
+                f"unknown material type {name!r}; the types are {list(MATERIAL_TYPES)}"
+            )
     t = MATERIAL_TYPES[kind]
     values = {name: float(rng.uniform(*t.ranges[name])) for name in sorted(t.ranges)}
     values["thermal"] = float(np.clip(THERMAL_CLASSES[t.thermal] + rng.uniform(-0.1, 0.1), 0, 1))
     values["orientation"] = float(rng.uniform())
-    shade = rng.uniform(0.85, 1.15) * np.asarray(t.colour) + rng.uniform(-0.03, 0.03, 3)
+    base = MATERIAL_TYPES[palette or kind].colour
+    shade = rng.uniform(0.85, 1.15) * np.asarray(base) + rng.uniform(-0.03, 0.03, 3)
     colour = np.clip(shade, 0, 1)
     values.update(red=float(colour[0]), green=float(colour[1]), blue=float(colour[2]))
     return Material(**values)
@@ -300,10 +327,12 @@ def material_sample(
     view_angles: Sequence[float],
     image_size: int,
     noise: float = 2.0,
+    palette: str | None = None,
 ) -> dict[str, np.ndarray]:
-    """One material of type ``kind``: ``images (V, 3, S, S)`` uint8 at ``view_angles``,
-    ``properties (5, 15)`` float32 and ``latents (13,)`` float32 (:data:`LATENT_NAMES`)."""
-    material = draw_material(kind, rng)
+    """One material of type ``kind`` (coloured as type ``palette``, default ``kind``):
+    ``images (V, 3, S, S)`` uint8 at ``view_angles``, ``properties (5, 15)`` float32 and
+    ``latents (13,)`` float32 (:data:`LATENT_NAMES`)."""
+    material = draw_material(kind, rng, palette)
     surface = 4 * image_size  # the patch's resolution: finer than any view samples it
     height = height_field(material, surface, rng)
     pigment = band_noise(surface, 14 + 26 * material.micro_freq, rng)
@@ -315,10 +344,12 @@ def material_sample(
     }
 
 
-def material_job(job: tuple[int, int, int, str, tuple[float, ...], int, float]):
+def material_job(job: tuple[int, int, int, str, tuple[float, ...], int, float, str]):
     """A preparation worker's job: ``(seed, pool, index, type, view_angles, image_size,
-    noise)`` -> :func:`material_sample` of material ``index`` of ``pool``, its random numbers
-    from ``(seed, pool, index)``."""
-    seed, pool, index, kind, view_angles, image_size, noise = job
+    noise, colour)`` -> :func:`material_sample` of material ``index`` of ``pool``, its random
+    numbers from ``(seed, pool, index)``, its colour by ``colour`` mode (:func:`palette_type`,
+    from ``(seed, pool, index, 1)``)."""
+    seed, pool, index, kind, view_angles, image_size, noise, colour = job
     rng = np.random.default_rng((seed, pool, index))
-    return material_sample(kind, rng, view_angles, image_size, noise)
+    palette = palette_type(kind, colour, (seed, pool, index, 1))
+    return material_sample(kind, rng, view_angles, image_size, noise, palette)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from zoo.data.cache import CacheWriter
-from zoo.data.split_data import check_test_size, check_val_split, data_config
+from zoo.data.split_data import check_test_size, check_val_split, data_config, ood_half_size
 from zoo.errors import RecipeError
 from zoo.registry import DATAMODULES
 from zoo.systems.world_model.tabletop import (
@@ -163,7 +163,7 @@ class RobotVideoDataModule(VideoDataModule):
         c = self.config
         counts = {"train": c["n_episodes"] - self.n_val, "val": self.n_val, "test": self.n_test}
         if c["n_heldout"]:
-            half = (c["n_heldout"] + 1) // 2
+            half = ood_half_size(c["n_heldout"])
             counts.update(ood_val=half, ood_test=half)
         return counts
 

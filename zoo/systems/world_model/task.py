@@ -48,7 +48,11 @@ ground truth; the target is the next true frame, and the difference target is ta
 last context frame, predicted, as in a rollout (up to the predictions' uint8 rounding;
 :meth:`~zoo.systems.world_model.video_episodes.VideoDataModule.predict_context`, cached by the
 previous stage's hash and checkpoint). The last stage is the one that samples. ``cascade_init:
-previous`` starts each stage from the previous one's weights instead of a new network.
+previous`` starts each stage from the previous one's weights instead of a new network. A rollout's
+first step reads an all-true context, its second one predicted frame, and so on:
+``cascade_contexts: rollout`` trains a stage on that mix (0 to ``m`` of the previous stage's
+frames, in the shares a rollout of ``horizon`` steps presents) instead of ``m`` predicted
+frames in every window.
 
 Zeroed actions are zeros in the data's own units: for joint velocities (the built-in data,
 DROID's) the arm holding still, a plausible input; for actions that are absolute positions
@@ -79,6 +83,7 @@ from zoo.systems.world_model.evaluation import (
     higher_is_better,
     reported_steps,
 )
+from zoo.systems.world_model.video_episodes import rollout_context_shares
 from zoo.tasks.latent_generative import LatentGenerativeTask, Standardize
 from zoo.tasks.lr_schedule import LRSchedule
 from zoo.tasks.pictures import PICTURES_FOLDER, picture_count
@@ -131,6 +136,10 @@ class WorldModelTask(LatentGenerativeTask):
             starts this one's before training (``denoiser/resnet_unet``; ``null``: none).
         cascade_init: where a stage ``i > 1`` starts: ``scratch`` (the paper's cascade, a new
             network) or ``previous`` (stage ``i - 1``'s weights, fine-tuned on its predictions).
+        cascade_contexts: the contexts a stage ``i > 1`` trains on: ``predicted`` (every
+            window's last ``m`` frames predicted by stage ``i - 1``) or ``rollout`` (0 to ``m``
+            of them, in the shares a rollout of ``horizon`` steps presents, its first step's
+            context all true: ``video_episodes.rollout_context_shares``).
     """
 
     datamodule_needs = ("rollouts", "check_rollouts", "action_statistics", "dataset", "eval_splits")
@@ -178,6 +187,7 @@ class WorldModelTask(LatentGenerativeTask):
         cascade_windows: int = 2048,
         pretrained_stage: str | None = None,
         cascade_init: Literal["scratch", "previous"] = "scratch",
+        cascade_contexts: Literal["predicted", "rollout"] = "predicted",
     ) -> None:
         if target not in ("frame", "difference"):
             raise RecipeError(f"task.target must be 'frame' or 'difference', got {target!r}")
@@ -238,6 +248,7 @@ class WorldModelTask(LatentGenerativeTask):
         self.cascade_windows = cascade_windows
         self.pretrained_stage = pretrained_stage
         self.cascade_init = cascade_init
+        self.cascade_contexts = cascade_contexts
         if pretrained_stage and not hasattr(self.denoiser, "load_encoder"):
             raise RecipeError(
                 f"task.pretrained_stage starts the denoiser's encoder from {pretrained_stage!r}, "
@@ -335,7 +346,12 @@ class WorldModelTask(LatentGenerativeTask):
             )
             return frames.cpu()
 
-        self.datamodule.predict_context(self.check_previous(), m, rollout, self.cascade_windows)
+        shares = (
+            rollout_context_shares(m, self.horizon) if self.cascade_contexts == "rollout" else None
+        )
+        self.datamodule.predict_context(
+            self.check_previous(), m, rollout, self.cascade_windows, shares=shares
+        )
 
     def check_previous(self) -> Path:
         """The previous stage's checkpoint, after checking that it is stage ``i - 1`` of the

@@ -22,7 +22,9 @@ statistics (:meth:`VideoDataModule.action_statistics`).
 A stage of a cascade trains on windows whose last ``m`` context frames were predicted by the
 stage before it (:meth:`VideoDataModule.predict_context`): the previous stage rolls ``m`` frames
 forward from the ground-truth window ``m`` steps earlier, feeding back its own predictions, and
-those frames replace the window's last ``m``; the target stays the true next frame. The
+those frames replace the window's last ``m``; the target stays the true next frame. Or, as a
+rollout presents them, some windows show fewer of those frames (``shares`` of
+:meth:`VideoDataModule.predict_context`, :func:`rollout_context_shares`). The
 predictions live in the shared cache (``$ZOO_CACHE/predictions/<key>``), keyed by the previous
 stage's checkpoint and the episodes. They are stored as uint8, like the frames: a context
 differs from a live rollout's by the rounding, at most half a grey level.
@@ -127,29 +129,67 @@ class WindowDataset(Dataset):
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
         i = key[1] if isinstance(key, tuple) else key
         episode, start = self.windows[i]
-        frames, actions = self.split.episode(int(episode))
+        return self.window(int(episode), int(start), i)
+
+    def window(self, episode: int, start: int, index: int) -> dict[str, torch.Tensor]:
+        """The window of ``episode`` whose context starts at step ``start``, as item
+        ``index``."""
+        frames, actions = self.split.episode(episode)
         k = self.context
         return {
             "context": frames_to_float(frames[start : start + k]),
             "actions": torch.from_numpy(actions[start : start + k].astype(np.float32)),
             "target": frames_to_float(frames[start + k]),
-            "index": torch.tensor(i),
+            "index": torch.tensor(index),
         }
+
+
+def rollout_context_shares(predicted: int, horizon: int) -> np.ndarray:
+    """``(m + 1,)``: the share of a ``horizon``-step rollout's predictions whose context holds
+    ``j = 0 .. m`` predicted frames, ``m = predicted``: step ``h`` (from 1) reads ``h - 1`` of
+    its own predictions, counted up to ``m`` (a stage trained on a previous stage's ``m``
+    predicted frames can show no more). A rollout of 10 steps and ``m = 2``: 0.1, 0.1, 0.8."""
+    if predicted < 0 or horizon < 1:
+        raise ValueError(f"predicted frames must be >= 0 and horizon >= 1: {predicted}, {horizon}")
+    shown = np.minimum(np.arange(horizon), predicted)
+    return np.bincount(shown, minlength=predicted + 1) / horizon
+
+
+def predicted_counts(shares: np.ndarray, n: int) -> np.ndarray:
+    """``(n,)`` how many predicted frames each of ``n`` windows shows, ``j`` on as close to
+    ``shares[j] * n`` windows as whole windows allow (largest remainders), spread over the
+    windows by a fixed permutation (the picks are in step order: neighbours differ)."""
+    shares = np.asarray(shares, dtype=float)
+    exact = shares / shares.sum() * n
+    counts = np.floor(exact).astype(int)
+    counts[np.argsort(counts - exact)[: n - counts.sum()]] += 1
+    return np.random.default_rng(0).permutation(np.repeat(np.arange(len(shares)), counts))
 
 
 class PredictedWindowDataset(WindowDataset):
     """The windows ``picks`` of a split with their last ``m`` context frames replaced by a
-    previous stage's predictions (module docstring); ``index`` stays the window's own.
+    previous stage's predictions (module docstring); ``index`` stays the pick's own.
+
+    With ``shown`` a window shows fewer: ``j < m`` predicted frames, the context then ending
+    ``m - j`` steps earlier (the same rollout of the previous stage, read ``j`` frames in), its
+    target the true frame after it, so that one stage trains on the mix of true and predicted
+    contexts a rollout presents (:func:`rollout_context_shares`).
 
     Args:
         split: the split's episodes.
         context: ``K``.
         picks: ``(M,)`` indices into the split's windows (:class:`WindowDataset`).
         predicted: ``(M, m, C, H, W)`` uint8, the predicted last ``m`` frames of each pick.
+        shown: ``(M,)`` predicted frames each window shows, 0 to ``m`` (``None``: ``m``).
     """
 
     def __init__(
-        self, split: EpisodeSplit, context: int, picks: np.ndarray, predicted: np.ndarray
+        self,
+        split: EpisodeSplit,
+        context: int,
+        picks: np.ndarray,
+        predicted: np.ndarray,
+        shown: np.ndarray | None = None,
     ) -> None:
         super().__init__(split, context)
         if len(picks) != len(predicted) or (len(picks) and picks.max() >= len(self.windows)):
@@ -159,15 +199,27 @@ class PredictedWindowDataset(WindowDataset):
             )
         self.picks = np.asarray(picks, dtype=np.int64)
         self.predicted = predicted
+        m = predicted.shape[1]
+        self.shown = np.full(len(picks), m) if shown is None else np.asarray(shown)
+        if (
+            len(self.shown) != len(picks)
+            or self.shown.min(initial=0) < 0
+            or self.shown.max(initial=0) > m
+        ):
+            raise ValueError(f"shown must give 0 to {m} predicted frames for each of {len(picks)}")
 
     def __len__(self) -> int:
         return len(self.picks)
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
         j = key[1] if isinstance(key, tuple) else key
-        item = super().__getitem__(int(self.picks[j]))
+        pick = int(self.picks[j])
+        episode, start = self.windows[pick]
+        shown = int(self.shown[j])
         m = self.predicted.shape[1]
-        item["context"][-m:] = frames_to_float(self.predicted[j])
+        item = self.window(int(episode), int(start) - (m - shown), pick)
+        if shown:
+            item["context"][-shown:] = frames_to_float(self.predicted[j, :shown])
         return item
 
 
@@ -241,6 +293,8 @@ class VideoDataModule(PreparedDataModule):
         self.splits: dict[str, EpisodeSplit] = {}
         #: split -> (picked windows (M,), predicted last frames (M, m, C, H, W) uint8)
         self.predicted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        #: the share of the picked windows showing 0 .. m predicted frames (``None``: all m)
+        self.predicted_shares: np.ndarray | None = None
 
     #: values of an action (set by the subclass)
     action_dim: int = 0
@@ -264,7 +318,11 @@ class VideoDataModule(PreparedDataModule):
         :meth:`predict_context` ran."""
         if split in self.predicted:
             picks, frames = self.predicted[split]
-            return PredictedWindowDataset(self._split(split), self.context_frames, picks, frames)
+            shares = self.predicted_shares
+            shown = None if shares is None else predicted_counts(shares, len(picks))
+            return PredictedWindowDataset(
+                self._split(split), self.context_frames, picks, frames, shown
+            )
         dataset = WindowDataset(self._split(split), self.context_frames)
         if len(dataset) == 0:
             raise RecipeError(
@@ -281,6 +339,7 @@ class VideoDataModule(PreparedDataModule):
         windows: int,
         batch_size: int = 256,
         progress: bool = True,
+        shares: np.ndarray | None = None,
     ) -> Path:
         """Make the training and validation windows a cascade's stage: their last ``frames``
         context frames predicted by ``rollout`` (the previous stage), read from the derived
@@ -298,6 +357,10 @@ class VideoDataModule(PreparedDataModule):
             windows: training windows picked, evenly spread over the split's (all when it has
                 fewer); val gets an eighth of them.
             batch_size: windows rolled at a time.
+            shares: ``(frames + 1,)`` the share of windows that show ``0 .. frames`` of
+                their predicted frames (:class:`PredictedWindowDataset`; ``None``: every
+                window all of them). How the predictions are read, not what they are: the
+                cache entry is the same.
         """
         if not 1 <= frames <= self.context_frames:
             raise RecipeError(
@@ -306,6 +369,9 @@ class VideoDataModule(PreparedDataModule):
             )
         if windows < 1:
             raise RecipeError(f"task.cascade_windows must be at least 1, got {windows}")
+        if shares is not None and len(shares) != frames + 1:
+            raise ValueError(f"{len(shares)} shares for 0 to {frames} predicted frames")
+        self.predicted_shares = None if shares is None else np.asarray(shares, dtype=float)
         self.setup()
         splits = [s for s in ("train", "val") if s in self.splits]
         derived = DerivedData(
