@@ -5,6 +5,7 @@ A run lives in ``$ZOO_HOME/runs/<recipe-name>/<hash>/``::
     recipe.yaml        the resolved recipe (required stages included)
     checkpoints/       best.ckpt (the best ``task.monitor``) and last.ckpt (every
                        ``checkpoint_every`` steps: what a killed run resumes from)
+    validation.csv     every validation's val/ scalars by step (zoo.validation_curve)
     metrics.json       written last: its presence marks the run finished
     csv/ or wandb/     the logger's own files
 

@@ -83,7 +83,9 @@ class ValidationCurve(Callback):
         kept = [r for r in read_curve(self.path) if r["step"] <= trainer.global_step]
         self._write(kept)
 
-    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        # here, not at the validation epoch's end: Lightning runs the callbacks' epoch-end
+        # hooks before the module's, so what a task logs there would land a validation late
         if trainer.sanity_checking or trainer.global_rank != 0:
             return
         values = {

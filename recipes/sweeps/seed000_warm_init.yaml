@@ -5,15 +5,16 @@
 # its fill of 480 random empty points dilutes the 32 measured ones. This sweep chooses both on
 # val and ood_val: warm_sigma from 0.05 to 1 with the random fill and with none, each row
 # sampled at the main job's temperature (0.5, chosen on val in main_job_temperature.yaml), beside
-# the main job (PointNet, Gaussian source; reused by hash after `zoo fit` of it). The chosen
+# the main job (PointNet, Gaussian source; reused by hash after `zoo fit` of it, as is
+# today's warm row: the temperature is an evaluation setting, applied to trained checkpoints). The chosen
 # row is then judged on test, at 3 seeds, against Table III's rows (docs/results/claims.md).
 # About 5 minutes a row here (a 2-core CPU).
 # Run: zoo sweep recipes/sweeps/seed000_warm_init.yaml
 # Table: zoo compare recipes/sweeps/seed000_warm_init.yaml --metric iou --metric chamfer --metric extdf --out docs/results/seed000_warm_init_val
 description: "Issue 39: the seed's warm init and VAE condition, warm_sigma and fill chosen on val"
 recipe: ../cond_fm_contacts_warm.yaml
-set:
-  task.sample_temperature: 0.5
+evaluate:                  # a sampling setting: the trained checkpoints are evaluated at it
+  sample_temperature: 0.5
 points:
   - {label: "main job: contacts+normals (PointNet), Gaussian source", recipe: ../cond_fm_contacts.yaml}
   - {label: "warm init, sigma 1, random fill (today's)", set: {task.warm_sigma: 1.0}}

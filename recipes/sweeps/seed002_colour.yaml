@@ -7,6 +7,8 @@
 # between types). Every stage reads the same surfaces: the FID features, the clusters, the
 # CNN and the GAN. Rows: the GAN, the CNN and the training mean, on test and ood_test, over
 # three seeds; its pair on the colour-by-type surfaces is recipes/sweeps/vision_to_touch_seeds.yaml.
+# The FID's features are trained on these surfaces too (every stage reads the features
+# stage's data), so FIDs here compare the rows of this table, not this table with the other.
 # About 25 minutes a seed here (a 2-core CPU; the surfaces and FID features once).
 # Run: zoo sweep recipes/sweeps/seed002_colour.yaml
 # Table: zoo compare recipes/sweeps/seed002_colour.yaml --metric 'mean_*' --metric fid --out docs/results/vision_to_touch_colour_test

@@ -9,6 +9,8 @@
 # the zeroed- and shuffled-action rollouts of the first row. The stages of the "as they
 # were" rows are recipes/sweeps/seed003_cascade.yaml's, reused by hash. Choosing between the
 # two is a choice: the sweep evaluates val and ood_val; the chosen setting then goes to test.
+# An override reaches every stage of a chain, so the rollout rows fit their first stage again
+# (the same network: stage 1 reads no predicted frames, but its hash holds the setting).
 # About 17 minutes a cascade of 3 here (a 2-core CPU).
 # Run: zoo sweep recipes/sweeps/seed003_cascade_contexts.yaml
 # Table: zoo compare recipes/sweeps/seed003_cascade_contexts.yaml --out docs/results/world_model_cascade_contexts_val

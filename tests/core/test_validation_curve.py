@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import math
 
+import lightning as L
 import pytest
+import torch
 from conftest import TINY_DATA, Crash, crash_at
+from torch.utils.data import DataLoader, TensorDataset
 
 from zoo.recipe import load_recipe
 from zoo.runs import RunFolder, fit
-from zoo.validation_curve import CURVE_FILE, late_change, read_curve
+from zoo.validation_curve import CURVE_FILE, ValidationCurve, late_change, read_curve
 
 # 36 training shapes in batches of 4: 9 steps an epoch, a validation after each epoch
 CURVED = [
@@ -66,3 +69,37 @@ def test_a_resumed_fit_writes_the_curve_of_an_uninterrupted_one(zoo_home, tmp_pa
     assert [r["step"] for r in read_curve(run.path / CURVE_FILE)] == [9, 18]
     resumed = read_curve(fit(recipe).run.path / CURVE_FILE)
     assert resumed == straight  # a resumed fit trains the same weights (test_resume.py)
+
+
+class _LogsAtEpochEnd(L.LightningModule):
+    """Logs the step it validated at in its own validation-epoch hook, as task/latent_flow logs
+    val/iou and task/vt_clusters its monitor."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(1))
+
+    def training_step(self, batch, _):
+        return (self.w - batch[0]).pow(2).mean()
+
+    def validation_step(self, batch, _):
+        self.log("val/loss", (self.w - batch[0]).pow(2).mean())
+
+    def on_validation_epoch_end(self) -> None:
+        self.log("val/step_seen", float(self.global_step))
+
+    def configure_optimizers(self):
+        return torch.optim.SGD(self.parameters(), lr=0.1)
+
+
+def test_what_a_task_logs_at_the_validation_epochs_end_lands_in_its_own_row(tmp_path):
+    data = DataLoader(TensorDataset(torch.randn(8, 1)), batch_size=2)
+    trainer = L.Trainer(
+        max_steps=12, callbacks=[ValidationCurve(tmp_path / CURVE_FILE)], logger=False,
+        enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
+        accelerator="cpu",
+    )  # fmt: skip
+    trainer.fit(_LogsAtEpochEnd(), data, data)
+    rows = read_curve(tmp_path / CURVE_FILE)
+    assert [r["step"] for r in rows] == [4, 8, 12]
+    assert [r["val/step_seen"] for r in rows] == [4, 8, 12]  # not one validation late

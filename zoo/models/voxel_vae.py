@@ -78,7 +78,7 @@ class VoxelVAE(nn.Module):
         resolution: the grids' side ``R`` (a multiple of ``2 ** (len(channels) - 1)``).
         channels: channels at each resolution, from ``R`` down to the latent's.
         latent_channels: the latent's channels ``C`` (the seed: 4).
-        heads: attention heads (bottleneck for ``xcube``, windows for ``light``).
+        heads: attention heads (at the bottleneck, and in ``light``'s windows).
         window: ``light``'s attention window side at full resolution.
         bottleneck_attention: self-attention at the bottleneck, after the encoder's last level
             and before the decoder's first (``null``: the variant's own, on for ``xcube``, off

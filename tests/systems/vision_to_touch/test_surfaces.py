@@ -233,13 +233,20 @@ def test_independent_colour_varies_within_a_type_as_widely_as_between_types(tmp_
     # ... independent of the type, a type's colours spread at least as widely as the types'
     # means, which sit together (each type's colours are drawn from the same palette)
     assert independent[0] > independent[1] and independent[0] > 2 * by_type[0]
+    # the default is the data as it was: the cache key of before the setting existed
+    assert SurfaceDataModule(**TINY).cache.folder.name == "c44bc5da001f"
     # only the colour changed: the same materials, the same properties
     assert np.array_equal(built["by_type"]["properties"], built["independent"]["properties"])
     assert np.array_equal(built["by_type"]["type"], built["independent"]["type"])
 
 
 def test_colour_mode_errors_name_the_setting(tmp_path):
-    with pytest.raises(RecipeError, match=r"data.colour='pastel': use one of \['by_type'"):
-        SurfaceDataModule(**TINY, colour="pastel")
+    from zoo.errors import RegistryError
+    from zoo.recipe import load_recipe
+    from zoo.runs import compose
+
+    recipe = "recipes/tactile_regression.yaml"
+    with pytest.raises(RegistryError, match="colour: 'pastel' is not allowed .* 'independent'"):
+        compose(load_recipe(recipe, ["data.colour=pastel"]))
     with pytest.raises(RecipeError, match="built-in materials only"):
         SurfaceDataModule(root=str(tmp_path), colour="independent")

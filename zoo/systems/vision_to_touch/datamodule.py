@@ -32,7 +32,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -53,7 +53,6 @@ from zoo.data.split_data import (
 from zoo.errors import RecipeError, UsageError
 from zoo.registry import DATAMODULES
 from zoo.systems.vision_to_touch.materials import (
-    COLOUR_MODES,
     HELDOUT_TYPES,
     MATERIAL_TYPES,
     PROPERTY_NAMES,
@@ -119,14 +118,17 @@ class SurfaceDataModule(PreparedDataModule):
         n_test: built-in materials of the training types in test (``null``: as many as val;
             never fewer).
         types: material types of train and val
-        (``zoo.systems.vision_to_touch.materials.MATERIAL_TYPES``). heldout_types: types of the
-        held-out split, never seen in training (``[]``: none). n_heldout: built-in materials of the
-        held-out types, half in ood_val, half in ood_test. view_angles: angles (degrees of roll) each material is photographed at.
-        view: the angle models train and are compared at (one of ``view_angles``). image_size: image
-        side in pixels. noise: standard deviation of the built-in properties' measurement noise
-        (0-100 units). colour: ``by_type`` (each type its own colour, the type readable off it)
-        or ``independent`` (any type's colour on any material: the type shows only through
-        texture, relief and specularity; ``materials.COLOUR_MODES``). root: a folder of real data instead (``images/<material>/<angle>.png`` and
+            (``zoo.systems.vision_to_touch.materials.MATERIAL_TYPES``).
+        heldout_types: types of the held-out split, never seen in training (``[]``: none).
+        n_heldout: built-in materials of the held-out types, half in ood_val, half in ood_test.
+        view_angles: angles (degrees of roll) each material is photographed at.
+        view: the angle models train and are compared at (one of ``view_angles``).
+        image_size: image side in pixels.
+        noise: standard deviation of the built-in properties' measurement noise (0-100 units).
+        colour: ``by_type`` (each type its own colour, the type readable off it) or
+            ``independent`` (any type's colour on any material: the type shows only through
+            texture, relief and specularity; ``materials.COLOUR_MODES``).
+        root: a folder of real data instead (``images/<material>/<angle>.png`` and
             ``properties.csv``); its ``type`` column names the types.
         seed: seed of the materials and splits.
         batch_size: items per batch.
@@ -166,7 +168,7 @@ class SurfaceDataModule(PreparedDataModule):
         view: float = -45.0,
         image_size: int = 64,
         noise: float = 2.0,
-        colour: str = "by_type",
+        colour: Literal["by_type", "independent"] = "by_type",
         root: str | None = None,
         seed: int = 0,
         batch_size: int = 32,
@@ -179,8 +181,6 @@ class SurfaceDataModule(PreparedDataModule):
             raise RecipeError(f"data.view={view} is not among data.view_angles {view_angles}")
         if root is not None and not 0 < val_fraction < 1:  # the built-in split checks its own
             raise RecipeError(f"data.val_fraction must lie in (0, 1), got {val_fraction}")
-        if colour not in COLOUR_MODES:
-            raise RecipeError(f"data.colour={colour!r}: use one of {list(COLOUR_MODES)}")
         if root is not None and colour != "by_type":
             raise RecipeError(
                 "data.colour applies to the built-in materials only; a folder's photographs "

@@ -344,7 +344,9 @@ def material_sample(
     }
 
 
-def material_job(job: tuple[int, int, int, str, tuple[float, ...], int, float, str]):
+def material_job(
+    job: tuple[int, int, int, str, tuple[float, ...], int, float, str],
+) -> dict[str, np.ndarray]:
     """A preparation worker's job: ``(seed, pool, index, type, view_angles, image_size,
     noise, colour)`` -> :func:`material_sample` of material ``index`` of ``pool``, its random
     numbers from ``(seed, pool, index)``, its colour by ``colour`` mode (:func:`palette_type`,

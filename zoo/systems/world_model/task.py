@@ -118,7 +118,8 @@ class WorldModelTask(LatentGenerativeTask):
         sample_steps: sampler steps a frame (the seed: 10).
         p_uncond: action dropout of classifier-free guidance (0: no guidance).
         guidance_scale: the guidance scale over actions at sampling (evaluation-only).
-        horizon: frames a rollout runs at evaluation (an evaluation setting).
+        horizon: frames a rollout runs at evaluation (an evaluation setting; with
+            ``cascade_contexts: rollout`` it also sets a stage's training mix).
         eval_rollouts: rollouts of each split evaluated.
         statistics_windows: training windows the target's statistics are taken from.
         pictures: after the evaluation, the metrics' curves over the rollout's steps, and
@@ -139,7 +140,10 @@ class WorldModelTask(LatentGenerativeTask):
         cascade_contexts: the contexts a stage ``i > 1`` trains on: ``predicted`` (every
             window's last ``m`` frames predicted by stage ``i - 1``) or ``rollout`` (0 to ``m``
             of them, in the shares a rollout of ``horizon`` steps presents, its first step's
-            context all true: ``video_episodes.rollout_context_shares``).
+            context all true: ``video_episodes.rollout_context_shares``). The mix is the
+            sampling stage's: a stage is the same run whether it samples (the last of a chain)
+            or feeds the next one (rolled ``i`` steps, 0 to ``i - 1`` predicted frames evenly),
+            since ``cascade.stages`` is in no hash.
     """
 
     datamodule_needs = ("rollouts", "check_rollouts", "action_statistics", "dataset", "eval_splits")
