@@ -72,6 +72,11 @@ class _Result:
         return f"{self.folder.parent.name}/{self.folder.name}" if self.folder else "?"
 
 
+#: the table of how far each model's monitor moved over the last fifth of its training
+#: (``metrics.json``'s ``validation_curve``, :mod:`zoo.validation_curve`): "trained until flat"
+CURVE_SPLIT = "val_curve"
+
+
 def split_metrics(result: Mapping[str, Any]) -> tuple[dict, dict[str, dict]]:
     """``(own, others)`` of a metrics.json: own ``split -> metric -> value`` and the other rows'
     ``row -> split -> metric -> value``."""
@@ -246,6 +251,11 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
         label = result.label or fallback
         row = rows.setdefault(label, Row(label))
         row.add(own)
+        curve = result.metrics.get("validation_curve") or {}
+        if curve.get("late_change") is not None:  # how flat its training ended
+            name = f"late_change {curve['monitor']}"
+            row.add({CURVE_SPLIT: {name: curve["late_change"]}})
+            directions[name] = False
         if result.axis is not None:
             row.series, row.axis = result.axis
         own_variants = variant_rows(result.metrics, others)

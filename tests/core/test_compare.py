@@ -186,3 +186,27 @@ def test_paired_differences_pool_the_seeds_bootstrap_intervals(tmp_path, zoo_hom
     with paths[1].open() as f:
         pooled = next(r for r in csv.DictReader(f) if r["split"] == "val_difference")  # 32's
     assert pooled["n"] == "2" and float(pooled["low"]) == pytest.approx(low)
+
+
+def test_how_flat_each_models_training_ended_is_a_table_pooled_over_seeds(tmp_path, zoo_home):
+    runs = [
+        fake_run(zoo_home, "fm", 32, 0, flow_metrics(0.30, 0.08)),
+        fake_run(zoo_home, "fm", 32, 1, flow_metrics(0.40, 0.06)),
+        fake_run(zoo_home, "fm", 64, 0, flow_metrics(0.20, 0.05)),
+    ]
+    for folder, change in zip(runs, (0.004, 0.008, 0.03), strict=True):
+        record = json.loads((folder / "metrics.json").read_text())
+        record["validation_curve"] = {"monitor": "val/iou", "late_change": change}
+        (folder / "metrics.json").write_text(json.dumps(record))
+    tables, paths = compare(runs, tmp_path / "table", command="zoo compare ...")
+    curve = next(t for t in tables if t.split == "val_curve")
+    assert curve.metrics == ["late_change val/iou"]
+    md = paths[0].read_text()
+    std = math.sqrt((0.004 - 0.006) ** 2 + (0.008 - 0.006) ** 2)
+    assert "| val_curve | late_change val/iou ↓ |" in md
+    assert f"| task.vae.latent_dim=32 | **0.0060 ± {std:.4f} (n=2)** |" in md
+    assert "| task.vae.latent_dim=64 | 0.0300 (n=1) |" in md
+    # a run from before validation curves has none: no table for it
+    (folder,) = [fake_run(zoo_home, "fm", 16, 0, flow_metrics(0.1, 0.1))]
+    tables, _ = compare([folder], tmp_path / "old", command="zoo compare ...")
+    assert [t.split for t in tables] == ["val"]
