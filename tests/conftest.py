@@ -34,6 +34,13 @@ TINY_TRAIN = [
 ]
 # A tiny cascade: two stages (the second trains on the first's predictions), a few windows.
 TINY_CASCADE = ["cascade.stages=2", "task.cascade_windows=16"]
+#: a fit on the CPU that prints and logs nothing and draws no pictures
+QUIET_FIT = [
+    "trainer.enable_progress_bar=false",
+    "trainer.enable_model_summary=false",
+    "trainer.accelerator=cpu",
+    "logger=none",
+]
 
 
 def data_tiny(name: str) -> list[str]:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import REPO, TINY_DATA, ZOO, Crash, crash_at, kill_after_first_checkpoint
+from conftest import QUIET_FIT, REPO, TINY_DATA, ZOO, Crash, crash_at, kill_after_first_checkpoint
 
 import zoo.callbacks
 from zoo.cli import main
@@ -27,10 +27,7 @@ RESUMABLE = [
     "trainer.max_steps=24",
     "trainer.check_val_every_n_epoch=100",
     "trainer.val_check_interval=1.0",  # the recipe validates by steps, at its last one
-    "trainer.enable_progress_bar=false",
-    "trainer.enable_model_summary=false",
-    "trainer.accelerator=cpu",
-    "logger=none",
+    *QUIET_FIT,
     "checkpoint_every=4",
     "task.pictures=false",
 ]

@@ -9,7 +9,7 @@ import math
 import lightning as L
 import pytest
 import torch
-from conftest import TINY_DATA, Crash, crash_at
+from conftest import QUIET_FIT, TINY_DATA, Crash, crash_at
 from torch.utils.data import DataLoader, TensorDataset
 
 from zoo.recipe import load_recipe
@@ -23,10 +23,7 @@ CURVED = [
     "trainer.max_steps=36",
     "trainer.check_val_every_n_epoch=1",
     "trainer.val_check_interval=1.0",
-    "trainer.enable_progress_bar=false",
-    "trainer.enable_model_summary=false",
-    "trainer.accelerator=cpu",
-    "logger=none",
+    *QUIET_FIT,
     "checkpoint_every=4",
     "task.pictures=false",
 ]
