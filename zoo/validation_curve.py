@@ -75,13 +75,15 @@ class ValidationCurve(Callback):
 
     def __init__(self, path: Path) -> None:
         self.path = path
+        #: the curve so far (the file's rows), read once when training starts
+        self.rows: list[dict[str, float]] = []
 
     def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # here, not at fit start: a resumed fit's step is restored by now
         if trainer.global_rank != 0 or not self.path.is_file():
             return
-        kept = [r for r in read_curve(self.path) if r["step"] <= trainer.global_step]
-        self._write(kept)
+        self.rows = [r for r in read_curve(self.path) if r["step"] <= trainer.global_step]
+        self._write(self.rows)
 
     def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # here, not at the validation epoch's end: Lightning runs the callbacks' epoch-end
@@ -93,9 +95,8 @@ class ValidationCurve(Callback):
             for k, v in trainer.callback_metrics.items()
             if k.startswith("val/") and getattr(v, "numel", lambda: 1)() == 1
         }
-        rows = read_curve(self.path) if self.path.is_file() else []
-        rows.append({"step": trainer.global_step, "epoch": trainer.current_epoch, **values})
-        self._write(rows)
+        self.rows.append({"step": trainer.global_step, "epoch": trainer.current_epoch, **values})
+        self._write(self.rows)
 
     def _write(self, rows: Sequence[Mapping[str, float]]) -> None:
         keys = ["step", "epoch", *sorted({k for r in rows for k in r} - {"step", "epoch"})]

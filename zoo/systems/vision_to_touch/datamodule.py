@@ -32,7 +32,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
@@ -57,6 +57,7 @@ from zoo.systems.vision_to_touch.materials import (
     MATERIAL_TYPES,
     PROPERTY_NAMES,
     TRAINING_TYPES,
+    ColourMode,
     material_job,
 )
 from zoo.systems.vision_to_touch.surface_folder import (
@@ -168,7 +169,7 @@ class SurfaceDataModule(PreparedDataModule):
         view: float = -45.0,
         image_size: int = 64,
         noise: float = 2.0,
-        colour: Literal["by_type", "independent"] = "by_type",
+        colour: ColourMode = "by_type",
         root: str | None = None,
         seed: int = 0,
         batch_size: int = 32,

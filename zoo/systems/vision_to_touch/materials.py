@@ -44,6 +44,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import astuple, dataclass, fields
+from typing import Literal, get_args
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -198,10 +199,11 @@ TRAINING_TYPES = tuple(t for t in MATERIAL_TYPES if t not in HELDOUT_TYPES)
 #: ``independent`` from the colour of a type drawn uniformly among all :data:`MATERIAL_TYPES`,
 #: whatever the material's type: colour then varies within a type as widely as between types,
 #: and the type shows only through texture, relief and specularity (seed 002's photographs)
-COLOUR_MODES = ("by_type", "independent")
+ColourMode = Literal["by_type", "independent"]
+COLOUR_MODES: tuple[str, ...] = get_args(ColourMode)
 
 
-def palette_type(kind: str, colour: str, key: tuple[int, ...]) -> str:
+def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
     """The type whose colour a material of type ``kind`` wears under ``colour`` mode
     (:data:`COLOUR_MODES`): ``kind`` itself, or a type drawn from the generator seeded by ``key``
     (its own, so that the material's other parameters are the ``by_type`` material's)."""
@@ -217,7 +219,8 @@ def draw_material(kind: str, rng: np.random.Generator, palette: str | None = Non
     """A material of type ``kind``: each parameter uniform within the type's range, ``thermal``
     the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``) times a
     brightness of 0.85-1.15 plus ± 0.03 a channel."""
-    for name in (kind, palette or kind):
+    palette = palette or kind
+    for name in (kind, palette):
         if name not in MATERIAL_TYPES:
             raise ValueError(
                 f"unknown material type {name!r}; the types are {list(MATERIAL_TYPES)}"
@@ -226,7 +229,7 @@ def draw_material(kind: str, rng: np.random.Generator, palette: str | None = Non
     values = {name: float(rng.uniform(*t.ranges[name])) for name in sorted(t.ranges)}
     values["thermal"] = float(np.clip(THERMAL_CLASSES[t.thermal] + rng.uniform(-0.1, 0.1), 0, 1))
     values["orientation"] = float(rng.uniform())
-    base = MATERIAL_TYPES[palette or kind].colour
+    base = MATERIAL_TYPES[palette].colour
     shade = rng.uniform(0.85, 1.15) * np.asarray(base) + rng.uniform(-0.03, 0.03, 3)
     colour = np.clip(shade, 0, 1)
     values.update(red=float(colour[0]), green=float(colour[1]), blue=float(colour[2]))
