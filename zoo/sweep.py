@@ -458,6 +458,18 @@ def read_state(name_or_file: str | Path) -> dict[str, Any]:
     return json.loads(state.read_text())
 
 
-def describe(points: Sequence[SweepPoint]) -> str:
-    """One line per point: status, hash and label."""
-    return "\n".join(f"  {p.status:<9} {p.hash[:12]}  {p.label}" for p in points)
+def describe(sweep: Sweep) -> str:
+    """One line per point: ``finished`` where a finished run of its hash exists under
+    ``$ZOO_HOME``, ``failed`` where this call's fit of it failed, ``pending`` otherwise; then
+    how many are finished and the time the others will take."""
+    lines, left = [], []
+    for i, (point, recipe) in enumerate(zip(sweep.points, sweep.recipes, strict=True)):
+        finished = RunFolder.of(recipe).finished
+        left += [] if finished else [i]
+        status = "finished" if finished else "failed" if point.status == "failed" else "pending"
+        lines.append(f"  {status:<9} {point.hash[:12]}  {point.label}")
+    done = len(sweep.points) - len(left)
+    tail = f"{done} of {len(sweep.points)} finished"
+    if left:
+        tail += f", {_sweep_left(sweep, left, fresh=False, took=[])}"
+    return "\n".join([*lines, tail])

@@ -10,7 +10,7 @@ from conftest import TINY, zoo_in_process
 
 from zoo.errors import RecipeError
 from zoo.recipe import load_recipe
-from zoo.sweep import load_sweep, run_sweep
+from zoo.sweep import describe, load_sweep, run_sweep
 
 VAE = Path("recipes/vae_occupancy.yaml").resolve()
 
@@ -115,6 +115,11 @@ def test_sweep_runs_records_failures_and_resumes(tmp_path, zoo_home):
     run = Path(state["points"][0]["run"])
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["group"] == "vae_sweep" and metrics["hash"] == sweep.points[0].hash
+
+    # a dry run reads the run folders: two finished, the failed one pending again
+    listing = describe(load_sweep(path)).splitlines()
+    assert [line.split()[0] for line in listing[:3]] == ["finished", "pending", "finished"]
+    assert listing[3].startswith("2 of 3 finished, ")
 
     # started again: finished points are skipped by hash, the failed one is tried again
     messages.clear()

@@ -9,7 +9,11 @@ from pathlib import Path
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="run a sweep: a grid of overrides over a base recipe")
     p.add_argument("sweep", type=Path, help="sweep YAML file (recipes/sweeps/)")
-    p.add_argument("--dry-run", action="store_true", help="list the points and stop")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="list the points, which are finished and the time the others will take, and stop",
+    )
     p.add_argument("--fresh", action="store_true", help="train every point again")
     p.add_argument(
         "--point",
@@ -31,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     if args.dry_run:
         print(f"sweep {sweep.name}: {len(sweep.points)} points over {sweep.recipe_path}")
-        print(describe(sweep.points))
+        print(describe(sweep))
         return 0
     if args.wandb_config:
         import yaml
@@ -44,6 +48,6 @@ def run(args: argparse.Namespace) -> int:
         )
         return 0
     sweep = run_sweep(sweep, fresh=args.fresh, only=args.point)
-    print(describe(sweep.points))
+    print(describe(sweep))
     print(f"state: {sweep.state_file}")
     return 1 if any(p.status == "failed" for p in sweep.points) else 0
