@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import TINY, zoo_in_process
+from conftest import REPO, TINY, zoo_in_process
 
 from zoo.errors import RecipeError
 from zoo.recipe import load_recipe
@@ -48,6 +48,21 @@ def test_points_are_the_product_of_rows_grid_and_seeds(tmp_path):
     assert sweep.recipes[4].cfg["task"]["vae"]["encoding"]["name"] == "fourier"
     assert sweep.recipes[3].cfg["seed"] == 1
     assert len({p.hash for p in sweep.points}) == 8
+
+
+SHIPPED = sorted(p.relative_to(REPO) for p in (REPO / "recipes" / "sweeps").rglob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=str)
+def test_every_shipped_sweep_loads_and_names_its_commands(path, monkeypatch):
+    """A setting renamed under a sweep fails here, not hours into a run; and its header holds
+    the two commands that run it and write its table (the traceability of docs/results)."""
+    monkeypatch.chdir(REPO)
+    sweep = load_sweep(path)
+    assert sweep.points and all(p.hash for p in sweep.points)
+    header = path.read_text()
+    assert f"zoo sweep {path.as_posix()}" in header
+    assert f"zoo compare {path.as_posix()}" in header
 
 
 def test_a_point_of_its_own_seeds_repeats_alone(tmp_path):

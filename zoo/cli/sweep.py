@@ -34,7 +34,8 @@ def run(args: argparse.Namespace) -> int:
 
     sweep = load_sweep(args.sweep)
     if args.dry_run:
-        print(f"sweep {sweep.name}: {len(sweep.points)} points over {sweep.recipe_path}")
+        n = len(sweep.points)
+        print(f"sweep {sweep.name}: {n} point{'' if n == 1 else 's'} over {sweep.recipe_path}")
         print(describe(sweep))
         return 0
     if args.wandb_config:

@@ -1,5 +1,7 @@
 # The tactile-exploration paper, Fig. 6 at the paper's sizes, for a GPU: Table III's two rows of paper/table3_cond.yaml
-# (reused by hash), each evaluated with 1 to 100 sampling steps on every val shape.
+# (reused by hash), each evaluated with 1 to 100 sampling steps on every test and ood_test shape.
+# Run: zoo sweep recipes/sweeps/paper/fig6_steps.yaml
+# Plot: zoo compare recipes/sweeps/paper/fig6_steps.yaml --out fig6_steps_paper
 name: fig6_steps_paper
 description: "The tactile-exploration paper's Fig. 6: shape metrics against sampling steps (the paper's sizes, GPU)"
 recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml

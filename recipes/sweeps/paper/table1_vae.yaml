@@ -1,5 +1,7 @@
 # The tactile-exploration paper, Table I at the paper's sizes (4 x 256 would be the "4-layer" row; hidden 256, 50,000
-# steps), for a GPU: zoo sweep recipes/sweeps/paper/table1_vae.yaml
+# steps), for a GPU.
+# Run: zoo sweep recipes/sweeps/paper/table1_vae.yaml
+# Table: zoo compare recipes/sweeps/paper/table1_vae.yaml --out table1_vae_paper
 name: table1_vae_paper
 description: "The tactile-exploration paper's Table I: VAE architecture comparison (the paper's sizes, GPU)"
 recipe: ../../seed000/table1/vae_default.yaml

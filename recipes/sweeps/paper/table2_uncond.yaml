@@ -1,5 +1,7 @@
 # The tactile-exploration paper, Table II at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml
 # (the same hash: fitted once for this and the other paper sweeps), 100,000 steps a row.
+# Run: zoo sweep recipes/sweeps/paper/table2_uncond.yaml
+# Table: zoo compare recipes/sweeps/paper/table2_uncond.yaml --out table2_uncond_paper
 name: table2_uncond_paper
 description: "The tactile-exploration paper's Table II: unconditional denoising (the paper's sizes, GPU)"
 recipe: ../../seed000/table2/uncond_resmlp_fm.yaml

@@ -1,5 +1,7 @@
 # The tactile-exploration paper, Table III at the paper's sizes, for a GPU: the VAE of recipes/paper/vae_occupancy.yaml,
-# 100,000 steps a row, 100 sampling steps, every val and held-out shape evaluated.
+# 100,000 steps a row, 100 sampling steps, every test and ood_test shape evaluated.
+# Run: zoo sweep recipes/sweeps/paper/table3_cond.yaml
+# Table: zoo compare recipes/sweeps/paper/table3_cond.yaml --out table3_cond_paper
 name: table3_cond_paper
 description: "The tactile-exploration paper's Table III: conditional flow matching (the paper's sizes, GPU)"
 recipe: ../../seed000/table3/cond_contacts_normals_vae.yaml
