@@ -418,7 +418,8 @@ def make_tables(
 ) -> list[Table]:
     """One table per split that every model row has, with the metrics they all have (only those
     matching one of the ``metrics`` patterns, fnmatch style, when given), then one per
-    ``<split>_difference`` of paired differences.
+    ``<split>_difference`` of paired differences. The ``val_curve`` table (how flat each
+    model's training ended) is no evaluation metric and is kept whole whatever ``metrics`` say.
 
     Raises:
         UsageError: the runs share no metric, or none matches the patterns.
@@ -435,7 +436,7 @@ def make_tables(
     tables = []
     for split in wanted:
         names = common_metrics(rows, split)
-        if metrics:
+        if metrics and split != CURVE_SPLIT:
             shared = names
             names = [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in metrics)]
             if shared and not names:

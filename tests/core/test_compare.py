@@ -206,6 +206,10 @@ def test_how_flat_each_models_training_ended_is_a_table_pooled_over_seeds(tmp_pa
     assert "| val_curve | late_change val/iou ↓ |" in md
     assert f"| task.vae.latent_dim=32 | **0.0060 ± {std:.4f} (n=2)** |" in md
     assert "| task.vae.latent_dim=64 | 0.0300 (n=1) |" in md
+    # --metric picks the evaluation columns; the curve's table stays whole beside them
+    tables, _ = compare(runs, tmp_path / "iou", command="zoo compare ...", metrics=["iou"])
+    assert [t.split for t in tables if t.split == "val_curve"] == ["val_curve"]
+    assert all(t.metrics == ["iou"] for t in tables if t.split == "val")
     # a run from before validation curves has none: no table for it
     (folder,) = [fake_run(zoo_home, "fm", 16, 0, flow_metrics(0.1, 0.1))]
     tables, _ = compare([folder], tmp_path / "old", command="zoo compare ...")
