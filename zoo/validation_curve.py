@@ -80,10 +80,12 @@ class ValidationCurve(Callback):
 
     def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # here, not at fit start: a resumed fit's step is restored by now
-        if trainer.global_rank != 0 or not self.path.is_file():
+        if trainer.global_rank != 0:
             return
-        self.rows = [r for r in read_curve(self.path) if r["step"] <= trainer.global_step]
-        self._write(self.rows)
+        self.rows = []  # a callback fitted twice starts from its file, not from its last fit
+        if self.path.is_file():
+            self.rows = [r for r in read_curve(self.path) if r["step"] <= trainer.global_step]
+            self._write(self.rows)
 
     def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # here, not at the validation epoch's end: Lightning runs the callbacks' epoch-end
