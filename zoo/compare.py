@@ -32,6 +32,7 @@ from typing import Any
 from zoo.errors import UsageError
 from zoo.paths import runs_root
 from zoo.recipe import Recipe
+from zoo.validation_stats import CURVE_FILE, curve_summary
 
 #: the row name of a paired difference: ``model_vs_<row>`` under ``<split>_difference``
 DIFFERENCE_PREFIX = "model_vs_"
@@ -73,8 +74,18 @@ class _Result:
 
 
 #: the table of how far each model's monitor moved over the last fifth of its training
-#: (``metrics.json``'s ``validation_curve``, :mod:`zoo.validation_curve`): "trained until flat"
+#: (``metrics.json``'s ``validation_curve``, :mod:`zoo.validation_stats`): "trained until flat"
 CURVE_SPLIT = "val_curve"
+
+
+def _curve(result: _Result) -> dict[str, Any]:
+    """The run's ``validation_curve``, measured again from its ``validation.csv`` where the
+    run folder holds one (so a run recorded before a measure existed has it too), else as
+    ``metrics.json`` recorded it; ``{}`` for a run without a curve."""
+    recorded = result.metrics.get("validation_curve") or {}
+    if result.folder is None or not recorded.get("monitor"):
+        return recorded
+    return curve_summary(result.folder / CURVE_FILE, recorded["monitor"]) or recorded
 
 
 def split_metrics(result: Mapping[str, Any]) -> tuple[dict, dict[str, dict]]:
@@ -251,11 +262,13 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
         label = result.label or fallback
         row = rows.setdefault(label, Row(label))
         row.add(own)
-        curve = result.metrics.get("validation_curve") or {}
-        if curve.get("late_change") is not None:  # how flat its training ended
-            name = f"late_change {curve['monitor']}"
-            row.add({CURVE_SPLIT: {name: curve["late_change"]}})
-            directions[name] = False
+        curve = _curve(result)
+        # how flat its training ended: the range (lower is flatter) and the mean's drift
+        for measure, higher_is_better in (("late_change", False), ("late_trend", None)):
+            if curve.get(measure) is not None:
+                name = f"{measure} {curve['monitor']}"
+                row.add({CURVE_SPLIT: {name: curve[measure]}})
+                directions[name] = higher_is_better
         if result.axis is not None:
             row.series, row.axis = result.axis
         own_variants = variant_rows(result.metrics, others)

@@ -49,7 +49,8 @@ from zoo.run_folder import (
 from zoo.run_lock import RunLock
 from zoo.tasks.base import Task
 from zoo.tasks.pictures import Pictures
-from zoo.validation_curve import CURVE_FILE, ValidationCurve, curve_summary
+from zoo.validation_curve import ValidationCurve
+from zoo.validation_stats import CURVE_FILE, curve_summary
 
 __all__ = [
     "Composition",
@@ -579,7 +580,13 @@ def _fit_and_test(
         if curve and curve["late_change"] is not None:
             echo(
                 f"{recipe.name}: {curve['monitor']} moved {curve['late_change']:.4f} over the "
-                f"last {curve['late_fraction']:.0%} of training ({CURVE_FILE})"
+                f"last {curve['late_fraction']:.0%} of training"
+                + (
+                    f", its mean {curve['late_trend']:+.4f} against the {curve['late_fraction']:.0%} before"
+                    if curve.get("late_trend") is not None
+                    else ""
+                )
+                + f" ({CURVE_FILE})"
             )
         echo(f"{recipe.name}: finished in {run.path}")
     return FitResult(run, metrics, trained=True)

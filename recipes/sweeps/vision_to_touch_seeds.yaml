@@ -7,6 +7,7 @@
 # reused by hash.
 # Run: zoo sweep recipes/sweeps/vision_to_touch_seeds.yaml
 # Table: zoo compare recipes/sweeps/vision_to_touch_seeds.yaml --metric 'mean_*' --metric fid --out docs/results/vision_to_touch_test
+# Per property: zoo compare recipes/sweeps/vision_to_touch_seeds.yaml --metric 'r2_*' --out docs/results/vision_to_touch_test_r2
 description: "Issue 38: vision to touch's GAN on test and ood_test, three seeds"
 recipe: ../vision_to_touch.yaml
 points:

@@ -210,6 +210,18 @@ def test_how_flat_each_models_training_ended_is_a_table_pooled_over_seeds(tmp_pa
     tables, _ = compare(runs, tmp_path / "iou", command="zoo compare ...", metrics=["iou"])
     assert [t.split for t in tables if t.split == "val_curve"] == ["val_curve"]
     assert all(t.metrics == ["iou"] for t in tables if t.split == "val")
+    # runs recorded before `late_trend` existed get both measures from their validation.csv:
+    # steps 60, 80, 100; the range from step 80 on, the mean after 80 minus the one up to it
+    values = [(0.5, 0.5, 0.5), (0.5, 0.6, 0.5), (0.5, 0.52, 0.56)]
+    for folder, (a, b, c) in zip(runs, values, strict=True):
+        (folder / "validation.csv").write_text(f"step,val/iou\n60,{a}\n80,{b}\n100,{c}\n")
+    tables, paths = compare(runs, tmp_path / "trend", command="zoo compare ...")
+    curve = next(t for t in tables if t.split == "val_curve")
+    assert curve.metrics == ["late_change val/iou", "late_trend val/iou"]
+    md = paths[0].read_text()
+    sd = math.sqrt(0.005)  # of 0.0 and 0.1 (the range), and of 0.0 and -0.1 (the trend)
+    assert f"| task.vae.latent_dim=32 | 0.0500 ± {sd:.4f} (n=2) | -0.0500 ± {sd:.4f} (n=2) |" in md
+    assert "| task.vae.latent_dim=64 | **0.0400 (n=1)** | 0.0400 (n=1) |" in md
     # a run from before validation curves has none: no table for it
     (folder,) = [fake_run(zoo_home, "fm", 16, 0, flow_metrics(0.1, 0.1))]
     tables, _ = compare([folder], tmp_path / "old", command="zoo compare ...")

@@ -14,7 +14,8 @@ from torch.utils.data import DataLoader, TensorDataset
 
 from zoo.recipe import load_recipe
 from zoo.runs import RunFolder, fit
-from zoo.validation_curve import CURVE_FILE, ValidationCurve, late_change, read_curve
+from zoo.validation_curve import ValidationCurve
+from zoo.validation_stats import CURVE_FILE, late_change, late_trend, read_curve
 
 # 36 training shapes in batches of 4: 9 steps an epoch, a validation after each epoch
 CURVED = [
@@ -39,6 +40,20 @@ def test_late_change_is_the_range_from_the_last_validation_before_four_fifths():
     assert late_change([{"step": 5, "val/y": math.nan}, {"step": 9, "val/y": 1}], "val/y") is None
 
 
+def test_late_trend_tells_a_rise_from_noise_that_the_range_counts_alike():
+    steps = range(10, 101, 10)
+    noisy = [{"step": s, "val/x": 0.6 + (0.03 if i % 2 else -0.03)} for i, s in enumerate(steps)]
+    rising = [{"step": s, "val/x": s / 100} for s in steps]
+    # both move 0.06 over the last fifth (from step 80 on) ...
+    assert late_change(noisy, "val/x") == pytest.approx(0.06)
+    assert late_change(rising, "val/x") == pytest.approx(0.2)
+    # ... but the noisy one's mean over steps 90-100 is that of steps 70-80: it is flat
+    assert late_trend(noisy, "val/x") == pytest.approx(0.0)
+    assert late_trend(rising, "val/x") == pytest.approx((0.9 + 1.0) / 2 - (0.7 + 0.8) / 2)
+    # no validation in the fifth before the last one: no trend
+    assert late_trend([{"step": 10, "val/x": 0.1}, {"step": 100, "val/x": 0.5}], "val/x") is None
+
+
 def test_a_fit_writes_its_curve_and_how_much_the_monitor_moved_at_the_end(zoo_home):
     messages: list[str] = []
     result = fit(load_recipe("recipes/vae_occupancy.yaml", CURVED), echo=messages.append)
@@ -50,6 +65,8 @@ def test_a_fit_writes_its_curve_and_how_much_the_monitor_moved_at_the_end(zoo_ho
     # 27 is the last validation at or before 0.8 x 36 = 28.8: the change is |v(27) - v(36)|
     assert summary["late_change"] == pytest.approx(abs(rows[2][monitor] - rows[3][monitor]))
     assert summary["validations"] == 4 and summary["file"] == CURVE_FILE
+    # the last fifth (after 28.8) holds step 36, the fifth before (21.6 to 28.8) step 27
+    assert summary["late_trend"] == pytest.approx(rows[3][monitor] - rows[2][monitor])
     assert any(f"{monitor} moved {summary['late_change']:.4f} over the last 20%" in m
                for m in messages)  # fmt: skip
 
