@@ -14,7 +14,7 @@ from typing import Any
 import lightning as L
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
 from zoo.errors import ZooError
@@ -190,6 +190,56 @@ class AtomicCheckpointIO(TorchCheckpointIO):
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+
+
+class BestCheckpoint(ModelCheckpoint):
+    """``best.ckpt`` in ``dirpath``: the weights of the best validation by ``monitor``, always
+    under that one name, which ``zoo eval``, ``zoo sample`` and later stages read.
+
+    A resumed fit knows the best it wrote before it stopped. Lightning's own state of it comes
+    from ``last.ckpt``, and a ``last.ckpt`` saved at a step's end precedes that step's
+    validation, so it can hold no best while ``best.ckpt`` exists. Plain Lightning then took
+    the next validation for the first, saved it as ``best-v1.ckpt`` and left the stale
+    ``best.ckpt`` to be tested. Here the state comes from ``best.ckpt`` itself in that case,
+    and the file is overwritten in place (no version counter).
+    """
+
+    def __init__(self, dirpath: Path, monitor: str | None, mode: str) -> None:
+        super().__init__(
+            dirpath=dirpath,
+            filename="best",
+            monitor=monitor,
+            mode=mode,
+            enable_version_counter=False,
+        )
+
+    @property
+    def state_key(self) -> str:
+        # ModelCheckpoint's own key: a run saved before this class resumes with its state
+        return super().state_key.replace(type(self).__qualname__, "ModelCheckpoint", 1)
+
+    @property
+    def path(self) -> Path:
+        """``<dirpath>/best.ckpt``."""
+        return Path(self.dirpath) / f"best{self.FILE_EXTENSION}"
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        super().load_state_dict(state_dict)
+        if self.best_k_models:  # save_top_k is 1: one file
+            ((tracked, score),) = self.best_k_models.items()
+            if Path(tracked) != self.path and Path(tracked).is_file():
+                # a ``best-v1.ckpt`` that an older zoo wrote beside a stale ``best.ckpt``
+                os.replace(tracked, self.path)
+        elif self.path.is_file():
+            saved = torch.load(self.path, map_location="cpu", weights_only=False, mmap=True)
+            score = (saved.get("callbacks", {}).get(self.state_key) or {}).get("best_model_score")
+        else:
+            return
+        if score is not None:
+            path = str(self.path)
+            self.best_k_models = {path: score}
+            self.best_model_path = self.kth_best_model_path = path
+            self.best_model_score = self.kth_value = score
 
 
 class EpochSummary(Callback):

@@ -23,6 +23,7 @@ from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from zoo.callbacks import (
     AtomicCheckpointIO,
+    BestCheckpoint,
     EpochSummary,
     LogIntervalWithinEpoch,
     NonFiniteLoss,
@@ -543,6 +544,11 @@ def _fit_and_test(
     fitted = time.perf_counter()
     if not callbacks.best.best_model_path:  # no validation ran: the final weights are the best
         trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
+    elif Path(callbacks.best.best_model_path).resolve() != run.best_checkpoint.resolve():
+        raise ZooError(
+            f"{recipe.name}: the best weights are in {callbacks.best.best_model_path}, not in "
+            f"{run.best_checkpoint}, which evaluation reads; report this as a bug"
+        )
     trainer.strategy.barrier("best checkpoint")
     L.seed_everything(recipe.seed, workers=True, verbose=False)  # as `zoo eval` does
     with watch_children(trainer):
@@ -596,7 +602,7 @@ def _fit_and_test(
 class FitCallbacks:
     """The callbacks zoo adds to every fit (Lightning moves the checkpoint callbacks last)."""
 
-    best: ModelCheckpoint
+    best: BestCheckpoint
     last: ModelCheckpoint
     guard: NonFiniteLoss
     summary: EpochSummary
@@ -618,12 +624,7 @@ class FitCallbacks:
         longer than an epoch, the non-finite loss guard, the summary line, the stage's clock
         (``label``: how its lines begin), the validation curve (``validation.csv``) and the
         evaluation's pictures."""
-        best = ModelCheckpoint(
-            dirpath=run.checkpoint_dir,
-            filename="best",
-            monitor=task.monitor,
-            mode=task.monitor_mode,
-        )
+        best = BestCheckpoint(run.checkpoint_dir, task.monitor, task.monitor_mode)
         every = int(recipe.cfg.get("checkpoint_every", 100))
         last = ModelCheckpoint(
             dirpath=run.checkpoint_dir,

@@ -259,3 +259,54 @@ def test_a_save_cut_short_leaves_the_previous_checkpoint_whole(tmp_path, monkeyp
     assert torch.load(path, weights_only=True)["global_step"] == 1
     assert [p.name for p in tmp_path.iterdir()] != ["last.ckpt"]  # the partial file is apart
     assert all(p.name.startswith(".last.ckpt.tmp-") for p in tmp_path.iterdir() if p != path)
+
+
+def test_a_run_resumed_after_a_validation_tests_the_best_weights_of_the_whole_fit(
+    zoo_home, tmp_path, monkeypatch
+):
+    """``last.ckpt`` at step 9 is saved at the step's end, before step 9's validation writes
+    ``best.ckpt``: the resumed fit must still know that best, overwrite it in place when it
+    does better, and test what an uninterrupted fit tests (not step 9's weights)."""
+    validating = [
+        *RESUMABLE,
+        "trainer.max_steps=27",
+        "trainer.check_val_every_n_epoch=1",
+        "checkpoint_every=9",
+    ]
+    recipe = load_recipe("recipes/vae_occupancy.yaml", validating)
+    straight = fit(recipe)
+    monkeypatch.setenv("ZOO_HOME", str(tmp_path / "second-home"))
+    _fit_crashing_at(recipe, 13, monkeypatch)  # after step 9's validation and checkpoint
+    run = RunFolder.of(recipe)
+    stopped = torch.load(run.last_checkpoint, map_location="cpu", weights_only=False)
+    assert stopped["global_step"] == 9 and run.best_checkpoint.is_file()
+    resumed = fit(recipe)
+    assert sorted(p.name for p in run.checkpoint_dir.iterdir()) == ["best.ckpt", "last.ckpt"]
+    assert resumed.metrics["metrics"] == straight.metrics["metrics"]
+    for key, value in _weights(straight.run).items():
+        assert torch.equal(value, _weights(resumed.run)[key]), key
+
+
+def test_a_best_v1_checkpoint_of_an_older_zoo_becomes_best_ckpt_on_resume(tmp_path):
+    """A run resumed by a zoo before BestCheckpoint may track ``best-v1.ckpt`` beside a stale
+    ``best.ckpt``; resuming moves the tracked one onto ``best.ckpt``, which evaluation reads."""
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    from zoo.callbacks import BestCheckpoint
+
+    best = BestCheckpoint(tmp_path, "val/iou", "max")
+    # Lightning hands a callback the state saved under its key: an older run's is this one's
+    older = ModelCheckpoint(dirpath=tmp_path, filename="best", monitor="val/iou", mode="max")
+    assert best.state_key == older.state_key
+    (tmp_path / "best.ckpt").write_bytes(b"stale")
+    (tmp_path / "best-v1.ckpt").write_bytes(b"tracked")
+    tracked = str(tmp_path / "best-v1.ckpt")
+    score = torch.tensor(0.6)
+    best.load_state_dict(
+        {"dirpath": best.dirpath, "best_model_score": score, "best_model_path": tracked,
+         "best_k_models": {tracked: score}, "kth_best_model_path": tracked, "kth_value": score}
+    )  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["best.ckpt"]
+    assert (tmp_path / "best.ckpt").read_bytes() == b"tracked"
+    assert best.best_model_path == str(tmp_path / "best.ckpt") and best.best_model_score == score
+    assert best.best_k_models == {str(tmp_path / "best.ckpt"): score}
