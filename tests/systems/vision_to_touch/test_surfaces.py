@@ -221,11 +221,11 @@ def test_independent_colour_varies_within_a_type_as_widely_as_between_types(tmp_
     sizes = {"n_materials": 96, "n_heldout": 0, "heldout_types": [], "val_fraction": 0.1}
     sizes.update(image_size=16, view_angles=[-45], batch_size=4)
     built = {}
-    for mode in ("by_type", "independent"):
+    for mode in ("by_type", "independent", "grey"):
         data = SurfaceDataModule(**sizes, colour=mode)
         data.setup()
         built[mode] = data.splits["train"].arrays
-    by_type, independent = (
+    by_type, independent, grey = (
         _colour_spread(built[m]["images"][:, 0], built[m]["type"]) for m in built
     )
     # by type, the types' colours lie far apart against the jitter within a type ...
@@ -233,11 +233,15 @@ def test_independent_colour_varies_within_a_type_as_widely_as_between_types(tmp_
     # ... independent of the type, a type's colours spread at least as widely as the types'
     # means, which sit together (each type's colours are drawn from the same palette)
     assert independent[0] > independent[1] and independent[0] > 2 * by_type[0]
+    # grey: the types' mean colours sit together, and no type spreads wider than by type's
+    # jitter (what is left of colour is the shading of each type's relief and specularity)
+    assert grey[1] < by_type[1] / 4 and grey[0] <= 1.5 * by_type[0]
     # the default is the data as it was: the cache key of before the setting existed
     assert SurfaceDataModule(**TINY).cache.folder.name == "c44bc5da001f"
     # only the colour changed: the same materials, the same properties
-    assert np.array_equal(built["by_type"]["properties"], built["independent"]["properties"])
-    assert np.array_equal(built["by_type"]["type"], built["independent"]["type"])
+    for mode in ("independent", "grey"):
+        assert np.array_equal(built["by_type"]["properties"], built[mode]["properties"])
+        assert np.array_equal(built["by_type"]["type"], built[mode]["type"])
 
 
 def test_colour_mode_errors_name_the_setting(tmp_path):

@@ -126,9 +126,10 @@ class SurfaceDataModule(PreparedDataModule):
         view: the angle models train and are compared at (one of ``view_angles``).
         image_size: image side in pixels.
         noise: standard deviation of the built-in properties' measurement noise (0-100 units).
-        colour: ``by_type`` (each type its own colour, the type readable off it) or
+        colour: ``by_type`` (each type its own colour, the type readable off it),
             ``independent`` (any type's colour on any material: the type shows only through
-            texture, relief and specularity; ``materials.COLOUR_MODES``).
+            texture, relief and specularity) or ``grey`` (one neutral colour on every
+            material: nothing in colour to read or to memorise; ``materials.COLOUR_MODES``).
         root: a folder of real data instead (``images/<material>/<angle>.png`` and
             ``properties.csv``); its ``type`` column names the types.
         seed: seed of the materials and splits.

@@ -195,12 +195,16 @@ TRAINING_TYPES = tuple(t for t in MATERIAL_TYPES if t not in HELDOUT_TYPES)
 
 
 #: how a material's colour is drawn (``data.colour``): ``by_type`` from its own type's colour (the
-#: type, and with it compliance and the thermal class, can be read off the colour), or
+#: type, and with it compliance and the thermal class, can be read off the colour);
 #: ``independent`` from the colour of a type drawn uniformly among all :data:`MATERIAL_TYPES`,
 #: whatever the material's type: colour then varies within a type as widely as between types,
-#: and the type shows only through texture, relief and specularity (seed 002's photographs)
-ColourMode = Literal["by_type", "independent"]
+#: and the type shows only through texture, relief and specularity (seed 002's photographs);
+#: or ``grey``: every material the one neutral :data:`GREY`, so that colour carries neither the
+#: type nor noise a model could memorise, and only the relief's shading is left to read
+ColourMode = Literal["by_type", "independent", "grey"]
 COLOUR_MODES: tuple[str, ...] = get_args(ColourMode)
+#: the base colour of every material under ``data.colour: grey`` (jittered as any base colour)
+GREY = (0.55, 0.55, 0.55)
 
 
 def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
@@ -209,6 +213,8 @@ def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
     (its own, so that the material's other parameters are the ``by_type`` material's)."""
     if colour == "by_type":
         return kind
+    if colour == "grey":
+        return "grey"
     if colour != "independent":
         raise ValueError(f"unknown colour mode {colour!r}; the modes are {list(COLOUR_MODES)}")
     names = sorted(MATERIAL_TYPES)
@@ -217,11 +223,11 @@ def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
 
 def draw_material(kind: str, rng: np.random.Generator, palette: str | None = None) -> Material:
     """A material of type ``kind``: each parameter uniform within the type's range, ``thermal``
-    the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``) times a
-    brightness of 0.85-1.15 plus ± 0.03 a channel."""
+    the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``; ``"grey"``:
+    :data:`GREY`) times a brightness of 0.85-1.15 plus ± 0.03 a channel."""
     palette = palette or kind
     for name in (kind, palette):
-        if name not in MATERIAL_TYPES:
+        if name not in MATERIAL_TYPES and not (name is palette and name == "grey"):
             raise ValueError(
                 f"unknown material type {name!r}; the types are {list(MATERIAL_TYPES)}"
             )
@@ -229,7 +235,7 @@ def draw_material(kind: str, rng: np.random.Generator, palette: str | None = Non
     values = {name: float(rng.uniform(*t.ranges[name])) for name in sorted(t.ranges)}
     values["thermal"] = float(np.clip(THERMAL_CLASSES[t.thermal] + rng.uniform(-0.1, 0.1), 0, 1))
     values["orientation"] = float(rng.uniform())
-    base = MATERIAL_TYPES[palette].colour
+    base = GREY if palette == "grey" else MATERIAL_TYPES[palette].colour
     shade = rng.uniform(0.85, 1.15) * np.asarray(base) + rng.uniform(-0.03, 0.03, 3)
     colour = np.clip(shade, 0, 1)
     values.update(red=float(colour[0]), green=float(colour[1]), blue=float(colour[2]))
