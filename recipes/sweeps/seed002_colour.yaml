@@ -12,6 +12,7 @@
 # About 25 minutes a seed here (a 2-core CPU; the surfaces and FID features once).
 # Run: zoo sweep recipes/sweeps/seed002_colour.yaml
 # Table: zoo compare recipes/sweeps/seed002_colour.yaml --metric 'mean_*' --metric fid --out docs/results/vision_to_touch_colour_test
+# Per property: zoo compare recipes/sweeps/seed002_colour.yaml --metric 'r2_*' --out docs/results/vision_to_touch_colour_test_r2
 description: "Issue 39: vision to touch on surfaces whose colour is independent of the type, three seeds"
 recipe: ../vision_to_touch.yaml
 set:
