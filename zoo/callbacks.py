@@ -198,10 +198,13 @@ class BestCheckpoint(ModelCheckpoint):
 
     A resumed fit knows the best it wrote before it stopped. Lightning's own state of it comes
     from ``last.ckpt``, and a ``last.ckpt`` saved at a step's end precedes that step's
-    validation, so it can hold no best while ``best.ckpt`` exists. Plain Lightning then took
-    the next validation for the first, saved it as ``best-v1.ckpt`` and left the stale
-    ``best.ckpt`` to be tested. Here the state comes from ``best.ckpt`` itself in that case,
-    and the file is overwritten in place (no version counter).
+    validation: it may record no best, or an older one, while ``best.ckpt`` holds a better.
+    Plain Lightning then took the next validation for the first (or compared it with the
+    older score), saved it as ``best-v1.ckpt`` and left ``best.ckpt`` to be tested. Here a
+    resumed fit takes its best from the files: each best checkpoint records the score it
+    earned, and the better of ``best.ckpt`` and the file the state tracks wins. The file is
+    written in place (no version counter). A run that an older zoo resumed may track a
+    ``best-v1.ckpt``; :meth:`settle` moves the winner onto ``best.ckpt`` when the fit ends.
     """
 
     def __init__(self, dirpath: Path, monitor: str | None, mode: str) -> None:
@@ -223,23 +226,40 @@ class BestCheckpoint(ModelCheckpoint):
         """``<dirpath>/best.ckpt``."""
         return Path(self.dirpath) / f"best{self.FILE_EXTENSION}"
 
+    def recorded_score(self, path: Path) -> torch.Tensor | None:
+        """The score a best checkpoint at ``path`` recorded when it was written (``None``
+        for a missing or unreadable file, or one that records none). Reads no weights."""
+        try:
+            saved = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
+        except Exception:  # noqa: BLE001 -- missing or damaged: the next best replaces it
+            return None
+        state = saved.get("callbacks", {}).get(self.state_key) or {}
+        return state.get("best_model_score")
+
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        # called on every process of a resumed fit only, before training: it reads, and
+        # moves nothing, so that every process settles on the same best
         super().load_state_dict(state_dict)
-        if self.best_k_models:  # save_top_k is 1: one file
-            ((tracked, score),) = self.best_k_models.items()
-            if Path(tracked) != self.path and Path(tracked).is_file():
-                # a ``best-v1.ckpt`` that an older zoo wrote beside a stale ``best.ckpt``
-                os.replace(tracked, self.path)
-        elif self.path.is_file():
-            saved = torch.load(self.path, map_location="cpu", weights_only=False, mmap=True)
-            score = (saved.get("callbacks", {}).get(self.state_key) or {}).get("best_model_score")
-        else:
+        candidates = list(dict.fromkeys([*map(Path, self.best_k_models), self.path]))
+        scored = [(p, s) for p in candidates if (s := self.recorded_score(p)) is not None]
+        if not scored:
             return
-        if score is not None:
-            path = str(self.path)
-            self.best_k_models = {path: score}
-            self.best_model_path = self.kth_best_model_path = path
-            self.best_model_score = self.kth_value = score
+        better = max if self.mode == "max" else min
+        path, score = better(scored, key=lambda item: float(item[1]))
+        self.best_k_models = {str(path): score}
+        self.best_model_path = self.kth_best_model_path = str(path)
+        self.best_model_score = self.kth_value = score
+
+    def settle(self) -> None:
+        """Move the tracked best onto ``best.ckpt`` where it is another file (a ``best-v1.ckpt``
+        of a run an older zoo resumed). Call it on one process, after training."""
+        tracked = Path(self.best_model_path) if self.best_model_path else None
+        if tracked is None or tracked == self.path or not tracked.is_file():
+            return
+        os.replace(tracked, self.path)
+        path = str(self.path)
+        self.best_k_models = {path: self.best_model_score}
+        self.best_model_path = self.kth_best_model_path = path
 
 
 class EpochSummary(Callback):

@@ -544,11 +544,8 @@ def _fit_and_test(
     fitted = time.perf_counter()
     if not callbacks.best.best_model_path:  # no validation ran: the final weights are the best
         trainer.save_checkpoint(run.best_checkpoint, weights_only=False)
-    elif Path(callbacks.best.best_model_path).resolve() != run.best_checkpoint.resolve():
-        raise ZooError(
-            f"{recipe.name}: the best weights are in {callbacks.best.best_model_path}, not in "
-            f"{run.best_checkpoint}, which evaluation reads; report this as a bug"
-        )
+    elif trainer.is_global_zero:
+        callbacks.best.settle()  # an older zoo's best-v1.ckpt onto best.ckpt
     trainer.strategy.barrier("best checkpoint")
     L.seed_everything(recipe.seed, workers=True, verbose=False)  # as `zoo eval` does
     with watch_children(trainer):

@@ -287,9 +287,10 @@ def test_a_run_resumed_after_a_validation_tests_the_best_weights_of_the_whole_fi
         assert torch.equal(value, _weights(resumed.run)[key]), key
 
 
-def test_a_best_v1_checkpoint_of_an_older_zoo_becomes_best_ckpt_on_resume(tmp_path):
-    """A run resumed by a zoo before BestCheckpoint may track ``best-v1.ckpt`` beside a stale
-    ``best.ckpt``; resuming moves the tracked one onto ``best.ckpt``, which evaluation reads."""
+def test_a_resumed_fit_takes_its_best_from_the_files_each_with_the_score_it_earned(tmp_path):
+    """The state in ``last.ckpt`` may name an older best than ``best.ckpt`` holds, or (a run an
+    older zoo resumed) a ``best-v1.ckpt`` beside it: the better recorded score wins, and
+    ``settle`` moves a winning ``best-v1.ckpt`` onto ``best.ckpt``, which evaluation reads."""
     from lightning.pytorch.callbacks import ModelCheckpoint
 
     from zoo.callbacks import BestCheckpoint
@@ -298,15 +299,31 @@ def test_a_best_v1_checkpoint_of_an_older_zoo_becomes_best_ckpt_on_resume(tmp_pa
     # Lightning hands a callback the state saved under its key: an older run's is this one's
     older = ModelCheckpoint(dirpath=tmp_path, filename="best", monitor="val/iou", mode="max")
     assert best.state_key == older.state_key
-    (tmp_path / "best.ckpt").write_bytes(b"stale")
-    (tmp_path / "best-v1.ckpt").write_bytes(b"tracked")
-    tracked = str(tmp_path / "best-v1.ckpt")
-    score = torch.tensor(0.6)
-    best.load_state_dict(
-        {"dirpath": best.dirpath, "best_model_score": score, "best_model_path": tracked,
-         "best_k_models": {tracked: score}, "kth_best_model_path": tracked, "kth_value": score}
-    )  # fmt: skip
+
+    def write(name: str, score: float) -> str:
+        record = {"callbacks": {best.state_key: {"best_model_score": torch.tensor(score)}}}
+        torch.save(record, tmp_path / name)
+        return str(tmp_path / name)
+
+    def restore(tracked: str, score: float) -> None:
+        s = torch.tensor(score)
+        best.load_state_dict(
+            {"dirpath": best.dirpath, "best_model_score": s, "best_model_path": tracked,
+             "best_k_models": {tracked: s}, "kth_best_model_path": tracked, "kth_value": s}
+        )  # fmt: skip
+
+    # last.ckpt predates the validation that wrote best.ckpt: its state names an older score
+    restore(write("best.ckpt", 0.7), 0.5)
+    assert best.best_model_path == str(tmp_path / "best.ckpt")
+    assert float(best.best_model_score) == pytest.approx(0.7)
+    # an older zoo's best-v1.ckpt, worse than best.ckpt: best.ckpt stays the best
+    restore(write("best-v1.ckpt", 0.6), 0.6)
+    assert best.best_model_path == str(tmp_path / "best.ckpt")
+    # better than best.ckpt: it is the best, and settle() moves it onto best.ckpt
+    restore(write("best-v1.ckpt", 0.8), 0.8)
+    assert best.best_model_path == str(tmp_path / "best-v1.ckpt")
+    best.settle()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["best.ckpt"]
-    assert (tmp_path / "best.ckpt").read_bytes() == b"tracked"
-    assert best.best_model_path == str(tmp_path / "best.ckpt") and best.best_model_score == score
-    assert best.best_k_models == {str(tmp_path / "best.ckpt"): score}
+    assert float(best.recorded_score(tmp_path / "best.ckpt")) == pytest.approx(0.8)
+    assert best.best_model_path == str(tmp_path / "best.ckpt")
+    assert best.best_k_models == {str(tmp_path / "best.ckpt"): best.best_model_score}

@@ -226,8 +226,8 @@ def draw_material(kind: str, rng: np.random.Generator, palette: str | None = Non
     the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``; ``"grey"``:
     :data:`GREY`) times a brightness of 0.85-1.15 plus ± 0.03 a channel."""
     palette = palette or kind
-    for name in (kind, palette):
-        if name not in MATERIAL_TYPES and not (name is palette and name == "grey"):
+    for name, allowed in ((kind, ()), (palette, ("grey",))):
+        if name not in MATERIAL_TYPES and name not in allowed:
             raise ValueError(
                 f"unknown material type {name!r}; the types are {list(MATERIAL_TYPES)}"
             )
