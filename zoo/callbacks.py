@@ -245,10 +245,7 @@ class BestCheckpoint(ModelCheckpoint):
         if not scored:
             return
         better = max if self.mode == "max" else min
-        path, score = better(scored, key=lambda item: float(item[1]))
-        self.best_k_models = {str(path): score}
-        self.best_model_path = self.kth_best_model_path = str(path)
-        self.best_model_score = self.kth_value = score
+        self._track(*better(scored, key=lambda item: float(item[1])))
 
     def settle(self) -> None:
         """Move the tracked best onto ``best.ckpt`` where it is another file (a ``best-v1.ckpt``
@@ -257,9 +254,13 @@ class BestCheckpoint(ModelCheckpoint):
         if tracked is None or tracked == self.path or not tracked.is_file():
             return
         os.replace(tracked, self.path)
-        path = str(self.path)
-        self.best_k_models = {path: self.best_model_score}
-        self.best_model_path = self.kth_best_model_path = path
+        self._track(self.path, self.best_model_score)
+
+    def _track(self, path: Path, score: torch.Tensor) -> None:
+        """Make ``path`` with ``score`` the one best this callback knows (``save_top_k`` 1)."""
+        self.best_k_models = {str(path): score}
+        self.best_model_path = self.kth_best_model_path = str(path)
+        self.best_model_score = self.kth_value = score
 
 
 class EpochSummary(Callback):

@@ -581,15 +581,12 @@ def _fit_and_test(
         write_json_atomic(run.metrics_file, metrics)
         curve = metrics["validation_curve"]
         if curve and curve["late_change"] is not None:
+            share = f"{curve['late_fraction']:.0%}"
+            trend = curve.get("late_trend")
+            mean = "" if trend is None else f", its mean {trend:+.4f} against the {share} before"
             echo(
                 f"{recipe.name}: {curve['monitor']} moved {curve['late_change']:.4f} over the "
-                f"last {curve['late_fraction']:.0%} of training"
-                + (
-                    f", its mean {curve['late_trend']:+.4f} against the {curve['late_fraction']:.0%} before"
-                    if curve.get("late_trend") is not None
-                    else ""
-                )
-                + f" ({CURVE_FILE})"
+                f"last {share} of training{mean} ({CURVE_FILE})"
             )
         echo(f"{recipe.name}: finished in {run.path}")
     return FitResult(run, metrics, trained=True)

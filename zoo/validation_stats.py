@@ -34,6 +34,11 @@ def read_curve(path: Path) -> list[dict[str, float]]:
         ]
 
 
+def _points(rows: Sequence[Mapping[str, float]], key: str) -> list[tuple[float, float]]:
+    """``(step, value)`` of every validation that logged ``key`` (not NaN), by step."""
+    return sorted((r["step"], r[key]) for r in rows if key in r and not math.isnan(r[key]))
+
+
 def late_change(
     rows: Sequence[Mapping[str, float]], key: str, fraction: float = LATE_FRACTION
 ) -> float | None:
@@ -41,10 +46,9 @@ def late_change(
     training: from the last validation at or before ``(1 - fraction)`` of the final
     validation's step through the final one. ``None`` when fewer than two validations fall
     there (one validation, at the last step, shows no trend)."""
-    points = [(r["step"], r[key]) for r in rows if key in r and not math.isnan(r[key])]
+    points = _points(rows, key)
     if len(points) < 2:
         return None
-    points.sort()
     final = points[-1][0]
     earlier = [i for i, (step, _) in enumerate(points) if step <= (1 - fraction) * final]
     if not earlier:
@@ -61,10 +65,10 @@ def late_trend(
     there: how far the monitor still moved on average, which validation-to-validation noise
     does not inflate. Positive while a higher-is-better monitor rises. ``None`` when either
     window holds no validation."""
-    points = [(r["step"], r[key]) for r in rows if key in r and not math.isnan(r[key])]
+    points = _points(rows, key)
     if not points:
         return None
-    final = max(step for step, _ in points)
+    final = points[-1][0]
     late = [v for step, v in points if step > (1 - fraction) * final]
     before = [
         v for step, v in points if (1 - 2 * fraction) * final < step <= (1 - fraction) * final

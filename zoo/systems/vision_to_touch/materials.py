@@ -205,6 +205,11 @@ ColourMode = Literal["by_type", "independent", "grey"]
 COLOUR_MODES: tuple[str, ...] = get_args(ColourMode)
 #: the base colour of every material under ``data.colour: grey`` (jittered as any base colour)
 GREY = (0.55, 0.55, 0.55)
+#: the base colours a material may wear, by name: each type's own, and ``grey``
+PALETTES: dict[str, tuple[float, float, float]] = {
+    **{name: t.colour for name, t in MATERIAL_TYPES.items()},
+    "grey": GREY,
+}
 
 
 def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
@@ -223,19 +228,17 @@ def palette_type(kind: str, colour: ColourMode, key: tuple[int, ...]) -> str:
 
 def draw_material(kind: str, rng: np.random.Generator, palette: str | None = None) -> Material:
     """A material of type ``kind``: each parameter uniform within the type's range, ``thermal``
-    the class level ± 0.1, the colour that of type ``palette`` (default: ``kind``; ``"grey"``:
+    the class level ± 0.1, the colour that of ``palette`` in :data:`PALETTES` (default: ``kind``; ``"grey"``:
     :data:`GREY`) times a brightness of 0.85-1.15 plus ± 0.03 a channel."""
     palette = palette or kind
-    for name, allowed in ((kind, ()), (palette, ("grey",))):
-        if name not in MATERIAL_TYPES and name not in allowed:
-            raise ValueError(
-                f"unknown material type {name!r}; the types are {list(MATERIAL_TYPES)}"
-            )
+    for name, known in ((kind, MATERIAL_TYPES), (palette, PALETTES)):
+        if name not in known:
+            raise ValueError(f"unknown material type {name!r}; the types are {list(known)}")
     t = MATERIAL_TYPES[kind]
     values = {name: float(rng.uniform(*t.ranges[name])) for name in sorted(t.ranges)}
     values["thermal"] = float(np.clip(THERMAL_CLASSES[t.thermal] + rng.uniform(-0.1, 0.1), 0, 1))
     values["orientation"] = float(rng.uniform())
-    base = GREY if palette == "grey" else MATERIAL_TYPES[palette].colour
+    base = PALETTES[palette]
     shade = rng.uniform(0.85, 1.15) * np.asarray(base) + rng.uniform(-0.03, 0.03, 3)
     colour = np.clip(shade, 0, 1)
     values.update(red=float(colour[0]), green=float(colour[1]), blue=float(colour[2]))
