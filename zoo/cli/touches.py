@@ -28,6 +28,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="test, ood_test, val, ... (repeatable; default: test and ood_test)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the first and the random touches")
+    p.add_argument(
+        "--oracle-shapes",
+        type=int,
+        default=0,
+        help="the first N shapes of each split also run the oracle policy (every candidate "
+        "executed on the true shape, the best IoU taken: a bound; default 0)",
+    )
     p.add_argument("--out", type=Path, default=Path("touches"), help="folder for the files")
 
 
@@ -37,12 +44,14 @@ def run(args: argparse.Namespace) -> int:
     touch_settings = TouchSettings(
         touches=args.touches, samples=args.samples, shapes=args.shapes,
         splits=tuple(args.split or TouchSettings.splits), seed=args.seed,
+        oracle_shapes=args.oracle_shapes,
     )  # fmt: skip
     task_settings = evaluation_settings(args.settings, ("task",))["task"]
     words = [str(args.checkpoint), *args.settings, "--touches", str(args.touches)]
     words += ["--samples", str(args.samples), "--seed", str(args.seed)]
     words += ["--shapes", str(args.shapes)] * (args.shapes is not None)
     words += [w for split in args.split or [] for w in ("--split", split)]
+    words += ["--oracle-shapes", str(args.oracle_shapes)] * (args.oracle_shapes > 0)
     command = " ".join(["zoo touches", *words, "--out", str(args.out)])
     paths = run_touch_experiment(args.checkpoint, task_settings, touch_settings, args.out, command)
     print(paths[2].read_text())

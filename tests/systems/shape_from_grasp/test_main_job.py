@@ -260,25 +260,38 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     home, result, _ = main_run
     out_dir = tmp_path / "touches"
     done = zoo_at(home, "touches", str(result.run.best_checkpoint), "task.refine_steps=2",
-                  "--touches", "2", "--samples", "2", "--shapes", "1", "--out", str(out_dir))  # fmt: skip
+                  "--touches", "2", "--samples", "2", "--shapes", "2", "--oracle-shapes", "1",
+                  "--out", str(out_dir))  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     record = json.loads((out_dir / "touches.json").read_text())
-    assert record["shapes"] == {"test": 1, "ood_test": 1} and record["refine_steps"] == 2
-    cells = {(v["split"], v["policy"], v["touches"], v["estimate"]) for v in record["values"]}
-    assert record["estimates"] == ["model", "model_unrefined", "retrieval"]  # refining
-    assert len(cells) == 2 * 2 * 2 * 3  # splits x policies x touches x estimates
+    # the tiny data's test split holds one shape
+    assert record["shapes"] == {"test": 1, "ood_test": 2} and record["refine_steps"] == 2
+    cells = {(v["split"], v["policy"], v["touches"], v["estimate"]): v for v in record["values"]}
+    assert record["estimates"] == ["model", "model_unrefined", "retrieval", "retrieval_vae"]
+    # splits x (policies x touches x estimates + the oracle's model rows + the ceiling)
+    assert len(cells) == 2 * (2 * 2 * 4 + 2 + 1)
     assert all(0 <= v["iou"] <= 1 and v["chamfer"] >= 0 for v in record["values"])
-    # touch 1 is the same candidate for both policies: the same estimate
-    first = {(v["split"], v["policy"]): v["iou"] for v in record["values"]
-             if v["touches"] == 1 and v["estimate"] == "model"}  # fmt: skip
-    assert first[("test", "active")] == first[("test", "random")]
+    for split in ("test", "ood_test"):
+        # touch 1 is the same candidate for both policies: the same estimate
+        assert cells[(split, "active", 1, "model")] == {
+            **cells[(split, "random", 1, "model")],
+            "policy": "active",
+        }
+        assert (split, "ceiling", 0, "vae_recon") in cells
+    # the oracle ran on the first shape alone, and is compared with active there; its first
+    # touch is the policies' (the same estimate: a difference of 0)
+    versus = {(d["split"], d["versus"], d["touches"]): d for d in record["differences"]}
+    assert versus[("ood_test", "oracle", 2)]["shapes"] == 1
+    assert versus[("ood_test", "oracle", 1)]["iou"] == 0
+    assert versus[("ood_test", "vae_recon", 2)]["shapes"] == 2
     table = (out_dir / "touches_table.md").read_text()
-    assert "| active | model |" in table
+    assert "| active | model |" in table and "| ceiling | vae_recon |" in table
+    assert "| oracle policy (its shapes) | 1 |" in table
     # the command that made it heads it, as zoo compare's tables (docs/results traces numbers)
     assert table.startswith(
         f"Made by `zoo touches {result.run.best_checkpoint} task.refine_steps=2"
     )
-    assert table.splitlines()[0].endswith(f"--shapes 1 --out {out_dir}`")
+    assert table.splitlines()[0].endswith(f"--oracle-shapes 1 --out {out_dir}`")
     assert (out_dir / "touches.png").stat().st_size > 10_000
     assert len((out_dir / "touches_table.csv").read_text().splitlines()) == 1 + len(cells)
 

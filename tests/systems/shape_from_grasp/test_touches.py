@@ -13,6 +13,7 @@ from zoo.systems.shape_from_grasp.active_touch import (
     doubt_scores,
     touch_candidates,
 )
+from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
 from zoo.systems.shape_from_grasp.touches import draw_touches, gather_touches, union_of_touches
 
 B, G, K, F = 3, 4, 5, 6
@@ -91,6 +92,27 @@ def test_the_active_policy_takes_the_candidate_the_model_doubts_most() -> None:
         assert choose_touch("random", {0, 2}, 3, rng) == 1
     with pytest.raises(ValueError, match="all 3 candidates are taken"):
         choose_touch("random", {0, 1, 2}, 3, rng)
+    # the oracle takes the best score of the untaken candidates, as active does
+    assert choose_touch("oracle", {1}, 3, rng, torch.tensor([0.2, 0.9, 0.5])) == 2
+    with pytest.raises(ValueError, match="the oracle policy needs the candidates' scores"):
+        choose_touch("oracle", set(), 3, rng)
+
+
+def test_a_row_of_some_shape_metrics_gives_the_full_rows_values_for_them() -> None:
+    gen = torch.Generator().manual_seed(0)
+    grid = torch.zeros(2, 8, 8, 8)
+    grid[:, 2:6, 2:6, 2:6] = 1
+    probs = (grid * 0.8 + torch.rand(2, 8, 8, 8, generator=gen) * 0.4).clamp(0, 1)
+    surface = torch.rand(2, 64, 3, generator=gen) * 0.5 - 0.25
+    full, some = ShapeRowMetrics(), ShapeRowMetrics(shape_metrics=("iou", "chamfer"))
+    for row in (full, some):
+        row.update(probs, grid, surface, index=torch.arange(2))
+    values = some.compute()
+    assert set(values) == {"iou", "chamfer", "mmd2", "coverage", "density"}
+    assert values["iou"] == pytest.approx(full.compute()["iou"])
+    assert values["chamfer"] == pytest.approx(full.compute()["chamfer"])
+    with pytest.raises(ValueError, match=r"unknown shape metrics \['volume'\]"):
+        ShapeRowMetrics(shape_metrics=("iou", "volume"))
 
 
 def test_candidate_scores_read_the_mean_of_the_samples_at_the_swept_points() -> None:

@@ -13,7 +13,10 @@ Policies (:func:`choose_touch`):
 - ``active``: the candidate not yet taken whose swept region has the largest mean of
   ``p (1 - p)``, with ``p`` the mean decoded occupancy of the model's samples given the
   touches so far (the paper's Fig. 5 probability map, put to work): the touch that would settle
-  most of the model's doubt about where the surface is.
+  most of the model's doubt about where the surface is;
+- ``oracle``: the candidate not yet taken of the highest score, the scores computed with the
+  true shape (``zoo touches`` scores each by its estimate's IoU): a bound, not a policy a robot
+  could run.
 
 The chosen candidate is executed on the true shape by :func:`zoo.geometry.execute_touch`.
 """
@@ -43,7 +46,8 @@ OPEN_JOINTS = (-0.6, 0.2, 0.2)
 #: swept points kept per candidate (farthest point sampling)
 SWEEP_POINTS = 64
 
-Policy = Literal["active", "random"]
+Policy = Literal["active", "random", "oracle"]
+#: the policies every shape runs (the oracle, a bound, runs on a few)
 POLICIES: tuple[str, ...] = ("active", "random")
 
 
@@ -139,21 +143,22 @@ def choose_touch(
     scores: torch.Tensor | None = None,
 ) -> int:
     """The next candidate under ``policy`` among those not in ``taken``: the highest of
-    ``scores (C,)`` (:func:`doubt_scores`, ``active``; ties to the lower index) or a uniform
-    draw from ``rng`` (``random``).
+    ``scores (C,)`` (``active``: :func:`doubt_scores`; ``oracle``: scores against the true
+    shape; ties to the lower index) or a uniform draw from ``rng`` (``random``).
 
     Raises:
-        ValueError: every candidate is taken, an unknown policy, or ``active`` without scores.
+        ValueError: every candidate is taken, an unknown policy, or a scored policy without
+            scores.
     """
     free = [c for c in range(n_candidates) if c not in taken]
     if not free:
         raise ValueError(f"all {n_candidates} candidates are taken")
     if policy == "random":
         return int(free[rng.integers(len(free))])
-    if policy != "active":
-        raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+    if policy not in ("active", "oracle"):
+        raise ValueError(f"policy must be active, random or oracle, got {policy!r}")
     if scores is None:
-        raise ValueError("the active policy needs the candidates' scores")
+        raise ValueError(f"the {policy} policy needs the candidates' scores")
     s = scores.detach().cpu().double().clone()
     s[list(taken)] = -np.inf
     return int(torch.argmax(s))

@@ -10,6 +10,9 @@ class ContactRetrieval:
     """The nearest training shape by contact fit: the shape whose surface samples lie closest,
     on average, to a grasp's contacts.
 
+    A query costs a loop over the shapes' k-d trees whatever its batch (at 1,800 shapes about
+    0.1 s of Python), so ask for many grasps at once.
+
     Args:
         surfaces: surface samples ``(S, N, 3)`` of the training shapes.
     """
@@ -27,5 +30,5 @@ class ContactRetrieval:
         weights = 1.0 / np.maximum(mask.sum(1), 1)[item]
         scores = np.zeros((B, len(self.trees)))
         for s, tree in enumerate(self.trees):
-            np.add.at(scores[:, s], item, tree.query(real)[0] * weights)
+            scores[:, s] = np.bincount(item, tree.query(real)[0] * weights, minlength=B)
         return scores.argmin(axis=1)

@@ -29,6 +29,8 @@ HIGHER_IS_BETTER = {
     "coverage": True,
     "density": True,
 }
+#: the metrics that compare an estimated shape with the true one
+SHAPE_METRICS = ("iou", "chamfer", "extdf", "rayv")
 #: the per-shape metrics that two rows can be compared on, shape by shape (paired differences)
 PAIRED = ("iou", "extdf", "rayv")
 # the bounds of a paired difference's interval point the same way as the metric
@@ -47,23 +49,33 @@ class ShapeRowMetrics(nn.Module):
         coverage_k: neighbours of Coverage and Density.
         shapes: compare estimated shapes (an unconditional model has none: its row holds the
             generative metrics only).
+        shape_metrics: the shape metrics kept, a subset of :data:`SHAPE_METRICS` (default:
+            all; ``zoo touches`` keeps IoU and Chamfer, which its table reports).
+
+    Raises:
+        ValueError: an unknown name in ``shape_metrics``.
     """
 
     def __init__(
-        self, chamfer_points: int = 2048, coverage_k: int = 5, shapes: bool = True
+        self,
+        chamfer_points: int = 2048,
+        coverage_k: int = 5,
+        shapes: bool = True,
+        shape_metrics: Sequence[str] | None = None,
     ) -> None:
         super().__init__()
         self.chamfer_points = chamfer_points
-        self.shape = nn.ModuleDict(
-            {
-                "iou": OccupancyIoU(),
-                "chamfer": ChamferDistance(),
-                "extdf": ExteriorDistanceFieldError(),
-                "rayv": RayVisibilityError(),
-            }
-            if shapes
-            else {}
-        )
+        kept = SHAPE_METRICS if shape_metrics is None else tuple(shape_metrics)
+        unknown = sorted(set(kept) - set(SHAPE_METRICS))
+        if unknown:
+            raise ValueError(f"unknown shape metrics {unknown}; choose from {SHAPE_METRICS}")
+        made = {
+            "iou": OccupancyIoU,
+            "chamfer": ChamferDistance,
+            "extdf": ExteriorDistanceFieldError,
+            "rayv": RayVisibilityError,
+        }
+        self.shape = nn.ModuleDict({name: made[name]() for name in kept} if shapes else {})
         self.generative = nn.ModuleDict(
             {"mmd2": MMD2(), "coverage": Coverage(k=coverage_k), "density": Density(k=coverage_k)}
         )
@@ -106,7 +118,10 @@ class ShapeRowMetrics(nn.Module):
     ) -> None:
         probs = probs.float()
         for name in PAIRED:
-            self.shape[name].update(probs, grid, index)
+            if name in self.shape:
+                self.shape[name].update(probs, grid, index)
+        if "chamfer" not in self.shape:
+            return
         samples = [
             torch.from_numpy(
                 sample_mesh_surface(grid_to_mesh(p.numpy()), self.chamfer_points, seed=seed)

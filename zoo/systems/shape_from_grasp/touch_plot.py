@@ -12,8 +12,10 @@ _STYLE = {
     ("random", "model"): ("tab:blue", "-", "random, model"),
     ("active", "retrieval"): ("tab:red", ":", "active, retrieval"),
     ("random", "retrieval"): ("tab:blue", ":", "random, retrieval"),
+    ("active", "retrieval_vae"): ("tab:green", ":", "active, retrieval through the VAE"),
     ("active", "model_unrefined"): ("tab:red", "--", "active, model before refinement"),
     ("random", "model_unrefined"): ("tab:blue", "--", "random, model before refinement"),
+    ("oracle", "model"): ("black", "-", "oracle policy, model (its shapes)"),
 }
 
 
@@ -35,8 +37,15 @@ def plot_touches(record: dict[str, Any], path: Path) -> Path:
             )  # fmt: skip
             ks = [v["touches"] for v in cells]
             for row, metric in enumerate(("iou", "chamfer")):
-                axes[row, col].plot(ks, [v[metric] for v in cells], style, color=color,
-                                    marker="o", label=label)  # fmt: skip
+                if cells:
+                    axes[row, col].plot(ks, [v[metric] for v in cells], style, color=color,
+                                        marker="o", label=label)  # fmt: skip
+        ceiling = [v for v in record["values"]
+                   if (v["split"], v["policy"]) == (split, "ceiling")]  # fmt: skip
+        for row, metric in enumerate(("iou", "chamfer")):
+            for v in ceiling:
+                axes[row, col].axhline(v[metric], color="grey", linestyle="-.",
+                                       label="the VAE's reconstruction (ceiling)")  # fmt: skip
         axes[0, col].set_title(f"{split} ({record['shapes'][split]} shapes)")
         axes[0, col].set_ylabel("IoU ↑")
         axes[1, col].set_ylabel("Chamfer ↓")

@@ -1,0 +1,97 @@
+"""Seconds a shape of ``zoo touches``: both policies' touches of one shape, each estimate scored.
+
+Loads a flow checkpoint conditioned on touches (``zoo fit recipes/cond_fm_touches.yaml``), then
+times :meth:`TouchExperiment.run` on the first ``--shapes`` shapes of ``--split`` (loading the
+checkpoint and preparing the data are left out: they are paid once a run). With ``--against
+REF`` the same experiment also runs from a git worktree of ``REF`` (say, the commit before a
+change), alternating with this tree ``--repeat`` times, so that the table shows the change's
+ratio side by side, measured in the same run on the same machine.
+
+    python benchmarks/touches.py $ZOO_HOME/runs/cond_fm_touches/<hash>/checkpoints/best.ckpt
+    python benchmarks/touches.py CKPT --against 2c3baee --shapes 5 --repeat 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: run in a fresh interpreter, its PYTHONPATH naming the tree measured
+TIMED = """
+import json, sys, time
+from pathlib import Path
+from zoo.checkpoint import load, recipe_datamodule
+from zoo.systems.shape_from_grasp.touch_experiment import TouchExperiment, TouchSettings
+checkpoint, split, shapes = Path(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+task = load(checkpoint, {})
+data = recipe_datamodule(task)
+data.setup()
+start = time.perf_counter()
+experiment = TouchExperiment(task, data, TouchSettings(shapes=shapes, splits=(split,)))
+experiment.run(progress=False)
+print(json.dumps({"seconds": time.perf_counter() - start}))
+"""
+
+
+def timed(tree: Path, checkpoint: Path, split: str, shapes: int) -> float:
+    """Seconds of the experiment on ``shapes`` shapes, run by the zoo of ``tree``."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "WANDB_MODE": "offline"}
+    out = subprocess.run(
+        [sys.executable, "-c", TIMED, str(checkpoint), split, str(shapes)],
+        env=env, capture_output=True, text=True, cwd=tree,
+    )  # fmt: skip
+    if out.returncode != 0:
+        raise SystemExit(f"the experiment failed in {tree}:\n{out.stderr[-3000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])["seconds"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path, help="a cond_fm_touches checkpoint")
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--shapes", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--against", help="a git ref to measure beside this tree")
+    args = parser.parse_args()
+    trees = {"this tree": REPO}
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.against:
+            folder = Path(tmp) / "against"
+            subprocess.run(
+                ["git", "-C", str(REPO), "worktree", "add", "--detach", str(folder), args.against],
+                check=True, capture_output=True,
+            )  # fmt: skip
+            trees[args.against] = folder
+        try:
+            seconds: dict[str, list[float]] = {name: [] for name in trees}
+            for _ in range(args.repeat):
+                for name, tree in trees.items():  # alternating: both see the same load
+                    seconds[name].append(timed(tree, args.checkpoint, args.split, args.shapes))
+        finally:
+            if args.against:
+                subprocess.run(
+                    ["git", "-C", str(REPO), "worktree", "remove", "--force", str(folder)],
+                    check=False, capture_output=True,
+                )  # fmt: skip
+    print(f"zoo touches, {args.shapes} shapes of {args.split}, {args.repeat} repeat(s)\n")
+    print("| tree | s / shape (median) | runs |")
+    print("|---|---|---|")
+    for name, values in seconds.items():
+        per_shape = statistics.median(values) / args.shapes
+        runs = ", ".join(f"{v / args.shapes:.2f}" for v in values)
+        print(f"| {name} | {per_shape:.2f} | {runs} |")
+    if args.against:
+        ratio = statistics.median(seconds[args.against]) / statistics.median(seconds["this tree"])
+        print(f"\n{args.against} / this tree: {ratio:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
