@@ -7,8 +7,11 @@
 # rollouts of the wrist camera; the baseline rows (copy-last-frame, and the zeroed- and
 # shuffled-action rollouts) are the first row's. The exterior camera has its own table
 # (recipes/sweeps/seed003_exterior.yaml), beside its own copy-last-frame.
+# Every fit evaluates test and ood_test when it finishes (issue 38), and its table is of those
+# splits; docs/results/world_model_cascade_table.md is the val table this sweep wrote before
+# the test splits existed, kept as it was (claims.md's provisional verdicts cited it).
 # Run:   zoo sweep recipes/sweeps/seed003_cascade.yaml
-# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/world_model_cascade_table
+# Table: zoo compare recipes/sweeps/seed003_cascade.yaml --out docs/results/world_model_cascade_test
 description: "World model: frame and difference targets, cascades of 1, 3 and 5, a pretrained encoder (CPU size)"
 recipe: ../world_model_cascade.yaml
 points:
