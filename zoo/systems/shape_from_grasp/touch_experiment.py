@@ -35,7 +35,7 @@ import csv
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -60,6 +60,9 @@ from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, execute_touch
 from zoo.systems.shape_from_grasp.retrieval import ContactRetrieval
 from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
 from zoo.systems.shape_from_grasp.touches import TOUCH_KEYS, touch_keys_read, union_of_touches
+
+if TYPE_CHECKING:
+    import trimesh
 
 #: the estimates scored after each touch: the model's, retrieval's from the same contacts, and
 #: the retrieved shape's VAE reconstruction
@@ -112,7 +115,13 @@ class ShapeTouches:
     """The candidates' touches of one true shape, each executed once, when first asked for
     (every policy and the oracle ask for the same ones)."""
 
-    def __init__(self, mesh, candidates: TouchCandidates, max_contacts: int, free_points: int):
+    def __init__(
+        self,
+        mesh: trimesh.Trimesh,
+        candidates: TouchCandidates,
+        max_contacts: int,
+        free_points: int,
+    ) -> None:
         self.mesh, self.oracle = mesh, OccupancyOracle(mesh)
         self.candidates = candidates
         self.max_contacts, self.free_points = max_contacts, free_points
