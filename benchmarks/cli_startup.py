@@ -16,6 +16,7 @@ no checkpoints), made in a temporary folder.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -25,7 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from worktree import worktree
+
 COMMANDS = {"zoo --help": ["--help"], "zoo list": ["list"], "zoo runs": ["runs"]}
 RUN_CLI = "import sys; from zoo.cli import main; sys.exit(main(sys.argv[1:]))"
 
@@ -54,15 +56,6 @@ def fake_home(root: Path) -> Path:
     return root
 
 
-def worktree(ref: str, folder: Path) -> Path:
-    subprocess.run(
-        ["git", "-C", str(REPO), "worktree", "add", "--detach", str(folder), ref],
-        check=True,
-        capture_output=True,
-    )
-    return folder
-
-
 def row(label: str, times: list[float], reference: float | None = None) -> str:
     best, median = min(times), statistics.median(times)
     ratio = f"{reference / best:8.1f}x" if reference else " " * 9
@@ -76,33 +69,25 @@ def main() -> None:
     args = parser.parse_args()
     python = sys.executable
     script = str(Path(python).with_name("zoo"))
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         env = {**os.environ, "ZOO_HOME": str(fake_home(Path(tmp) / "home"))}
         env.pop("PYTHONPATH", None)
         old_env = None
         if args.against:
-            old = worktree(args.against, Path(tmp) / "old")
-            old_env = {**env, "PYTHONPATH": str(old)}
-        try:
-            print(f"{'command':<34} {'best s':>8} {'median s':>8} {'speed-up':>9}")
-            print(row("python -c pass", timed([python, "-c", "pass"], env, args.repeat)))
-            torch = timed([python, "-c", "import torch"], env, args.repeat)
-            print(row("python -c 'import torch'", torch))
-            for label, argv in COMMANDS.items():
-                before = None
-                if old_env is not None:
-                    old_times = timed([python, "-c", RUN_CLI, *argv], old_env, args.repeat)
-                    before = min(old_times)
-                    print(row(f"{label} at {args.against}", old_times))
-                now = timed([python, "-c", RUN_CLI, *argv], env, args.repeat)
-                print(row(f"{label} (this tree)", now, before))
-                print(row(f"{label} (console script)", timed([script, *argv], env, args.repeat)))
-        finally:
-            if args.against:
-                subprocess.run(
-                    ["git", "-C", str(REPO), "worktree", "remove", "--force", str(old)],
-                    capture_output=True,
-                )
+            old_env = {**env, "PYTHONPATH": str(stack.enter_context(worktree(args.against)))}
+        print(f"{'command':<34} {'best s':>8} {'median s':>8} {'speed-up':>9}")
+        print(row("python -c pass", timed([python, "-c", "pass"], env, args.repeat)))
+        torch = timed([python, "-c", "import torch"], env, args.repeat)
+        print(row("python -c 'import torch'", torch))
+        for label, argv in COMMANDS.items():
+            before = None
+            if old_env is not None:
+                old_times = timed([python, "-c", RUN_CLI, *argv], old_env, args.repeat)
+                before = min(old_times)
+                print(row(f"{label} at {args.against}", old_times))
+            now = timed([python, "-c", RUN_CLI, *argv], env, args.repeat)
+            print(row(f"{label} (this tree)", now, before))
+            print(row(f"{label} (console script)", timed([script, *argv], env, args.repeat)))
 
 
 if __name__ == "__main__":

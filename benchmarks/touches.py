@@ -14,15 +14,15 @@ ratio side by side, measured in the same run on the same machine.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from worktree import REPO, worktree
 
 #: run in a fresh interpreter, its PYTHONPATH naming the tree measured
 TIMED = """
@@ -61,26 +61,14 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--against", help="a git ref to measure beside this tree")
     args = parser.parse_args()
-    trees = {"this tree": REPO}
-    with tempfile.TemporaryDirectory() as tmp:
+    with contextlib.ExitStack() as stack:
+        trees = {"this tree": REPO}
         if args.against:
-            folder = Path(tmp) / "against"
-            subprocess.run(
-                ["git", "-C", str(REPO), "worktree", "add", "--detach", str(folder), args.against],
-                check=True, capture_output=True,
-            )  # fmt: skip
-            trees[args.against] = folder
-        try:
-            seconds: dict[str, list[float]] = {name: [] for name in trees}
-            for _ in range(args.repeat):
-                for name, tree in trees.items():  # alternating: both see the same load
-                    seconds[name].append(timed(tree, args.checkpoint, args.split, args.shapes))
-        finally:
-            if args.against:
-                subprocess.run(
-                    ["git", "-C", str(REPO), "worktree", "remove", "--force", str(folder)],
-                    check=False, capture_output=True,
-                )  # fmt: skip
+            trees[args.against] = stack.enter_context(worktree(args.against))
+        seconds: dict[str, list[float]] = {name: [] for name in trees}
+        for _ in range(args.repeat):
+            for name, tree in trees.items():  # alternating: both see the same load
+                seconds[name].append(timed(tree, args.checkpoint, args.split, args.shapes))
     print(f"zoo touches, {args.shapes} shapes of {args.split}, {args.repeat} repeat(s)\n")
     print("| tree | s / shape (median) | runs |")
     print("|---|---|---|")
