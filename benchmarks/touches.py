@@ -9,6 +9,10 @@ ratio side by side, measured in the same run on the same machine.
 
     python benchmarks/touches.py $ZOO_HOME/runs/cond_fm_touches/<hash>/checkpoints/best.ckpt
     python benchmarks/touches.py CKPT --against 2c3baee --shapes 5 --repeat 2
+    python benchmarks/touches.py CKPT --against 107354b --dense --shapes 10 --repeat 3
+
+``--dense`` adds this tree with every voxel of the scored grids decoded (``zoo touches
+--dense``), which tells the coarse-to-fine decode's share of a change from the rest.
 """
 
 from __future__ import annotations
@@ -31,21 +35,23 @@ from pathlib import Path
 from zoo.checkpoint import load, recipe_datamodule
 from zoo.systems.shape_from_grasp.touch_experiment import TouchExperiment, TouchSettings
 checkpoint, split, shapes = Path(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+dense = {"dense": True} if sys.argv[4] == "dense" else {}
 task = load(checkpoint, {})
 data = recipe_datamodule(task)
 data.setup()
 start = time.perf_counter()
-experiment = TouchExperiment(task, data, TouchSettings(shapes=shapes, splits=(split,)))
+experiment = TouchExperiment(task, data, TouchSettings(shapes=shapes, splits=(split,), **dense))
 experiment.run(progress=False)
 print(json.dumps({"seconds": time.perf_counter() - start}))
 """
 
 
-def timed(tree: Path, checkpoint: Path, split: str, shapes: int) -> float:
-    """Seconds of the experiment on ``shapes`` shapes, run by the zoo of ``tree``."""
+def timed(tree: Path, checkpoint: Path, split: str, shapes: int, dense: bool = False) -> float:
+    """Seconds of the experiment on ``shapes`` shapes, run by the zoo of ``tree`` (``dense``:
+    with ``TouchSettings.dense``, every voxel of the scored grids decoded)."""
     env = {**os.environ, "PYTHONPATH": str(tree), "WANDB_MODE": "offline"}
     out = subprocess.run(
-        [sys.executable, "-c", TIMED, str(checkpoint), split, str(shapes)],
+        [sys.executable, "-c", TIMED, str(checkpoint), split, str(shapes), "dense" * dense],
         env=env, capture_output=True, text=True, cwd=tree,
     )  # fmt: skip
     if out.returncode != 0:
@@ -60,15 +66,20 @@ def main() -> None:
     parser.add_argument("--shapes", type=int, default=5)
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--against", help="a git ref to measure beside this tree")
+    parser.add_argument(
+        "--dense", action="store_true", help="also time this tree decoding dense grids (--dense)"
+    )
     args = parser.parse_args()
     with contextlib.ExitStack() as stack:
-        trees = {"this tree": REPO}
+        trees = {"this tree": (REPO, False)}
+        if args.dense:
+            trees["this tree, --dense"] = (REPO, True)
         if args.against:
-            trees[args.against] = stack.enter_context(worktree(args.against))
+            trees[args.against] = (stack.enter_context(worktree(args.against)), False)
         seconds: dict[str, list[float]] = {name: [] for name in trees}
         for _ in range(args.repeat):
-            for name, tree in trees.items():  # alternating: both see the same load
-                seconds[name].append(timed(tree, args.checkpoint, args.split, args.shapes))
+            for name, (tree, dense) in trees.items():  # alternating: all see the same load
+                seconds[name].append(timed(tree, args.checkpoint, args.split, args.shapes, dense))
     print(f"zoo touches, {args.shapes} shapes of {args.split}, {args.repeat} repeat(s)\n")
     print("| tree | s / shape (median) | runs |")
     print("|---|---|---|")

@@ -31,6 +31,7 @@ from typing import Any
 
 from zoo.errors import UsageError
 from zoo.paths import runs_root
+from zoo.pooled import mean_and_sd, pooled_interval
 from zoo.recipe import Recipe
 from zoo.validation_stats import CURVE_FILE, curve_summary
 
@@ -294,41 +295,6 @@ def build_rows(results: Sequence[_Result]) -> tuple[list[Row], dict[str, bool]]:
 # -- tables -----------------------------------------------------------------------------------------
 
 
-def _mean_std(values: list[float]) -> tuple[float, float | None]:
-    finite = [v for v in values if not math.isnan(v)]
-    if not finite:
-        return float("nan"), None
-    mean = sum(finite) / len(finite)
-    if len(finite) < 2:
-        return mean, None
-    var = sum((v - mean) ** 2 for v in finite) / (len(finite) - 1)
-    return mean, math.sqrt(var)
-
-
-#: the normal quantile of a two-sided 95% interval, as the tasks' paired bootstrap reports
-_Z95 = 1.959964
-
-
-def pooled_interval(
-    means: Sequence[float], lows: Sequence[float], highs: Sequence[float]
-) -> tuple[float, float, float]:
-    """``(mean, low, high)`` of a paired difference pooled over seeds.
-
-    Each seed ``s`` gives its mean difference ``d_s`` and its 95% paired bootstrap interval
-    ``[l_s, h_s]`` over the items. Resampling the items within every seed and averaging the
-    seeds' means has the standard error ``sqrt(sum se_s^2) / S`` with ``se_s = (h_s - l_s) /
-    (2 * 1.96)``; the pooled interval is ``mean(d_s) -/+ 1.96`` of it. One seed keeps its own
-    interval. It measures the items' sampling, as each seed's interval does; the seeds' own
-    spread is the ``±`` beside it.
-    """
-    if len(means) == 1:
-        return float(means[0]), float(lows[0]), float(highs[0])
-    mean = sum(means) / len(means)
-    se = math.sqrt(sum(((h - lo) / (2 * _Z95)) ** 2 for lo, h in zip(lows, highs, strict=True)))
-    se /= len(means)
-    return mean, mean - _Z95 * se, mean + _Z95 * se
-
-
 def _number(value: float) -> str:
     if math.isnan(value):
         return "n/a"
@@ -361,7 +327,7 @@ class Table:
 
     def cell(self, row: Row, metric: str) -> tuple[float, float | None]:
         """Mean and standard deviation over the row's seeds (``None`` with one)."""
-        return _mean_std(row.values.get(self.split, {}).get(metric, [float("nan")]))
+        return mean_and_sd(row.values.get(self.split, {}).get(metric, [float("nan")]))
 
     def n(self, row: Row, metric: str) -> int:
         """The seeds (runs) that the cell pools."""

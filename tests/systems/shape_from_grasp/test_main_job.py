@@ -247,13 +247,19 @@ def test_sample_unites_several_grasp_files_and_names_the_next_touch(main_run, tm
     contacts = [read_grasp_file(f)["contacts"] for f in files]
     np.testing.assert_allclose(grid["contacts"], np.concatenate(contacts), atol=1e-6)
     record = json.loads((tmp_path / "out" / "touch0+1_next_touch.json").read_text())
-    assert "next touch: candidate" in out.stdout
+    assert "next touch (contact): candidate" in out.stdout
+    assert record["policy"] == "contact"  # the default, chosen on val
     pose = np.array(record["pose"])
     np.testing.assert_allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-5)
     # the palm faces the cube's centre from the fixed stand-off, whatever the shape
     np.testing.assert_allclose(pose[:3, 3], -0.55 * np.array(record["approach"]), atol=1e-5)
     assert 0 <= record["candidate"] < record["candidates"]
     assert record["score"] >= record["median_score"]
+    out = sample(home, *args, "--next-touch", "--policy", "active", "--samples", "3",
+                 "--resolution", "16", "--out", str(tmp_path / "active"))  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    active = json.loads((tmp_path / "active" / "touch0+1_next_touch.json").read_text())
+    assert active["policy"] == "active" and active["score"] <= 0.25  # p (1 - p) is at most 1/4
 
 
 def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
@@ -269,24 +275,32 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     cells = {(v["split"], v["policy"], v["touches"], v["estimate"]): v for v in record["values"]}
     assert record["estimates"] == ["model", "model_unrefined", "retrieval", "retrieval_vae"]
     # splits x (policies x touches x estimates + the oracle's model rows + the ceiling)
-    assert len(cells) == 2 * (2 * 2 * 4 + 2 + 1)
+    assert len(cells) == 2 * (3 * 2 * 4 + 2 + 1)
     assert all(0 <= v["iou"] <= 1 and v["chamfer"] >= 0 for v in record["values"])
     for split in ("test", "ood_test"):
-        # touch 1 is the same candidate for both policies: the same estimate
-        assert cells[(split, "active", 1, "model")] == {
-            **cells[(split, "random", 1, "model")],
-            "policy": "active",
-        }
+        # touch 1 is the same candidate for every policy: the same estimate
+        for policy in ("active", "contact"):
+            assert cells[(split, policy, 1, "model")] == {
+                **cells[(split, "random", 1, "model")],
+                "policy": policy,
+            }
         assert (split, "ceiling", 0, "vae_recon") in cells
     # the oracle ran on the first shape alone, and is compared with active there; its first
     # touch is the policies' (the same estimate: a difference of 0)
-    versus = {(d["split"], d["versus"], d["touches"]): d for d in record["differences"]}
-    assert versus[("ood_test", "oracle", 2)]["shapes"] == 1
-    assert versus[("ood_test", "oracle", 1)]["iou"] == 0
-    assert versus[("ood_test", "vae_recon", 2)]["shapes"] == 2
+    versus = {(d["split"], d["policy"], d["versus"], d["touches"]): d
+              for d in record["differences"]}  # fmt: skip
+    assert versus[("ood_test", "active", "oracle", 2)]["shapes"] == 1
+    assert versus[("ood_test", "contact", "oracle", 1)]["iou"] == 0
+    assert versus[("ood_test", "active", "vae_recon", 2)]["shapes"] == 2
+    # a policy after 2 touches minus itself after 2 touches, and contact minus active's
+    assert versus[("test", "contact", "touch_2", 2)]["iou"] == 0
+    gap = (cells[("test", "contact", 2, "model")]["iou"]
+           - cells[("test", "active", 2, "model")]["iou"])  # fmt: skip
+    assert versus[("test", "contact", "active", 2)]["iou"] == pytest.approx(gap, abs=1e-6)
     table = (out_dir / "touches_table.md").read_text()
     assert "| active | model |" in table and "| ceiling | vae_recon |" in table
-    assert "| oracle policy (its shapes) | 1 |" in table
+    assert "| contact | model |" in table
+    assert "| active | oracle policy (its shapes) | 1 |" in table
     # the command that made it heads it, as zoo compare's tables (docs/results traces numbers)
     assert table.startswith(
         f"Made by `zoo touches {result.run.best_checkpoint} task.refine_steps=2"
@@ -294,6 +308,62 @@ def test_touches_writes_the_table_the_plot_and_the_values(main_run, tmp_path):
     assert table.splitlines()[0].endswith(f"--oracle-shapes 1 --out {out_dir}`")
     assert (out_dir / "touches.png").stat().st_size > 10_000
     assert len((out_dir / "touches_table.csv").read_text().splitlines()) == 1 + len(cells)
+    # the per-shape IoU of every model row, in shape order (the tiny test split: one shape)
+    assert len(record["per_shape_iou"]["ood_test/contact/2/model"]) == 2
+    assert record["per_shape_iou"]["test/active/1/model"] == [
+        pytest.approx(cells[("test", "active", 1, "model")]["iou"], abs=1e-5)
+    ]
+
+
+def test_touches_pools_several_checkpoints_and_pairs_them_with_an_earlier_run(main_run, tmp_path):
+    home, result, _ = main_run
+    checkpoint = str(result.run.best_checkpoint)
+    settings = ["--touches", "2", "--samples", "2", "--shapes", "2", "--split", "ood_test"]
+    done = zoo_at(home, "touches", checkpoint, *settings, "--out", str(tmp_path / "one"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    one = json.loads((tmp_path / "one" / "touches.json").read_text())
+    # the same checkpoint twice is two seeds of one model: each pooled value is its value, with
+    # a spread of 0; against the run of one of them, every paired difference is 0
+    one_file = str(tmp_path / "one" / "touches.json")
+    done = zoo_at(home, "touches", checkpoint, checkpoint, *settings, "--versus", one_file,
+                  "--out", str(tmp_path / "two"))  # fmt: skip
+    assert done.returncode == 2 and "--versus holds 1 seeds, this run 2" in done.stderr
+    assert "touches on" not in done.stderr  # refused before anything ran
+    done = zoo_at(
+        home, "touches", checkpoint, checkpoint, *settings, "--out", str(tmp_path / "two")
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    two = json.loads((tmp_path / "two" / "touches.json").read_text())
+    assert two["seeds"] == 2 and len(two["runs"]) == 2
+    mean = {(v["policy"], v["touches"], v["estimate"]): v for v in two["values"]}
+    for v in one["values"]:
+        pooled = mean[(v["policy"], v["touches"], v["estimate"])]
+        assert pooled["iou"] == pytest.approx(v["iou"]) and pooled["iou_sd"] == pytest.approx(0)
+    done = zoo_at(home, "touches", checkpoint, checkpoint, *settings,
+                  "--versus", str(tmp_path / "two" / "touches.json"),
+                  "--out", str(tmp_path / "vs"))  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    versus = [d for d in json.loads((tmp_path / "vs" / "touches.json").read_text())["differences"]
+              if d["versus"] == "earlier"]  # fmt: skip
+    assert {(d["policy"], d["touches"]) for d in versus} == {
+        (p, k) for p in ("active", "contact", "random") for k in (1, 2)
+    }
+    assert all(d["iou"] == d["iou_low"] == d["iou_high"] == 0 for d in versus)
+    table = (tmp_path / "vs" / "touches_table.md").read_text()
+    assert "| random | the --versus run's model (same policy) | 2 |" in table
+    # an earlier run's files written again with --versus's differences, nothing run
+    two_file = str(tmp_path / "two" / "touches.json")
+    done = zoo_at(home, "touches", "--record", two_file, "--versus", two_file,
+                  "--out", str(tmp_path / "again"))  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "touches on" not in done.stderr
+    again = json.loads((tmp_path / "again" / "touches.json").read_text())
+    assert again["values"] == two["values"]
+    assert [d for d in again["differences"] if d["versus"] == "earlier"] == versus
+    first_line = (tmp_path / "again" / "touches_table.md").read_text().splitlines()[0]
+    assert first_line.startswith(f"Made by `zoo touches {checkpoint} {checkpoint}")
+    assert first_line.endswith(f", then `zoo touches --record {two_file} --versus {two_file} "
+                               f"--out {tmp_path / 'again'}`")  # fmt: skip
 
 
 def test_eval_with_refinement_adds_the_refined_row_and_its_paired_difference(main_run, tmp_path):

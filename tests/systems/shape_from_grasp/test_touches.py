@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 import torch
 
+from zoo.errors import UsageError
 from zoo.models.conditioners.pointnet import PointNetEncoder
 from zoo.systems.shape_from_grasp.active_touch import (
-    candidate_scores,
     choose_touch,
+    contact_scores,
     doubt_scores,
+    swept_probability,
+    swept_scores,
     touch_candidates,
 )
 from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
@@ -98,6 +101,25 @@ def test_the_active_policy_takes_the_candidate_the_model_doubts_most() -> None:
         choose_touch("oracle", set(), 3, rng)
 
 
+def test_the_contact_policy_takes_the_candidate_whose_sweep_the_object_fills_most() -> None:
+    # candidate 0: the samples are sure it is full; 1: they doubt; 2: half full, half empty
+    probability = torch.tensor([[0.95, 0.9, 0.97, 0.0], [0.5, 0.6, 0.4, 0.5], [0.0, 1.0, 0.0, 1.0]])
+    mask = torch.tensor([[True, True, True, False], [True] * 4, [True] * 4])
+    scores = contact_scores(probability, mask)
+    torch.testing.assert_close(scores, torch.tensor([0.94, 0.5, 0.5]))  # padded slots left out
+    rng = np.random.default_rng(0)
+    assert choose_touch("contact", set(), 3, rng, scores) == 0
+    assert choose_touch("active", set(), 3, rng, doubt_scores(probability, mask)) == 1
+    from zoo.systems.shape_from_grasp.active_touch import SWEPT_SCORES
+    from zoo.systems.shape_from_grasp.touch_policies import SAMPLED_POLICIES
+
+    assert tuple(SWEPT_SCORES) == SAMPLED_POLICIES  # the light names and the scores agree
+    with pytest.raises(ValueError, match="policy must be one of"):
+        swept_scores(
+            "random", lambda p, z: p[None, :, 0], torch.zeros(1, 1), touch_candidates(2, 1)
+        )
+
+
 def test_a_row_of_some_shape_metrics_gives_the_full_rows_values_for_them() -> None:
     gen = torch.Generator().manual_seed(0)
     grid = torch.zeros(2, 8, 8, 8)
@@ -128,8 +150,13 @@ def test_candidate_scores_read_the_mean_of_the_samples_at_the_swept_points() -> 
         return torch.where(near[None], z[:, :1] * 50, torch.full((len(z), len(points)), -50.0))
 
     latents = torch.tensor([[1.0], [-1.0]])  # one sample solid there, one empty
-    scores = candidate_scores(decode, latents, candidates)
+    p = swept_probability(decode, latents, candidates)
+    assert p.shape == (8, 16)
+    torch.testing.assert_close(p[5], torch.full((16,), 0.5))
+    assert float(p[[0, 1, 2, 3, 4, 6, 7]].max()) < 1e-6  # both samples empty elsewhere
+    scores = swept_scores("active", decode, latents, candidates)
     assert int(scores.argmax()) == 5 and scores[5] == pytest.approx(0.25, abs=1e-4)
+    torch.testing.assert_close(swept_scores("contact", decode, latents, candidates), p.mean(1))
 
 
 def test_only_conditioners_on_contacts_and_free_space_read_a_union_of_touches() -> None:
@@ -140,3 +167,40 @@ def test_only_conditioners_on_contacts_and_free_space_read_a_union_of_touches() 
                                          "free_mask"}  # fmt: skip
     assert touch_keys_read(PointNetEncoder("fingertips", cond_dim=8, hidden=8)) is None
     assert touch_keys_read(None) is None
+
+
+def _touch_record(iou: float, low: float, high: float) -> dict:
+    """A record of one split, one touch, one policy, as ``TouchExperiment.record`` writes."""
+    value = {"split": "test", "policy": "contact", "touches": 1, "estimate": "model"}
+    return {
+        "settings": {"touches": 1, "seed": 0}, "shapes": {"test": 4}, "estimates": ["model"],
+        "values": [{**value, "iou": iou, "chamfer": 2 * iou}],
+        "differences": [{"split": "test", "policy": "contact", "touches": 1, "versus": "random",
+                         "shapes": 4, "iou": iou - 0.5, "iou_low": low, "iou_high": high}],
+    }  # fmt: skip
+
+
+def test_the_touch_records_of_several_seeds_pool_into_means_sds_and_intervals() -> None:
+    import statistics
+
+    from zoo.systems.shape_from_grasp.touch_experiment import pool_records, touch_table_markdown
+
+    records = [_touch_record(0.6, 0.0, 0.2), _touch_record(0.7, 0.1, 0.3)]
+    pooled = pool_records(records)
+    assert pooled["seeds"] == 2 and pooled["runs"] == records
+    (value,) = pooled["values"]
+    assert value["iou"] == pytest.approx(0.65)
+    assert value["iou_sd"] == pytest.approx(statistics.stdev([0.6, 0.7]))
+    assert value["chamfer_sd"] == pytest.approx(statistics.stdev([1.2, 1.4]))
+    (diff,) = pooled["differences"]
+    se = ((0.2 / 3.919928) ** 2 * 2) ** 0.5 / 2  # each seed's interval is 0.2 wide
+    assert diff["iou"] == pytest.approx(0.15)
+    assert (diff["iou_low"], diff["iou_high"]) == pytest.approx((0.15 - 1.959964 * se,
+                                                                 0.15 + 1.959964 * se))  # fmt: skip
+    table = touch_table_markdown(pooled)
+    assert "| contact | model | 0.650 ± 0.071 | 1.3000 ± 0.1414 |" in table
+    assert "mean ± sd over 2 seeds" in table
+    other = _touch_record(0.7, 0.1, 0.3)
+    other["shapes"] = {"test": 5}
+    with pytest.raises(UsageError, match="ran different settings"):
+        pool_records([records[0], other])

@@ -1,4 +1,4 @@
-"""Choosing the next touch: candidate hand poses, their swept regions, and the active policy.
+"""Choosing the next touch: candidate hand poses, their swept regions, and the policies.
 
 A candidate is an approach direction (from the side to straight from the top, as the grasp
 simulator's) and a roll of the hand about it, with the palm centred ``STANDOFF`` from the
@@ -14,6 +14,11 @@ Policies (:func:`choose_touch`):
   ``p (1 - p)``, with ``p`` the mean decoded occupancy of the model's samples given the
   touches so far (the paper's Fig. 5 probability map, put to work): the touch that would settle
   most of the model's doubt about where the surface is;
+- ``contact``: the candidate not yet taken whose swept region has the largest mean ``p``: the
+  touch whose closing fingers the samples expect to meet the most of the object, so that it
+  returns the most contacts (a touch that settles doubt in empty space measures little; on
+  val it beat ``active`` with a model trained on stored grasps alone, and ties with it on
+  one trained on candidate touches too: docs/results/touches.md);
 - ``oracle``: the candidate not yet taken of the highest score, the scores computed with the
   true shape (``zoo touches`` scores each by its estimate's IoU): a bound, not a policy a robot
   could run.
@@ -25,7 +30,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import torch
@@ -37,6 +41,7 @@ from zoo.systems.shape_from_grasp.grasp_simulation import (
     hand_rotations,
 )
 from zoo.systems.shape_from_grasp.hand import N_FINGERS, N_JOINTS, HandModel
+from zoo.systems.shape_from_grasp.touch_policies import SAMPLED_POLICIES, Policy
 
 #: distance of a candidate's palm centre from the cube's centre (cube units); the fingers (0.37
 #: long) then reach past the centre, so a closing hand meets any shape the cube holds
@@ -45,10 +50,6 @@ STANDOFF = 0.55
 OPEN_JOINTS = (-0.6, 0.2, 0.2)
 #: swept points kept per candidate (farthest point sampling)
 SWEEP_POINTS = 64
-
-Policy = Literal["active", "random", "oracle"]
-#: the policies every shape runs (the oracle, a bound, runs on a few)
-POLICIES: tuple[str, ...] = ("active", "random")
 
 
 @dataclass(frozen=True)
@@ -116,23 +117,57 @@ def touch_candidates(
 def doubt_scores(probability: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Each candidate's mean ``p (1 - p)`` over its swept points: ``probability (C, N)`` (mean
     occupancy over samples) with ``mask (C, N)`` -> ``(C,)`` (0 for a candidate without points)."""
-    doubt = probability * (1 - probability) * mask
-    return doubt.sum(dim=1) / mask.sum(dim=1).clamp(min=1)
+    return swept_mean(probability * (1 - probability), mask)
 
 
-def candidate_scores(
+def contact_scores(probability: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Each candidate's mean ``p`` over its swept points (``probability (C, N)``, ``mask (C,
+    N)`` -> ``(C,)``): the fraction of its closing path the samples expect the object to fill."""
+    return swept_mean(probability, mask)
+
+
+def swept_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """The mean of ``values (C, N)`` over each candidate's swept points (``mask (C, N)``)."""
+    return (values * mask).sum(dim=1) / mask.sum(dim=1).clamp(min=1)
+
+
+#: each sampled policy's score of a candidate from the swept points' mean occupancy
+SWEPT_SCORES: dict[str, Callable[[torch.Tensor, torch.Tensor], torch.Tensor]] = {
+    "active": doubt_scores,
+    "contact": contact_scores,
+}
+
+
+def swept_probability(
     decode: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
     latents: torch.Tensor,
     candidates: TouchCandidates,
 ) -> torch.Tensor:
-    """:func:`doubt_scores` ``(C,)`` of every candidate, ``p`` the mean occupancy of the sampled
-    ``latents (S, D)`` decoded (``decode(points (M, 3), z (S, D)) -> logits (S, M)``, e.g.
-    ``OccupancyVAE.decode``) at the candidates' swept points."""
+    """``p (C, N)``: the mean occupancy of the sampled ``latents (S, D)`` decoded (``decode(points
+    (M, 3), z (S, D)) -> logits (S, M)``, e.g. ``OccupancyVAE.decode``) at the candidates' swept
+    points."""
     sweeps = torch.from_numpy(candidates.sweeps).to(latents)
-    mask = torch.from_numpy(candidates.sweep_mask).to(latents.device)
     C, N, _ = sweeps.shape
-    p = torch.sigmoid(decode(sweeps.reshape(-1, 3), latents)).mean(0)
-    return doubt_scores(p.view(C, N), mask)
+    return torch.sigmoid(decode(sweeps.reshape(-1, 3), latents)).mean(0).view(C, N)
+
+
+def swept_scores(
+    policy: str,
+    decode: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+    latents: torch.Tensor,
+    candidates: TouchCandidates,
+) -> torch.Tensor:
+    """``(C,)``: the sampled ``policy``'s (:data:`SWEPT_SCORES`) score of every candidate, from
+    :func:`swept_probability`.
+
+    Raises:
+        ValueError: ``policy`` does not score by samples.
+    """
+    if policy not in SWEPT_SCORES:
+        raise ValueError(f"policy must be one of {sorted(SWEPT_SCORES)}, got {policy!r}")
+    p = swept_probability(decode, latents, candidates)
+    mask = torch.from_numpy(candidates.sweep_mask).to(p.device)
+    return SWEPT_SCORES[policy](p, mask)
 
 
 def choose_touch(
@@ -143,8 +178,9 @@ def choose_touch(
     scores: torch.Tensor | None = None,
 ) -> int:
     """The next candidate under ``policy`` among those not in ``taken``: the highest of
-    ``scores (C,)`` (``active``: :func:`doubt_scores`; ``oracle``: scores against the true
-    shape; ties to the lower index) or a uniform draw from ``rng`` (``random``).
+    ``scores (C,)`` (``active`` and ``contact``: :func:`swept_scores`; ``oracle``: scores
+    against the true shape; ties to the lower index) or a uniform draw from ``rng``
+    (``random``).
 
     Raises:
         ValueError: every candidate is taken, an unknown policy, or a scored policy without
@@ -155,8 +191,8 @@ def choose_touch(
         raise ValueError(f"all {n_candidates} candidates are taken")
     if policy == "random":
         return int(free[rng.integers(len(free))])
-    if policy not in ("active", "oracle"):
-        raise ValueError(f"policy must be active, random or oracle, got {policy!r}")
+    if policy not in (*SAMPLED_POLICIES, "oracle"):
+        raise ValueError(f"policy must be active, contact, random or oracle, got {policy!r}")
     if scores is None:
         raise ValueError(f"the {policy} policy needs the candidates' scores")
     s = scores.detach().cpu().double().clone()

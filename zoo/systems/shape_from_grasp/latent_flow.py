@@ -17,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -89,6 +90,10 @@ class LatentFlowTask(LatentGenerativeTask):
             (:mod:`zoo.systems.shape_from_grasp.touches`): each training item draws ``k`` from 1 to
             min(``touches``, its shape's grasps); 1: one grasp, as the paper. Validation and
             the evaluation table condition on one grasp.
+        candidate_touches: touches from ``zoo touches``' fixed candidate poses executed on each
+            training shape (:mod:`zoo.systems.shape_from_grasp.touch_data`; made once, cached)
+            and drawn by training touch sets beside its stored grasps, any of them first; 0:
+            the stored grasps alone. Needs ``touches`` > 1 and data with meshes.
         refine_steps: Adam steps of contact-consistent refinement on every sampled latent
             (:mod:`zoo.systems.shape_from_grasp.refine`) in the evaluation's ``<model>_refined`` row
             and in ``zoo sample``; 0: none (an evaluation setting).
@@ -134,6 +139,7 @@ class LatentFlowTask(LatentGenerativeTask):
         baselines: bool = True,
         probability_samples: int = 24,
         touches: int = 1,
+        candidate_touches: int = 0,
         refine_steps: int = 0,
         refine_lr: float = 0.05,
         refine_prior: float = 1.0,
@@ -181,7 +187,14 @@ class LatentFlowTask(LatentGenerativeTask):
                 f"task.touches={touches} unites contacts and free space; the conditioner "
                 f"reads {reads}: use conditioner/pointnet on contacts"
             )
+        if candidate_touches < 0 or (candidate_touches and touches < 2):
+            raise RecipeError(
+                f"task.candidate_touches={candidate_touches} adds touches to training touch "
+                f"sets: it needs task.touches >= 2 (got {touches}) and must be >= 0"
+            )
         self.touches = touches
+        self.candidate_touches = candidate_touches
+        self._touch_arrays: dict[str, np.ndarray] | None = None
         self.refine_steps = refine_steps
         self.refine_lr = refine_lr
         self.refine_prior = refine_prior
@@ -263,16 +276,49 @@ class LatentFlowTask(LatentGenerativeTask):
             return cond, noise
         return cond, self.normalize(mu_c) + self.warm_sigma * noise
 
+    def on_fit_start(self) -> None:
+        super().on_fit_start()
+        if self.candidate_touches:
+            self.training_touches()  # made (or read from the cache) before the first step
+
+    def training_touches(self) -> dict[str, np.ndarray]:
+        """The training split's touch slots ``(S, G + T, ...)``: its ``G`` stored grasps, then
+        ``candidate_touches`` candidate touches (:func:`~zoo.systems.shape_from_grasp.touch_data.
+        candidate_touches`), of the :data:`TOUCH_KEYS` the conditioner reads and
+        ``grasp_mask``; made once."""
+        if self._touch_arrays is None:
+            keys = ("grasp_mask", *(k for k in TOUCH_KEYS if k in self.conditioner.batch_keys))
+            arrays = self.shape_data.split_arrays("train", keys)
+            if self.candidate_touches:
+                from zoo.systems.shape_from_grasp.touch_data import MESH_KEYS, candidate_touches
+
+                try:
+                    meshes = self.shape_data.split_arrays("train", MESH_KEYS)
+                except KeyError as exc:
+                    raise RecipeError(
+                        f"task.candidate_touches executes touches on the training meshes; "
+                        f"this data has none ({exc}): set task.candidate_touches=0"
+                    ) from exc
+                contacts = arrays["contacts"]
+                free = arrays["free_points"].shape[2] if "free_points" in arrays else 0
+                touched = candidate_touches(meshes, self.candidate_touches, contacts.shape[2], free)
+                arrays = {k: np.concatenate([v, touched[k]], axis=1) for k, v in arrays.items()}
+            self._touch_arrays = arrays
+        return self._touch_arrays
+
     def touch_batch(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """A training batch whose grasps are replaced by touch sets of up to ``touches`` grasps
         of each item's shape (:func:`~zoo.systems.shape_from_grasp.touches.draw_touches`; the item's
-        own grasp first; drawn from torch's global generator, which training seeds step by
-        step). ``grasp`` is dropped: the condition is no longer one stored grasp's."""
-        keys = [k for k in TOUCH_KEYS if k in self.conditioner.batch_keys]
-        arrays = self.shape_data.split_arrays("train", ("grasp_mask", *keys))
+        own grasp first, or with ``candidate_touches`` any of its slots; drawn from torch's
+        global generator, which training seeds step by step). ``grasp`` is dropped: the
+        condition is no longer one stored grasp's."""
+        arrays = self.training_touches()
         index = batch["index"].cpu()
         valid = torch.from_numpy(arrays["grasp_mask"][index.numpy()])
-        grasps, chosen = draw_touches(valid, batch["grasp"].cpu(), self.touches, None)
+        first = batch["grasp"].cpu()
+        if self.candidate_touches:
+            first = torch.multinomial(valid.float(), 1).squeeze(1)
+        grasps, chosen = draw_touches(valid, first, self.touches, None)
         union = union_of_touches(gather_touches(arrays, index, grasps), chosen)
         out = {k: v for k, v in batch.items() if k != "grasp"}
         out.update({k: v.to(self.device) for k, v in union.items()})

@@ -1,6 +1,6 @@
 """``zoo sample``: the shape estimate from one grasp, or the union of several, as a mesh, a
-probability grid and a picture; with ``--next-touch``, the touch the active policy would take
-next (:mod:`zoo.systems.shape_from_grasp.active_touch`)."""
+probability grid and a picture; with ``--next-touch``, the touch a policy would take next
+(:mod:`zoo.systems.shape_from_grasp.active_touch`)."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from zoo.models.vae import decode_grid
 from zoo.registry import SAMPLERS
 from zoo.systems.shape_from_grasp.grasp_file import GraspFileError, read_grasp_file
 from zoo.systems.shape_from_grasp.latent_flow import LatentFlowTask
+from zoo.systems.shape_from_grasp.touch_policies import NEXT_TOUCH_POLICY, SAMPLED_POLICIES
 from zoo.tasks.base import Task
 from zoo.tasks.sampler import Sampler
 
@@ -88,25 +89,28 @@ def estimate_shape(
     return ShapeEstimate(probs.numpy(), z.numpy(), grasp["contacts"], grasp["normals"])
 
 
-def next_touch_record(task: LatentFlowTask, latents: torch.Tensor) -> dict:
-    """The candidate touch (:func:`~zoo.systems.shape_from_grasp.active_touch.touch_candidates`) the
-    active policy takes given the sampled ``latents (S, D)``: the one whose swept region has the
-    largest mean ``p (1 - p)``. Its base pose (world <- hand, 4 x 4, in the object cube), its
-    approach direction, the open hand configuration (18 numbers,
-    ``zoo.systems.shape_from_grasp.hand``) and
-    its score beside the best and the median of all candidates'."""
+def next_touch_record(
+    task: LatentFlowTask, latents: torch.Tensor, policy: str = NEXT_TOUCH_POLICY
+) -> dict:
+    """The candidate touch (:func:`~zoo.systems.shape_from_grasp.active_touch.touch_candidates`)
+    that the sampled ``policy`` (``contact``, the default: the largest mean occupancy over the
+    swept region; ``active``: the largest mean ``p (1 - p)``) takes given the sampled ``latents
+    (S, D)``. Its base pose (world <- hand, 4 x 4, in the object cube), its approach direction,
+    the open hand configuration (18 numbers, ``zoo.systems.shape_from_grasp.hand``) and its
+    score beside the best and the median of all candidates'."""
     from zoo.systems.shape_from_grasp.active_touch import (
-        candidate_scores,
         choose_touch,
+        swept_scores,
         touch_candidates,
     )
     from zoo.systems.shape_from_grasp.hand import config_from_pose
 
     candidates = touch_candidates()
-    scores = candidate_scores(task.vae.decode, latents.to(task.device), candidates).cpu()
-    c = choose_touch("active", set(), len(candidates), np.random.default_rng(0), scores)
+    scores = swept_scores(policy, task.vae.decode, latents.to(task.device), candidates).cpu()
+    c = choose_touch(policy, set(), len(candidates), np.random.default_rng(0), scores)
     pose = candidates.pose(c)
     return {
+        "policy": policy,
         "candidate": c,
         "candidates": len(candidates),
         "pose": pose.round(6).tolist(),
@@ -173,9 +177,10 @@ def sample_to_files(
     dense: bool = False,
     next_touch: bool = False,
     source: Path | None = None,
+    policy: str = NEXT_TOUCH_POLICY,
 ) -> list[Path]:
     """Write ``<stem>.<mesh_format>``, ``<stem>.npz`` and ``<stem>.png`` into ``out``; with
-    ``next_touch`` also ``<stem>_next_touch.json`` (:func:`next_touch_record`).
+    ``next_touch`` also ``<stem>_next_touch.json`` (:func:`next_touch_record`, by ``policy``).
 
     Several ``grasp_files`` are touches of one shape: the estimate is conditioned on their
     union (:func:`union_of_grasps`), and ``<stem>`` is the first file's stem with ``+n`` for
@@ -215,7 +220,7 @@ def sample_to_files(
     paths = []
     if next_touch:
         paths.append(out / f"{stem}_next_touch.json")
-        record = next_touch_record(task, torch.from_numpy(estimate.latents))
+        record = next_touch_record(task, torch.from_numpy(estimate.latents), policy)
         paths[-1].write_text(json.dumps(record, indent=1) + "\n")
     mesh = grid_to_mesh(estimate.probability)
     if mesh is not None:
@@ -250,7 +255,7 @@ def sample_to_files(
 class ShapeSampler(Sampler):
     """``zoo sample`` of a flow checkpoint: the shape estimate from ``--grasp`` files (the union
     of several touches) or from grasp 0 of val shape ``--val-index``, as a mesh, the probability
-    grid and a picture; with ``--next-touch``, the touch the active policy would take next."""
+    grid and a picture; with ``--next-touch``, the touch the ``--policy`` would take next."""
 
     summary = "a shape estimated from one grasp, or from the union of several touches"
     tiny_arguments = ("--val-index", "0", "--samples", "2", "--resolution", "16")
@@ -281,7 +286,14 @@ class ShapeSampler(Sampler):
         parser.add_argument(
             "--next-touch",
             action="store_true",
-            help="also name the touch the active policy would take next (<stem>_next_touch.json)",
+            help="also name the touch the --policy would take next (<stem>_next_touch.json)",
+        )
+        parser.add_argument(
+            "--policy",
+            default=NEXT_TOUCH_POLICY,
+            choices=SAMPLED_POLICIES,
+            help="--next-touch: contact (the touch expected to meet the most of the object; "
+            "chosen on val) or active (the most doubted swept region)",
         )
 
     def sample(self, task: LatentFlowTask, args: argparse.Namespace) -> list[Path]:
@@ -297,12 +309,13 @@ class ShapeSampler(Sampler):
             dense=args.dense,
             next_touch=args.next_touch,
             source=args.checkpoint,
+            policy=args.policy,
         )
         for path in paths:
             if path.name.endswith("_next_touch.json"):
                 record = json.loads(path.read_text())
                 approach = ", ".join(f"{v:+.2f}" for v in record["approach"])
-                print(f"next touch: candidate {record['candidate']} of {record['candidates']}, "
-                      f"approach ({approach}), p(1-p) {record['score']:.3f} "
+                print(f"next touch ({record['policy']}): candidate {record['candidate']} of "
+                      f"{record['candidates']}, approach ({approach}), score {record['score']:.3f} "
                       f"(median {record['median_score']:.3f})")  # fmt: skip
         return paths

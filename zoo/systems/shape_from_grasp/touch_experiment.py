@@ -1,10 +1,10 @@
 """``zoo touches CKPT``: shape estimates after 1 to T touches, the next touch chosen by the
-active or the random policy (:mod:`zoo.systems.shape_from_grasp.active_touch`), beside retrieval fed
-the same contacts.
+active, the contact or the random policy (:mod:`zoo.systems.shape_from_grasp.active_touch`),
+beside retrieval fed the same contacts.
 
 For each evaluated shape of each split, and each policy:
 
-1. touch 1 is a candidate drawn at random from the shape's key (the same for both policies);
+1. touch 1 is a candidate drawn at random from the shape's key (the same for every policy);
 2. each touch is executed on the true shape (:func:`zoo.geometry.execute_touch`), which gives
    its contacts and the free space its fingers swept;
 3. after touch ``k`` the model estimates the shape from the union of the ``k`` touches
@@ -13,7 +13,9 @@ For each evaluated shape of each split, and each policy:
    ``model_unrefined``) and the nearest training shape by contact fit is retrieved from the same
    contacts; each is scored by IoU and Chamfer distance against the true shape;
 4. the next touch: ``active`` draws ``samples`` latents, decodes them at every candidate's
-   swept points and takes the untaken candidate of largest mean ``p (1 - p)``; ``random``
+   swept points and takes the untaken candidate of largest mean ``p (1 - p)``; ``contact``
+   the one of largest mean ``p`` (from the same samples where the touches so far are the
+   same); ``random``
    takes an untaken candidate at random; ``oracle`` (on the first ``oracle_shapes`` shapes
    only) executes every untaken candidate on the true shape and takes the one whose estimate
    has the highest IoU against it, which bounds what any policy could gain with this model.
@@ -23,9 +25,10 @@ training shape's own VAE reconstruction (retrieval bound by the model's decoder)
 shape once its ``vae_recon``: the VAE's reconstruction of the true shape, the ceiling of any
 estimate the decoder makes (policy ``ceiling``, touches 0, in the record).
 
-Written: ``touches.json`` (every value, with paired bootstrap intervals of the active model
-minus random, minus retrieval, minus retrieval through the VAE, minus the ceiling, minus the
-oracle and, refining, minus the unrefined sample on IoU), ``touches_table.md`` / ``.csv`` and
+Written: ``touches.json`` (every value, with paired bootstrap intervals on IoU of each sampled
+policy's model estimate minus random, minus retrieval and retrieval through the VAE, minus the
+ceiling, minus itself after 2 touches, ``contact`` minus ``active``, minus the oracle and,
+refining, minus the unrefined sample), ``touches_table.md`` / ``.csv`` and
 ``touches.png`` (IoU and Chamfer against the number of touches).
 """
 
@@ -47,18 +50,22 @@ from zoo.data.split_data import REPORTED_SPLITS
 from zoo.errors import UsageError
 from zoo.geometry.occupancy import OccupancyOracle
 from zoo.metrics import OccupancyIoU, paired_bootstrap
+from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid, encode_shapes
+from zoo.pooled import mean_and_sd, pooled_interval
 from zoo.systems.shape_from_grasp import LatentFlowTask
 from zoo.systems.shape_from_grasp.active_touch import (
-    POLICIES,
+    SWEPT_SCORES,
     TouchCandidates,
-    candidate_scores,
     choose_touch,
+    swept_probability,
     touch_candidates,
 )
 from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, execute_touch
 from zoo.systems.shape_from_grasp.retrieval import ContactRetrieval
 from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
+from zoo.systems.shape_from_grasp.touch_data import empty_touch
+from zoo.systems.shape_from_grasp.touch_policies import POLICIES, SAMPLED_POLICIES
 from zoo.systems.shape_from_grasp.touches import TOUCH_KEYS, touch_keys_read, union_of_touches
 
 if TYPE_CHECKING:
@@ -79,7 +86,8 @@ ORACLE_DRAW = 1_000_000
 @dataclass(frozen=True)
 class TouchSettings:
     """What ``zoo touches`` runs (its options); ``oracle_shapes``: the first shapes of each
-    split on which the oracle policy runs too (0: none; it executes every candidate)."""
+    split on which the oracle policy runs too (0: none; it executes every candidate);
+    ``dense``: decode every voxel of the scored grids (:meth:`TouchExperiment.grid`)."""
 
     touches: int = 5
     samples: int = 24
@@ -89,14 +97,7 @@ class TouchSettings:
     n_rolls: int = 4
     seed: int = 0
     oracle_shapes: int = 0
-
-
-def empty_touch() -> Grasp:
-    """A touch that measured nothing (the hand could not close where it stopped)."""
-    zeros = np.zeros((0, 3), np.float32)
-    return Grasp(zeros, zeros, np.zeros(0, np.int8), np.zeros((4, 3), np.float32),
-                 np.tile(np.eye(3, dtype=np.float32), (4, 1, 1)), np.eye(4, dtype=np.float32),
-                 np.zeros(18, np.float32), 0.0)  # fmt: skip
+    dense: bool = False
 
 
 def touches_batch(
@@ -184,6 +185,19 @@ class TouchExperiment:
             )  # fmt: skip
         return self._latents[(split, i)]
 
+    def grid(self, z: torch.Tensor, R: int) -> torch.Tensor:
+        """Occupancy probabilities ``(n, R, R, R)`` on the CPU of latents ``z (n, D)``: decoded
+        coarse to fine (:func:`~zoo.models.multires.decode_grid_multires` from the base nearest
+        16 per side, one voxel of margin around the surface band), or densely with ``dense``.
+        The thresholded grids are the dense ones but for a surface piece thinner than a coarse
+        voxel (on 128 grids of ``cond_fm_touches`` at 32^3, test estimates and training
+        reconstructions, 0.05 voxels a grid differed), at about a third of the dense decode's
+        cost."""
+        if self.settings.dense:
+            return decode_grid(self.task.vae, z, R).cpu()
+        base = base_resolution_for(R)
+        return decode_grid_multires(self.task.vae, z, R, base, dilation=1).cpu()
+
     @property
     def estimates(self) -> tuple[str, ...]:
         """The estimates scored after each touch."""
@@ -205,10 +219,12 @@ class TouchExperiment:
         z = self.task.refine(sampled, many) if self.refines else sampled
         return (z, sampled) if unrefined else z
 
-    def scores(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
-        """:func:`doubt_scores` of every candidate given the touches of ``batch``."""
+    def swept(self, batch: dict[str, torch.Tensor], split: str) -> torch.Tensor:
+        """:func:`swept_probability` ``(C, N)`` given the touches of ``batch``: the mean
+        occupancy of ``samples`` draws at every candidate's swept points, which both sampled
+        policies score."""
         z = self.estimate(batch, split, torch.arange(1, self.settings.samples + 1))
-        return candidate_scores(self.task.vae.decode, z, self.candidates)
+        return swept_probability(self.task.vae.decode, z, self.candidates)
 
     def oracle_scores(
         self,
@@ -232,7 +248,7 @@ class TouchExperiment:
             batches = [self.condition([*touched, shape[int(c)]], i) for c in chunk]
             batch = {k: torch.cat([b[k] for b in batches]) for k in batches[0]}
             z = self.estimate(batch, split, ORACLE_DRAW)
-            probs = decode_grid(self.task.vae, z, grid.shape[-1]).cpu()
+            probs = self.grid(z, grid.shape[-1])
             truth = iou.binary(grid.expand_as(probs).bool())
             scores[torch.from_numpy(chunk)] = iou.per_shape(iou.binary(probs), truth)
         return scores
@@ -243,9 +259,9 @@ class TouchExperiment:
         """The model's estimates (``model``, and refining ``model_unrefined``) from the touches
         of ``batch``, as occupancy probabilities ``(1, R, R, R)`` on the CPU."""
         z, sampled = self.estimate(batch, split, 0, unrefined=True)
-        out = {"model": decode_grid(self.task.vae, z, R).cpu()}
+        out = {"model": self.grid(z, R)}
         if self.refines:
-            out["model_unrefined"] = decode_grid(self.task.vae, sampled, R).cpu()
+            out["model_unrefined"] = self.grid(sampled, R)
         return out
 
     def retrieved_estimates(
@@ -269,7 +285,7 @@ class TouchExperiment:
         """The VAE's reconstruction ``(1, R, R, R)`` of training shape ``s``, decoded once
         (retrieval returns the same few shapes again and again)."""
         if s not in self._reconstructions:
-            self._reconstructions[s] = decode_grid(self.task.vae, self.latent("train", s), R).cpu()
+            self._reconstructions[s] = self.grid(self.latent("train", s), R)
         return self._reconstructions[s]
 
     @torch.no_grad()
@@ -286,13 +302,15 @@ class TouchExperiment:
         def score(key: tuple, probs: torch.Tensor) -> None:
             rows[key].update(probs, grid, surface, surface_seeds=[i], index=index)
 
-        score((split, *CEILING), decode_grid(self.task.vae, self.latent(split, i), R).cpu())
+        score((split, *CEILING), self.grid(self.latent(split, i), R))
         first = int(
             np.random.default_rng((self.settings.seed, 21, i)).integers(len(self.candidates))
         )
         policies = [*POLICIES, "oracle"] if i < self.settings.oracle_shapes else list(POLICIES)
         taken_by: dict[str, list[int]] = {}
         seen: dict[tuple[int, ...], dict[str, torch.Tensor]] = {}  # touch 1 is every policy's
+        swept: dict[tuple[int, ...], torch.Tensor] = {}  # the sampled policies share their p
+        mask = torch.from_numpy(self.candidates.sweep_mask)
         for policy in policies:
             rng = np.random.default_rng((self.settings.seed, 22, i))
             touched: list[Grasp] = []
@@ -305,10 +323,13 @@ class TouchExperiment:
                 if tuple(taken) not in seen:
                     seen[tuple(taken)] = {"batch": batch, **self.model_estimates(batch, split, R)}
                 if k < self.settings.touches:
+                    scores = None
                     if policy == "oracle":
                         scores = self.oracle_scores(touched, taken, shape, split, i, grid)
-                    else:
-                        scores = self.scores(batch, split) if policy == "active" else None
+                    elif policy in SAMPLED_POLICIES:
+                        if tuple(taken) not in swept:
+                            swept[tuple(taken)] = self.swept(batch, split).cpu()
+                        scores = SWEPT_SCORES[policy](swept[tuple(taken)], mask)
                     c = choose_touch(policy, set(taken), len(self.candidates), rng, scores)
             taken_by[policy] = taken
         unions = list(seen)
@@ -351,6 +372,39 @@ class TouchExperiment:
                 self.run_shape(split, i, rows)
         return self.record(rows, counts)
 
+    def policy_differences(self, rows: dict, split: str, policy: str) -> list[dict[str, Any]]:
+        """The paired IoU differences of ``policy``'s model estimate after each touch on
+        ``split``: minus the random policy's, minus retrieval and retrieval through the VAE from
+        its own touches, minus the ceiling, minus itself after 2 touches (what touches 3 to T
+        add), minus the earlier sampled policies' (``contact`` minus ``active``), minus the
+        oracle's on its shapes and, refining, minus its own unrefined samples."""
+        s = self.settings
+        ceiling = rows[(split, *CEILING)].per_shape("iou")
+        earlier = SAMPLED_POLICIES[: SAMPLED_POLICIES.index(policy)]
+        out = []
+        for k in range(1, s.touches + 1):
+            model = rows[(split, policy, k, "model")].per_shape("iou")
+            others = [
+                ("random", rows[(split, "random", k, "model")].per_shape("iou")),
+                ("retrieval", rows[(split, policy, k, "retrieval")].per_shape("iou")),
+                ("retrieval_vae", rows[(split, policy, k, "retrieval_vae")].per_shape("iou")),
+                ("vae_recon", ceiling),
+            ]
+            if s.touches >= 2:
+                others.append(("touch_2", rows[(split, policy, 2, "model")].per_shape("iou")))
+            others += [(o, rows[(split, o, k, "model")].per_shape("iou")) for o in earlier]
+            if self.refines:
+                unrefined = rows[(split, policy, k, "model_unrefined")].per_shape("iou")
+                others.append(("unrefined", unrefined))
+            if s.oracle_shapes:
+                others.append(("oracle", rows[(split, "oracle", k, "model")].per_shape("iou")))
+            for versus, other in others:
+                n = min(len(model), len(other))  # the oracle's: the first shapes alone
+                mean, low, high = paired_bootstrap(model[:n], other[:n], seed=s.seed)
+                out.append({"split": split, "policy": policy, "touches": k, "versus": versus,
+                            "shapes": n, "iou": mean, "iou_low": low, "iou_high": high})  # fmt: skip
+        return out
+
     def record(self, rows: dict, counts: dict[str, int]) -> dict[str, Any]:
         s = self.settings
         values: list[dict[str, Any]] = []
@@ -360,26 +414,10 @@ class TouchExperiment:
                            **{m: computed[m] for m in METRICS}})  # fmt: skip
         differences = []
         for split in s.splits:
-            ceiling = rows[(split, *CEILING)].per_shape("iou")
-            for k in range(1, s.touches + 1):
-                active = rows[(split, "active", k, "model")].per_shape("iou")
-                others = [
-                    ("random", rows[(split, "random", k, "model")].per_shape("iou")),
-                    ("retrieval", rows[(split, "active", k, "retrieval")].per_shape("iou")),
-                    ("retrieval_vae", rows[(split, "active", k, "retrieval_vae")].per_shape("iou")),
-                    ("vae_recon", ceiling),
-                ]
-                if self.refines:
-                    unrefined = rows[(split, "active", k, "model_unrefined")].per_shape("iou")
-                    others.append(("unrefined", unrefined))
-                if s.oracle_shapes:
-                    others.append(("oracle", rows[(split, "oracle", k, "model")].per_shape("iou")))
-                for versus, other in others:
-                    n = min(len(active), len(other))  # the oracle's: the first shapes alone
-                    mean, low, high = paired_bootstrap(active[:n], other[:n], seed=s.seed)
-                    differences.append({"split": split, "touches": k, "versus": versus,
-                                        "shapes": n, "iou": mean, "iou_low": low,
-                                        "iou_high": high})  # fmt: skip
+            for policy in SAMPLED_POLICIES:
+                differences += self.policy_differences(rows, split, policy)
+        per_shape = {_row_key(key): row.per_shape("iou").round(6).tolist()
+                     for key, row in rows.items() if key[-1] == "model"}  # fmt: skip
         return {
             "settings": asdict(s),
             "shapes": counts,
@@ -388,7 +426,13 @@ class TouchExperiment:
             "estimates": list(self.estimates),
             "values": values,
             "differences": differences,
+            "per_shape_iou": per_shape,
         }
+
+
+def _row_key(key: tuple) -> str:
+    """``split/policy/touches/estimate``: a row's name in the record's ``per_shape_iou``."""
+    return "/".join(map(str, key))
 
 
 def write_touch_results(record: dict[str, Any], out: Path) -> list[Path]:
@@ -408,24 +452,33 @@ def write_touch_results(record: dict[str, Any], out: Path) -> list[Path]:
     return paths
 
 
-#: the table's label of each comparison of the active model
+#: the table's label of each comparison of a sampled policy's model estimate
 _VERSUS = {
     "random": "random policy",
-    "retrieval": "retrieval (active touches)",
-    "retrieval_vae": "retrieval through the VAE (active touches)",
+    "retrieval": "retrieval (its touches)",
+    "retrieval_vae": "retrieval through the VAE (its touches)",
     "vae_recon": "the VAE's reconstruction (the ceiling)",
+    "touch_2": "itself after 2 touches",
+    "active": "active policy",
     "oracle": "oracle policy (its shapes)",
     "unrefined": "its samples before refinement",
+    "earlier": "the --versus run's model (same policy)",
 }
 
 
 def touch_table_markdown(record: dict[str, Any]) -> str:
     """One table per split: a row per policy and estimate, IoU and Chamfer after each touch
-    (the ceiling's row the same in every column); then the active model minus each other row
-    on IoU with its paired interval."""
+    (the ceiling's row the same in every column); then each sampled policy's model estimate
+    minus each other row on IoU with its paired interval."""
     touches = record["settings"]["touches"]
     ks = range(1, touches + 1)
-    lines = [f"Made by `{record['command']}`", ""] if record.get("command") else []
+    made = [f"`{record[key]}`" for key in ("command", "then") if record.get(key)]
+    lines = [f"Made by {', then '.join(made)}", ""] if made else []
+    if record.get("versus"):
+        lines += [f"The `--versus` run: `{record['versus']['command']}`", ""]
+    if record.get("seeds", 1) > 1:
+        lines += [f"Each value is the mean ± sd over {record['seeds']} seeds (checkpoints); each "
+                  "difference the seeds' mean with their pooled 95 % interval.", ""]  # fmt: skip
     rows = list(dict.fromkeys((v["policy"], v["estimate"]) for v in record["values"]))
     for split, n in record["shapes"].items():
         lines += [f"### {split} ({n} shapes)", "",
@@ -438,46 +491,187 @@ def touch_table_markdown(record: dict[str, Any]) -> str:
             if not cells:
                 continue
             at = {k: cells.get(k, cells.get(0)) for k in ks}  # the ceiling: touches 0
-            iou = " | ".join(f"{at[k]['iou']:.3f}" for k in ks)
-            cd = " | ".join(f"{at[k]['chamfer']:.4f}" for k in ks)
+            iou = " | ".join(_cell(at[k], "iou", 3) for k in ks)
+            cd = " | ".join(_cell(at[k], "chamfer", 4) for k in ks)
             lines.append(f"| {policy} | {name} | {iou} | {cd} |")
-        lines += ["", "| active model minus | shapes | " + " | ".join(f"IoU {k}" for k in ks)
-                  + " |", "|---|---|" + "---|" * touches]  # fmt: skip
-        for versus in dict.fromkeys(d["versus"] for d in record["differences"]):
+        lines += ["", "| model, policy | minus | shapes | " + " | ".join(f"IoU {k}" for k in ks)
+                  + " |", "|---|---|---|" + "---|" * touches]  # fmt: skip
+        pairs = dict.fromkeys((d["policy"], d["versus"]) for d in record["differences"])
+        for policy, versus in pairs:
             cells = {d["touches"]: d for d in record["differences"]
-                     if (d["split"], d["versus"]) == (split, versus)}  # fmt: skip
+                     if (d["split"], d["policy"], d["versus"]) == (split, policy, versus)}  # fmt: skip
             text = " | ".join(
                 f"{cells[k]['iou']:+.3f} [{cells[k]['iou_low']:+.3f}, {cells[k]['iou_high']:+.3f}]"
                 for k in ks
             )
-            shapes = cells[1].get("shapes", n)
-            lines.append(f"| {_VERSUS[versus]} | {shapes} | {text} |")
+            lines.append(f"| {policy} | {_VERSUS[versus]} | {cells[1]['shapes']} | {text} |")
         lines.append("")
     return "\n".join(lines)
 
 
+def _cell(value: dict[str, Any], metric: str, digits: int) -> str:
+    """``value[metric]``, with ``± sd`` over seeds where the value pools several."""
+    text = f"{value[metric]:.{digits}f}"
+    sd = value.get(f"{metric}_sd")
+    return text if sd is None else f"{text} ± {sd:.{digits}f}"
+
+
+#: what a pooled record keeps of each seed's record under ``runs`` alone
+_PER_RUN = ("values", "differences", "checkpoint", "per_shape_iou")
+
+
+def pool_records(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """One record from several checkpoints' (seeds') records of the same experiment: each value
+    the mean over the seeds with its standard deviation (``iou_sd``, ``chamfer_sd``) and each
+    paired difference the seeds' mean with their pooled interval
+    (:func:`zoo.pooled.pooled_interval`); ``seeds`` the count and ``runs`` every record.
+
+    Raises:
+        UsageError: the records ran different settings or shapes.
+    """
+    first = records[0]
+    for other in records[1:]:
+        if (other["settings"], other["shapes"]) != (first["settings"], first["shapes"]):
+            raise UsageError("the checkpoints' touch experiments ran different settings")
+    values: dict[tuple, list[dict[str, Any]]] = {}
+    for record in records:
+        for v in record["values"]:
+            key = (v["split"], v["policy"], v["touches"], v["estimate"])
+            values.setdefault(key, []).append(v)
+    pooled_values = []
+    for (split, policy, k, name), seeds in values.items():
+        cell: dict[str, Any] = {"split": split, "policy": policy, "touches": k, "estimate": name}
+        for m in METRICS:
+            cell[m], cell[f"{m}_sd"] = mean_and_sd([v[m] for v in seeds])
+        pooled_values.append(cell)
+    differences: dict[tuple, list[dict[str, Any]]] = {}
+    for record in records:
+        for d in record["differences"]:
+            key = (d["split"], d["policy"], d["versus"], d["touches"])
+            differences.setdefault(key, []).append(d)
+    pooled_differences = []
+    for (split, policy, versus, k), seeds in differences.items():
+        mean, low, high = pooled_interval(
+            *([d[f] for d in seeds] for f in ("iou", "iou_low", "iou_high"))
+        )
+        pooled_differences.append({"split": split, "policy": policy, "touches": k,
+                                   "versus": versus, "shapes": seeds[0]["shapes"], "iou": mean,
+                                   "iou_low": low, "iou_high": high})  # fmt: skip
+    shared = {k: v for k, v in first.items() if k not in _PER_RUN}
+    return {**shared, "seeds": len(records), "values": pooled_values,
+            "differences": pooled_differences, "runs": records}  # fmt: skip
+
+
+def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, Any]:
+    """The record of ``path`` (an earlier ``touches.json``), checked before anything runs: it
+    holds ``seeds`` seeds that ran ``settings`` (the oracle's shapes aside: they add rows, and
+    change none), with their per-shape IoU.
+
+    Raises:
+        UsageError: it does not.
+    """
+    try:
+        earlier = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--versus {path}: not a touches.json ({exc})") from exc
+    runs = earlier.get("runs", [earlier])
+    if len(runs) != seeds:
+        raise UsageError(f"--versus holds {len(runs)} seeds, this run {seeds}: give as many")
+
+    def policies_settings(values: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in values.items() if k != "oracle_shapes"}
+
+    wanted = policies_settings(json.loads(json.dumps(asdict(settings))))
+    if any(policies_settings(run.get("settings", {})) != wanted for run in runs):
+        raise UsageError("--versus ran other touch settings: run it with this run's options")
+    if any("per_shape_iou" not in run for run in runs):
+        raise UsageError("--versus has no per-shape IoU: make it again with this zoo")
+    return earlier
+
+
+def versus_differences(records: list[dict[str, Any]], earlier: dict[str, Any]) -> list[dict]:
+    """The paired IoU differences of each policy's model estimate after each touch, these
+    ``records`` (one a seed) minus ``earlier``'s (:func:`read_versus`: another model's run on
+    the same shapes and settings, its seeds in the same order), per seed over the shapes,
+    pooled over the seeds (:func:`zoo.pooled.pooled_interval`); ``versus`` is ``"earlier"``.
+
+    Raises:
+        UsageError: the runs scored other shapes.
+    """
+    theirs = earlier.get("runs", [earlier])
+    if any(m["shapes"] != o["shapes"] for m, o in zip(records, theirs, strict=True)):
+        raise UsageError("--versus scored other shapes than this run")
+    out = []
+    for key in records[0]["per_shape_iou"]:
+        split, policy, k, _ = key.split("/")
+        if policy not in POLICIES or key not in theirs[0]["per_shape_iou"]:
+            continue
+        per_seed = [paired_bootstrap(np.asarray(mine["per_shape_iou"][key]),
+                                     np.asarray(other["per_shape_iou"][key]), seed=i)
+                    for i, (mine, other) in enumerate(zip(records, theirs, strict=True))]  # fmt: skip
+        mean, low, high = pooled_interval(*zip(*per_seed, strict=True))
+        out.append({"split": split, "policy": policy, "touches": int(k), "versus": "earlier",
+                    "shapes": len(records[0]["per_shape_iou"][key]), "iou": mean,
+                    "iou_low": low, "iou_high": high})  # fmt: skip
+    return out
+
+
+def add_versus(record_file: Path, versus: Path, out: Path, command: str) -> list[Path]:
+    """``zoo touches --record FILE --versus EARLIER``: the run of ``record_file`` (its
+    ``touches.json``) written again into ``out`` with :func:`versus_differences` against
+    ``versus`` added; ``command`` is named after the run's own command (``Made by `...`,
+    then `...```), so that its table says both."""
+    try:
+        record = json.loads(Path(record_file).read_text())
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--record {record_file}: not a touches.json ({exc})") from exc
+    runs = record.get("runs", [record])
+    settings = TouchSettings(
+        **{**record["settings"], "splits": tuple(record["settings"]["splits"])}
+    )
+    earlier = read_versus(versus, len(runs), settings)
+    record["differences"] = [d for d in record["differences"] if d["versus"] != "earlier"]
+    record["differences"] += versus_differences(runs, earlier)
+    record["versus"] = {"file": str(versus), "command": earlier.get("command", "")}
+    record["then"] = command
+    return write_touch_results(record, out)
+
+
 def run_touch_experiment(
-    checkpoint: Path,
+    checkpoints: list[Path],
     task_settings: dict[str, Any],
     settings: TouchSettings,
     out: Path,
     command: str = "",
+    versus: Path | None = None,
 ) -> list[Path]:
-    """``zoo touches``: the experiment on a flow checkpoint's own data, its files written into
-    ``out`` (the JSON record, the plot, the markdown table; see :func:`write_touch_results`).
-    ``command``, the command line that made it, heads the table (``Made by `...` ``).
+    """``zoo touches``: the experiment on each flow checkpoint's own data (several: the seeds of
+    one recipe, pooled by :func:`pool_records`), its files written into ``out`` (the JSON
+    record, the plot, the markdown table; see :func:`write_touch_results`). ``command``, the
+    command line that made it, heads the table (``Made by `...` ``). ``versus``: the
+    ``touches.json`` of another model's run on the same shapes, which each policy's model
+    estimate is compared with (:func:`versus_differences`).
 
     Raises:
-        UsageError: the checkpoint is not a flow stage's.
+        UsageError: a checkpoint is not a flow stage's.
     """
-    task = load_checkpoint(checkpoint, task_settings)
-    if not isinstance(task, LatentFlowTask):
-        raise UsageError(
-            f"{checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"
+    earlier = None if versus is None else read_versus(versus, len(checkpoints), settings)
+    records = []
+    for checkpoint in checkpoints:
+        task = load_checkpoint(checkpoint, task_settings)
+        if not isinstance(task, LatentFlowTask):
+            raise UsageError(
+                f"{checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"
+            )
+        data = recipe_datamodule(task)
+        data.setup()
+        records.append(
+            {"checkpoint": str(checkpoint), **TouchExperiment(task, data, settings).run()}
         )
-    data = recipe_datamodule(task)
-    data.setup()
-    record = TouchExperiment(task, data, settings).run()
+    record = records[0] if len(records) == 1 else pool_records(records)
+    if earlier is not None:
+        record["differences"] += versus_differences(records, earlier)
+        record["versus"] = {"file": str(versus), "command": earlier.get("command", "")}
     if command:
         record["command"] = command
     return write_touch_results(record, out)

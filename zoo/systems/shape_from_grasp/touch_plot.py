@@ -9,11 +9,15 @@ from zoo.viz.figures import new_figure, save_figure
 
 _STYLE = {
     ("active", "model"): ("tab:red", "-", "active, model"),
+    ("contact", "model"): ("tab:purple", "-", "contact, model"),
     ("random", "model"): ("tab:blue", "-", "random, model"),
     ("active", "retrieval"): ("tab:red", ":", "active, retrieval"),
+    ("contact", "retrieval"): ("tab:purple", ":", "contact, retrieval"),
     ("random", "retrieval"): ("tab:blue", ":", "random, retrieval"),
     ("active", "retrieval_vae"): ("tab:green", ":", "active, retrieval through the VAE"),
+    ("contact", "retrieval_vae"): ("tab:olive", ":", "contact, retrieval through the VAE"),
     ("active", "model_unrefined"): ("tab:red", "--", "active, model before refinement"),
+    ("contact", "model_unrefined"): ("tab:purple", "--", "contact, model before refinement"),
     ("random", "model_unrefined"): ("tab:blue", "--", "random, model before refinement"),
     ("oracle", "model"): ("black", "-", "oracle policy, model (its shapes)"),
 }
