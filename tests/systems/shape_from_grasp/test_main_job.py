@@ -323,7 +323,7 @@ def test_touches_pools_several_checkpoints_and_pairs_them_with_an_earlier_run(ma
     assert done.returncode == 0, done.stderr[-3000:]
     one = json.loads((tmp_path / "one" / "touches.json").read_text())
     # the same checkpoint twice is two seeds of one model: each pooled value is its value, with
-    # a spread of 0; against the run of one of them, every paired difference is 0
+    # a spread of 0; paired with itself (--record), every difference is 0
     one_file = str(tmp_path / "one" / "touches.json")
     done = zoo_at(home, "touches", checkpoint, checkpoint, *settings, "--versus", one_file,
                   "--out", str(tmp_path / "two"))  # fmt: skip
@@ -339,18 +339,6 @@ def test_touches_pools_several_checkpoints_and_pairs_them_with_an_earlier_run(ma
     for v in one["values"]:
         pooled = mean[(v["policy"], v["touches"], v["estimate"])]
         assert pooled["iou"] == pytest.approx(v["iou"]) and pooled["iou_sd"] == pytest.approx(0)
-    done = zoo_at(home, "touches", checkpoint, checkpoint, *settings,
-                  "--versus", str(tmp_path / "two" / "touches.json"),
-                  "--out", str(tmp_path / "vs"))  # fmt: skip
-    assert done.returncode == 0, done.stderr[-3000:]
-    versus = [d for d in json.loads((tmp_path / "vs" / "touches.json").read_text())["differences"]
-              if d["versus"] == "earlier"]  # fmt: skip
-    assert {(d["policy"], d["touches"]) for d in versus} == {
-        (p, k) for p in ("active", "contact", "random") for k in (1, 2)
-    }
-    assert all(d["iou"] == d["iou_low"] == d["iou_high"] == 0 for d in versus)
-    table = (tmp_path / "vs" / "touches_table.md").read_text()
-    assert "| random | the --versus run's model (same policy) | 2 |" in table
     # an earlier run's files written again with --versus's differences, nothing run
     two_file = str(tmp_path / "two" / "touches.json")
     done = zoo_at(home, "touches", "--record", two_file, "--versus", two_file,
@@ -359,8 +347,14 @@ def test_touches_pools_several_checkpoints_and_pairs_them_with_an_earlier_run(ma
     assert "touches on" not in done.stderr
     again = json.loads((tmp_path / "again" / "touches.json").read_text())
     assert again["values"] == two["values"]
-    assert [d for d in again["differences"] if d["versus"] == "earlier"] == versus
-    first_line = (tmp_path / "again" / "touches_table.md").read_text().splitlines()[0]
+    versus = [d for d in again["differences"] if d["versus"] == "earlier"]
+    assert {(d["policy"], d["touches"]) for d in versus} == {
+        (p, k) for p in ("active", "contact", "random") for k in (1, 2)
+    }
+    assert all(d["iou"] == d["iou_low"] == d["iou_high"] == 0 for d in versus)
+    table = (tmp_path / "again" / "touches_table.md").read_text()
+    assert "| random | the --versus run's model (same policy) | 2 |" in table
+    first_line = table.splitlines()[0]
     assert first_line.startswith(f"Made by `zoo touches {checkpoint} {checkpoint}")
     assert first_line.endswith(f", then `zoo touches --record {two_file} --versus {two_file} "
                                f"--out {tmp_path / 'again'}`")  # fmt: skip
