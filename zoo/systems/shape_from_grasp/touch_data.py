@@ -23,14 +23,17 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
+import trimesh
 from tqdm.auto import tqdm
 
 from zoo.data.cache import CacheFolder, CacheWriter, parallel_map
+from zoo.geometry.occupancy import OccupancyOracle
 from zoo.paths import cache_root
+from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, execute_touch
 from zoo.systems.shape_from_grasp.touches import TOUCH_KEYS
 
 if TYPE_CHECKING:
-    from zoo.systems.shape_from_grasp.grasp_simulation import Grasp
+    from zoo.systems.shape_from_grasp.active_touch import TouchCandidates
 
 log = logging.getLogger("zoo")
 
@@ -44,12 +47,37 @@ ARRAY_KEYS = ("grasp_mask", *TOUCH_KEYS)
 
 def empty_touch() -> Grasp:
     """A touch that measured nothing (the hand could not close where it stopped)."""
-    from zoo.systems.shape_from_grasp.grasp_simulation import Grasp
-
     zeros = np.zeros((0, 3), np.float32)
     return Grasp(zeros, zeros, np.zeros(0, np.int8), np.zeros((4, 3), np.float32),
                  np.tile(np.eye(3, dtype=np.float32), (4, 1, 1)), np.eye(4, dtype=np.float32),
                  np.zeros(18, np.float32), 0.0)  # fmt: skip
+
+
+class ShapeTouches:
+    """The candidates' touches of one true shape, each executed once, when first asked for
+    (every policy and the oracle of ``zoo touches`` ask for the same ones); a touch that could
+    not close is one that measured nothing (:func:`empty_touch`)."""
+
+    def __init__(
+        self,
+        mesh: trimesh.Trimesh,
+        candidates: TouchCandidates,
+        max_contacts: int,
+        free_points: int,
+    ) -> None:
+        self.mesh, self.oracle = mesh, OccupancyOracle(mesh)
+        self.candidates = candidates
+        self.max_contacts, self.free_points = max_contacts, free_points
+        self._done: dict[int, Grasp] = {}
+
+    def __getitem__(self, c: int) -> Grasp:
+        if c not in self._done:
+            cand = self.candidates
+            grasp = execute_touch(self.mesh, self.oracle, cand.rotations[c], cand.positions[c],
+                                  cand.joints, max_contacts=self.max_contacts,
+                                  n_free=self.free_points)  # fmt: skip
+            self._done[c] = grasp if grasp is not None else empty_touch()
+        return self._done[c]
 
 
 @functools.cache
@@ -61,23 +89,14 @@ def _candidates(n_directions: int, n_rolls: int):  # noqa: ANN202 - a worker's o
 
 def shape_touches(job: tuple) -> dict[str, np.ndarray]:
     """One shape's touches: ``job`` = (vertices, faces, candidate indices, n_directions,
-    n_rolls, max_contacts, free_points); a touch that could not close is kept as one that
-    measured nothing (as ``zoo touches`` scores it). Module-level, for worker processes."""
-    import trimesh
-
-    from zoo.geometry.occupancy import OccupancyOracle
+    n_rolls, max_contacts, free_points), executed as ``zoo touches`` executes them
+    (:class:`ShapeTouches`). Module-level, for worker processes."""
     from zoo.systems.shape_from_grasp.grasp_data import pad_grasps
-    from zoo.systems.shape_from_grasp.grasp_simulation import execute_touch
 
     vertices, faces, chosen, n_directions, n_rolls, max_contacts, free_points = job
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    oracle = OccupancyOracle(mesh)
-    cand = _candidates(n_directions, n_rolls)
-    touched = []
-    for c in chosen:
-        grasp = execute_touch(mesh, oracle, cand.rotations[c], cand.positions[c], cand.joints,
-                              max_contacts=max_contacts, n_free=free_points)  # fmt: skip
-        touched.append(grasp if grasp is not None else empty_touch())
+    shape = ShapeTouches(mesh, _candidates(n_directions, n_rolls), max_contacts, free_points)
+    touched = [shape[c] for c in chosen]
     padded = pad_grasps(touched, len(chosen), max_contacts, free_points)
     return {k: padded[k] for k in ARRAY_KEYS if k in padded}
 

@@ -15,8 +15,7 @@ For each evaluated shape of each split, and each policy:
 4. the next touch: ``active`` draws ``samples`` latents, decodes them at every candidate's
    swept points and takes the untaken candidate of largest mean ``p (1 - p)``; ``contact``
    the one of largest mean ``p`` (from the same samples where the touches so far are the
-   same); ``random``
-   takes an untaken candidate at random; ``oracle`` (on the first ``oracle_shapes`` shapes
+   same); ``random`` takes an untaken candidate at random; ``oracle`` (on the first ``oracle_shapes`` shapes
    only) executes every untaken candidate on the true shape and takes the one whose estimate
    has the highest IoU against it, which bounds what any policy could gain with this model.
 
@@ -48,7 +47,6 @@ from zoo.checkpoint import load as load_checkpoint
 from zoo.checkpoint import recipe_datamodule
 from zoo.data.split_data import REPORTED_SPLITS
 from zoo.errors import UsageError
-from zoo.geometry.occupancy import OccupancyOracle
 from zoo.metrics import OccupancyIoU, paired_bootstrap
 from zoo.models.multires import base_resolution_for, decode_grid_multires
 from zoo.models.vae import decode_grid, encode_shapes
@@ -61,15 +59,15 @@ from zoo.systems.shape_from_grasp.active_touch import (
     swept_probability,
     touch_candidates,
 )
-from zoo.systems.shape_from_grasp.grasp_simulation import Grasp, execute_touch
+from zoo.systems.shape_from_grasp.grasp_simulation import Grasp
 from zoo.systems.shape_from_grasp.retrieval import ContactRetrieval
 from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
-from zoo.systems.shape_from_grasp.touch_data import empty_touch
+from zoo.systems.shape_from_grasp.touch_data import ShapeTouches
 from zoo.systems.shape_from_grasp.touch_policies import POLICIES, SAMPLED_POLICIES
 from zoo.systems.shape_from_grasp.touches import TOUCH_KEYS, touch_keys_read, union_of_touches
 
 if TYPE_CHECKING:
-    import trimesh
+    pass
 
 #: the estimates scored after each touch: the model's, retrieval's from the same contacts, and
 #: the retrieved shape's VAE reconstruction
@@ -110,32 +108,6 @@ def touches_batch(
     arrays = pad_grasps(touched, max_touches, max_contacts, free_points)
     grasps = {k: arrays[k][None] for k in TOUCH_KEYS if k in arrays}
     return union_of_touches(grasps, arrays["grasp_mask"][None])
-
-
-class ShapeTouches:
-    """The candidates' touches of one true shape, each executed once, when first asked for
-    (every policy and the oracle ask for the same ones)."""
-
-    def __init__(
-        self,
-        mesh: trimesh.Trimesh,
-        candidates: TouchCandidates,
-        max_contacts: int,
-        free_points: int,
-    ) -> None:
-        self.mesh, self.oracle = mesh, OccupancyOracle(mesh)
-        self.candidates = candidates
-        self.max_contacts, self.free_points = max_contacts, free_points
-        self._done: dict[int, Grasp] = {}
-
-    def __getitem__(self, c: int) -> Grasp:
-        if c not in self._done:
-            cand = self.candidates
-            grasp = execute_touch(self.mesh, self.oracle, cand.rotations[c], cand.positions[c],
-                                  cand.joints, max_contacts=self.max_contacts,
-                                  n_free=self.free_points)  # fmt: skip
-            self._done[c] = grasp if grasp is not None else empty_touch()
-        return self._done[c]
 
 
 class TouchExperiment:
@@ -533,30 +505,19 @@ def pool_records(records: list[dict[str, Any]]) -> dict[str, Any]:
     for other in records[1:]:
         if (other["settings"], other["shapes"]) != (first["settings"], first["shapes"]):
             raise UsageError("the checkpoints' touch experiments ran different settings")
-    values: dict[tuple, list[dict[str, Any]]] = {}
-    for record in records:
-        for v in record["values"]:
-            key = (v["split"], v["policy"], v["touches"], v["estimate"])
-            values.setdefault(key, []).append(v)
     pooled_values = []
-    for (split, policy, k, name), seeds in values.items():
-        cell: dict[str, Any] = {"split": split, "policy": policy, "touches": k, "estimate": name}
+    for seeds in _by_row(records, "values", ("split", "policy", "touches", "estimate")):
+        cell = {f: seeds[0][f] for f in ("split", "policy", "touches", "estimate")}
         for m in METRICS:
             cell[m], cell[f"{m}_sd"] = mean_and_sd([v[m] for v in seeds])
         pooled_values.append(cell)
-    differences: dict[tuple, list[dict[str, Any]]] = {}
-    for record in records:
-        for d in record["differences"]:
-            key = (d["split"], d["policy"], d["versus"], d["touches"])
-            differences.setdefault(key, []).append(d)
     pooled_differences = []
-    for (split, policy, versus, k), seeds in differences.items():
+    for seeds in _by_row(records, "differences", ("split", "policy", "versus", "touches")):
         mean, low, high = pooled_interval(
             *([d[f] for d in seeds] for f in ("iou", "iou_low", "iou_high"))
         )
-        pooled_differences.append({"split": split, "policy": policy, "touches": k,
-                                   "versus": versus, "shapes": seeds[0]["shapes"], "iou": mean,
-                                   "iou_low": low, "iou_high": high})  # fmt: skip
+        cell = {f: seeds[0][f] for f in ("split", "policy", "touches", "versus", "shapes")}
+        pooled_differences.append({**cell, "iou": mean, "iou_low": low, "iou_high": high})
     shared = {k: v for k, v in first.items() if k not in _PER_RUN}
     return {**shared, "seeds": len(records), "values": pooled_values,
             "differences": pooled_differences, "runs": records}  # fmt: skip
@@ -635,6 +596,16 @@ def add_versus(record_file: Path, versus: Path, out: Path, command: str) -> list
     record["versus"] = {"file": str(versus), "command": earlier.get("command", "")}
     record["then"] = command
     return write_touch_results(record, out)
+
+
+def _by_row(records: list[dict[str, Any]], part: str, fields: tuple[str, ...]) -> list[list]:
+    """The entries of every record's ``part`` (``values`` or ``differences``) grouped by the
+    row that ``fields`` name, one entry a seed, in the first record's order."""
+    rows: dict[tuple, list[dict[str, Any]]] = {}
+    for record in records:
+        for entry in record[part]:
+            rows.setdefault(tuple(entry[f] for f in fields), []).append(entry)
+    return list(rows.values())
 
 
 def run_touch_experiment(
