@@ -69,6 +69,11 @@ def test_bad_recipes_exit_2_with_one_line_and_write_nothing(
     assert not (zoo_home / "runs").exists()
 
 
+def test_touches_refuses_fewer_than_one_worker_before_loading_anything(tmp_path, zoo_home):
+    out = zoo_cli(zoo_home, "touches", str(tmp_path / "missing.ckpt"), "--workers", "0")
+    assert out.returncode == 2 and "--workers must be at least 1, got 0" in out.stderr
+
+
 def test_missing_recipe_exits_2(zoo_home):
     out = zoo_cli(zoo_home, "fit", "recipes/nope.yaml")
     assert out.returncode == 2 and "recipe file not found: recipes/nope.yaml" in out.stderr

@@ -48,14 +48,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--versus",
         type=Path,
-        help="touches.json of another model's run on the same shapes and settings (its seeds "
-        "in the same order): each policy's estimate minus its, paired",
+        help="touches.json of another model's run with the same settings, on these shapes "
+        "or more (a split's first shapes are paired; its seeds in the same order): each "
+        "policy's estimate minus its, paired",
     )
     p.add_argument(
         "--record",
         type=Path,
         help="instead of checkpoints: an earlier run's touches.json, whose files are written "
         "again with --versus's differences added (nothing runs)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        help="processes running the checkpoints side by side (default: one a core, at most "
+        "one a checkpoint); the record does not depend on it",
     )
     p.add_argument("--out", type=Path, default=Path("touches"), help="folder for the files")
 
@@ -91,9 +98,12 @@ def run(args: argparse.Namespace) -> int:
     words += ["--dense"] * args.dense
     words += ["--versus", str(args.versus)] * (args.versus is not None)
     command = " ".join(["zoo touches", *words, "--out", str(args.out)])
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     paths = run_touch_experiment(
-        checkpoints, task_settings, touch_settings, args.out, command, versus=args.versus
-    )
+        checkpoints, task_settings, touch_settings, args.out, command, versus=args.versus,
+        workers=args.workers,
+    )  # fmt: skip
     return _printed(paths)
 
 

@@ -322,16 +322,16 @@ def test_touches_pools_several_checkpoints_and_pairs_them_with_an_earlier_run(ma
     done = zoo_at(home, "touches", checkpoint, *settings, "--out", str(tmp_path / "one"))
     assert done.returncode == 0, done.stderr[-3000:]
     one = json.loads((tmp_path / "one" / "touches.json").read_text())
-    # the same checkpoint twice is two seeds of one model: each pooled value is its value, with
-    # a spread of 0; paired with itself (--record), every difference is 0
+    # the same checkpoint twice is two seeds of one model, run side by side in two processes:
+    # each pooled value is its value from the run in this process, with a spread of 0; paired
+    # with itself (--record), every difference is 0
     one_file = str(tmp_path / "one" / "touches.json")
     done = zoo_at(home, "touches", checkpoint, checkpoint, *settings, "--versus", one_file,
                   "--out", str(tmp_path / "two"))  # fmt: skip
     assert done.returncode == 2 and "--versus holds 1 seeds, this run 2" in done.stderr
     assert "touches on" not in done.stderr  # refused before anything ran
-    done = zoo_at(
-        home, "touches", checkpoint, checkpoint, *settings, "--out", str(tmp_path / "two")
-    )
+    done = zoo_at(home, "touches", checkpoint, checkpoint, *settings, "--workers", "2",
+                  "--out", str(tmp_path / "two"))  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     two = json.loads((tmp_path / "two" / "touches.json").read_text())
     assert two["seeds"] == 2 and len(two["runs"]) == 2

@@ -204,3 +204,37 @@ def test_the_touch_records_of_several_seeds_pool_into_means_sds_and_intervals() 
     other["shapes"] = {"test": 5}
     with pytest.raises(UsageError, match="ran different settings"):
         pool_records([records[0], other])
+
+
+def _shape_record(ious: list[float], shapes: int | None) -> dict:
+    """A seed's record of one split and one policy's estimate after 1 touch, shape by shape."""
+    settings = {"touches": 1, "samples": 2, "shapes": shapes, "splits": ["test"],
+                "n_directions": 16, "n_rolls": 4, "seed": 0, "oracle_shapes": 0, "dense": False}  # fmt: skip
+    return {"settings": settings, "shapes": {"test": len(ious)},
+            "per_shape_iou": {"test/random/1/model": ious}}  # fmt: skip
+
+
+def test_versus_pairs_each_split_s_first_shapes_of_an_earlier_run_on_more(tmp_path) -> None:
+    import json
+
+    from zoo.systems.shape_from_grasp.touch_experiment import (
+        TouchSettings,
+        read_versus,
+        versus_differences,
+    )
+
+    # the earlier run scored all 4 shapes, this one the first 2: the same 2 shapes are paired
+    earlier = _shape_record([0.5, 0.4, 0.9, 0.9], None)
+    mine = _shape_record([0.7, 0.5], 2)
+    path = tmp_path / "touches.json"
+    path.write_text(json.dumps(earlier))
+    settings = TouchSettings(touches=1, samples=2, shapes=2, splits=("test",))
+    assert read_versus(path, 1, settings) == earlier
+    (diff,) = versus_differences([mine], earlier)
+    assert diff["shapes"] == 2 and diff["iou"] == pytest.approx((0.2 + 0.1) / 2)
+    # an earlier run on fewer shapes cannot pair with this one, before or after running
+    path.write_text(json.dumps(mine))
+    with pytest.raises(UsageError, match="it needs at least this run's shapes"):
+        read_versus(path, 1, TouchSettings(touches=1, samples=2, splits=("test",)))
+    with pytest.raises(UsageError, match="needs at least this run's shapes of every split"):
+        versus_differences([earlier], mine)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -45,6 +46,7 @@ from tqdm.auto import tqdm
 
 from zoo.checkpoint import load as load_checkpoint
 from zoo.checkpoint import recipe_datamodule
+from zoo.data.cache import parallel_map
 from zoo.data.split_data import REPORTED_SPLITS
 from zoo.errors import UsageError
 from zoo.metrics import OccupancyIoU, paired_bootstrap
@@ -329,8 +331,9 @@ class TouchExperiment:
                      for k in range(1, s.touches + 1)]  # fmt: skip
         return {key: ShapeRowMetrics(shapes=True, shape_metrics=METRICS) for key in keys}
 
-    def run(self, progress: bool = True) -> dict[str, Any]:
-        """Run every split; returns the record written to ``touches.json``."""
+    def run(self, progress: bool = True, label: str = "") -> dict[str, Any]:
+        """Run every split; returns the record written to ``touches.json`` (``label``: what
+        the progress bars name besides the split, e.g. which of several checkpoints)."""
         s = self.settings
         rows = self.new_rows()
         counts: dict[str, int] = {}
@@ -340,7 +343,8 @@ class TouchExperiment:
             n = len(self.data.splits[split])
             n = n if s.shapes is None else min(n, s.shapes)
             counts[split] = n
-            for i in tqdm(range(n), desc=f"touches on {split}", unit="shape", disable=not progress):
+            desc = f"touches on {split}{label}"
+            for i in tqdm(range(n), desc=desc, unit="shape", disable=not progress):
                 self.run_shape(split, i, rows)
         return self.record(rows, counts)
 
@@ -526,7 +530,8 @@ def pool_records(records: list[dict[str, Any]]) -> dict[str, Any]:
 def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, Any]:
     """The record of ``path`` (an earlier ``touches.json``), checked before anything runs: it
     holds ``seeds`` seeds that ran ``settings`` (the oracle's shapes aside: they add rows, and
-    change none), with their per-shape IoU.
+    change none), with their per-shape IoU, on at least this run's shapes (a split's first
+    shapes: an earlier run on all of them pairs with one on the first 50).
 
     Raises:
         UsageError: it does not.
@@ -540,11 +545,17 @@ def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, An
         raise UsageError(f"--versus holds {len(runs)} seeds, this run {seeds}: give as many")
 
     def policies_settings(values: dict[str, Any]) -> dict[str, Any]:
-        return {k: v for k, v in values.items() if k != "oracle_shapes"}
+        return {k: v for k, v in values.items() if k not in ("oracle_shapes", "shapes")}
 
     wanted = policies_settings(json.loads(json.dumps(asdict(settings))))
     if any(policies_settings(run.get("settings", {})) != wanted for run in runs):
         raise UsageError("--versus ran other touch settings: run it with this run's options")
+    theirs = {run.get("settings", {}).get("shapes") for run in runs}
+    if any(n is not None and (settings.shapes is None or n < settings.shapes) for n in theirs):
+        raise UsageError(
+            f"--versus scored the first {min(n for n in theirs if n is not None)} shapes of each "
+            f"split, this run {settings.shapes or 'all'}: it needs at least this run's shapes"
+        )
     if any("per_shape_iou" not in run for run in runs):
         raise UsageError("--versus has no per-shape IoU: make it again with this zoo")
     return earlier
@@ -552,23 +563,29 @@ def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, An
 
 def versus_differences(records: list[dict[str, Any]], earlier: dict[str, Any]) -> list[dict]:
     """The paired IoU differences of each policy's model estimate after each touch, these
-    ``records`` (one a seed) minus ``earlier``'s (:func:`read_versus`: another model's run on
-    the same shapes and settings, its seeds in the same order), per seed over the shapes,
-    pooled over the seeds (:func:`zoo.pooled.pooled_interval`); ``versus`` is ``"earlier"``.
+    ``records`` (one a seed) minus ``earlier``'s (:func:`read_versus`: another model's run with
+    the same settings on these shapes or more, its seeds in the same order; each split's first
+    shapes are paired), per seed over the shapes, pooled over the seeds
+    (:func:`zoo.pooled.pooled_interval`); ``versus`` is ``"earlier"``.
 
     Raises:
-        UsageError: the runs scored other shapes.
+        UsageError: the earlier runs scored fewer shapes of a split, or lack one.
     """
     theirs = earlier.get("runs", [earlier])
-    if any(m["shapes"] != o["shapes"] for m, o in zip(records, theirs, strict=True)):
-        raise UsageError("--versus scored other shapes than this run")
+    for mine, other in zip(records, theirs, strict=True):
+        if any(other["shapes"].get(split, 0) < n for split, n in mine["shapes"].items()):
+            raise UsageError(
+                f"--versus scored {other['shapes']} shapes, this run {mine['shapes']}: it "
+                "needs at least this run's shapes of every split"
+            )
     out = []
     for key in records[0]["per_shape_iou"]:
         split, policy, k, _ = key.split("/")
         if policy not in POLICIES or key not in theirs[0]["per_shape_iou"]:
             continue
+        n = records[0]["shapes"][split]
         per_seed = [paired_bootstrap(np.asarray(mine["per_shape_iou"][key]),
-                                     np.asarray(other["per_shape_iou"][key]), seed=i)
+                                     np.asarray(other["per_shape_iou"][key][:n]), seed=i)
                     for i, (mine, other) in enumerate(zip(records, theirs, strict=True))]  # fmt: skip
         mean, low, high = pooled_interval(*zip(*per_seed, strict=True))
         out.append({"split": split, "policy": policy, "touches": int(k), "versus": "earlier",
@@ -608,6 +625,33 @@ def _by_row(records: list[dict[str, Any]], part: str, fields: tuple[str, ...]) -
     return list(rows.values())
 
 
+def flow_task(checkpoint: Path, task_settings: dict[str, Any]) -> LatentFlowTask:
+    """The flow task of ``checkpoint`` with the evaluation ``task_settings``.
+
+    Raises:
+        UsageError: the checkpoint is not a flow stage's.
+    """
+    task = load_checkpoint(checkpoint, task_settings)
+    if not isinstance(task, LatentFlowTask):
+        raise UsageError(
+            f"{checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"
+        )
+    return task
+
+
+def checkpoint_record(job: tuple[Path, dict[str, Any], TouchSettings, str]) -> dict[str, Any]:
+    """The record of one checkpoint's experiment on its own data; ``job`` is the checkpoint,
+    the task settings, the experiment's settings and what its progress bars say besides the
+    split (a module-level function, so that :func:`zoo.data.cache.parallel_map` can run it in
+    a worker)."""
+    checkpoint, task_settings, settings, label = job
+    task = flow_task(checkpoint, task_settings)
+    data = recipe_datamodule(task)
+    data.setup()
+    record = TouchExperiment(task, data, settings).run(label=label)
+    return {"checkpoint": str(checkpoint), **record}
+
+
 def run_touch_experiment(
     checkpoints: list[Path],
     task_settings: dict[str, Any],
@@ -615,30 +659,29 @@ def run_touch_experiment(
     out: Path,
     command: str = "",
     versus: Path | None = None,
+    workers: int | None = None,
 ) -> list[Path]:
     """``zoo touches``: the experiment on each flow checkpoint's own data (several: the seeds of
     one recipe, pooled by :func:`pool_records`), its files written into ``out`` (the JSON
     record, the plot, the markdown table; see :func:`write_touch_results`). ``command``, the
     command line that made it, heads the table (``Made by `...` ``). ``versus``: the
     ``touches.json`` of another model's run on the same shapes, which each policy's model
-    estimate is compared with (:func:`versus_differences`).
+    estimate is compared with (:func:`versus_differences`). ``workers``: processes that run
+    the checkpoints side by side (default: one a core, at most one a checkpoint; each loads
+    its own data and shows its progress bars, named by the checkpoint's place); the record is
+    the same whatever their number.
 
     Raises:
         UsageError: a checkpoint is not a flow stage's.
     """
     earlier = None if versus is None else read_versus(versus, len(checkpoints), settings)
-    records = []
-    for checkpoint in checkpoints:
-        task = load_checkpoint(checkpoint, task_settings)
-        if not isinstance(task, LatentFlowTask):
-            raise UsageError(
-                f"{checkpoint} is a {task.stage} checkpoint; zoo touches needs a flow checkpoint"
-            )
-        data = recipe_datamodule(task)
-        data.setup()
-        records.append(
-            {"checkpoint": str(checkpoint), **TouchExperiment(task, data, settings).run()}
-        )
+    for checkpoint in checkpoints:  # a wrong checkpoint fails before any experiment runs
+        flow_task(checkpoint, task_settings)
+    workers = min(len(checkpoints), workers or os.cpu_count() or 1)
+    n = len(checkpoints)
+    jobs = [(c, task_settings, settings, f", checkpoint {k + 1} of {n}" * (n > 1))
+            for k, c in enumerate(checkpoints)]  # fmt: skip
+    records = list(parallel_map(checkpoint_record, jobs, workers, min_jobs=2))
     record = records[0] if len(records) == 1 else pool_records(records)
     if earlier is not None:
         record["differences"] += versus_differences(records, earlier)
