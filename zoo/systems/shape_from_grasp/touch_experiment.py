@@ -38,7 +38,7 @@ import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
@@ -67,9 +67,6 @@ from zoo.systems.shape_from_grasp.shape_metrics import ShapeRowMetrics
 from zoo.systems.shape_from_grasp.touch_data import ShapeTouches
 from zoo.systems.shape_from_grasp.touch_policies import POLICIES, SAMPLED_POLICIES
 from zoo.systems.shape_from_grasp.touches import TOUCH_KEYS, touch_keys_read, union_of_touches
-
-if TYPE_CHECKING:
-    pass
 
 #: the estimates scored after each touch: the model's, retrieval's from the same contacts, and
 #: the retrieved shape's VAE reconstruction
@@ -527,6 +524,18 @@ def pool_records(records: list[dict[str, Any]]) -> dict[str, Any]:
             "differences": pooled_differences, "runs": records}  # fmt: skip
 
 
+def read_record(path: Path, option: str) -> dict[str, Any]:
+    """The ``touches.json`` at ``path``, given as the command line's ``option``.
+
+    Raises:
+        UsageError: it cannot be read as JSON.
+    """
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"{option} {path}: not a touches.json ({exc})") from exc
+
+
 def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, Any]:
     """The record of ``path`` (an earlier ``touches.json``), checked before anything runs: it
     holds ``seeds`` seeds that ran ``settings`` (the oracle's shapes aside: they add rows, and
@@ -536,10 +545,7 @@ def read_versus(path: Path, seeds: int, settings: TouchSettings) -> dict[str, An
     Raises:
         UsageError: it does not.
     """
-    try:
-        earlier = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"--versus {path}: not a touches.json ({exc})") from exc
+    earlier = read_record(path, "--versus")
     runs = earlier.get("runs", [earlier])
     if len(runs) != seeds:
         raise UsageError(f"--versus holds {len(runs)} seeds, this run {seeds}: give as many")
@@ -589,8 +595,7 @@ def versus_differences(records: list[dict[str, Any]], earlier: dict[str, Any]) -
                     for i, (mine, other) in enumerate(zip(records, theirs, strict=True))]  # fmt: skip
         mean, low, high = pooled_interval(*zip(*per_seed, strict=True))
         out.append({"split": split, "policy": policy, "touches": int(k), "versus": "earlier",
-                    "shapes": len(records[0]["per_shape_iou"][key]), "iou": mean,
-                    "iou_low": low, "iou_high": high})  # fmt: skip
+                    "shapes": n, "iou": mean, "iou_low": low, "iou_high": high})  # fmt: skip
     return out
 
 
@@ -599,10 +604,7 @@ def add_versus(record_file: Path, versus: Path, out: Path, command: str) -> list
     ``touches.json``) written again into ``out`` with :func:`versus_differences` against
     ``versus`` added; ``command`` is named after the run's own command (``Made by `...`,
     then `...```), so that its table says both."""
-    try:
-        record = json.loads(Path(record_file).read_text())
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"--record {record_file}: not a touches.json ({exc})") from exc
+    record = read_record(record_file, "--record")
     runs = record.get("runs", [record])
     settings = TouchSettings(
         **{**record["settings"], "splits": tuple(record["settings"]["splits"])}
